@@ -1,0 +1,56 @@
+"""Unitree Go2 constants: joint order, default pose, limits, PD gains and timing. The one source for them.
+
+Joint order everywhere (actions, observations, labels, exports) is legs (FL, FR, RL, RR), each
+(hip, thigh, calf): the order of the joints in ``assets/go2/go2.xml`` and of the APEX motion files.
+``tests/test_robot.py`` checks every constant here against the compiled MJCF.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+ASSET_DIR = Path(__file__).resolve().parent.parent / "assets" / "go2"
+ROBOT_XML = ASSET_DIR / "go2.xml"  # robot only: Pinocchio reads this file
+SCENE_XML = ASSET_DIR / "scene.xml"  # robot + floor: MuJoCo / MJX read this file
+
+LEGS = ("FL", "FR", "RL", "RR")
+JOINT_KINDS = ("hip", "thigh", "calf")
+JOINT_NAMES = tuple(f"{leg}_{kind}_joint" for leg in LEGS for kind in JOINT_KINDS)
+FOOT_SITES = tuple(f"{leg}_foot" for leg in LEGS)
+BASE_BODY = "base"
+IMU_SITE = "imu"
+NUM_JOINTS = 12
+NUM_FEET = 4
+NQ = 19  # 7 free-joint coordinates + 12 joints
+NV = 18  # 6 free-joint velocities + 12 joints
+
+# Default standing pose (rad), APEX go2_config: hip +-0.1 (left +), thigh 0.8 front / 1.0 rear, calf -1.5.
+DEFAULT_JOINT_POS = np.array(
+    [0.1, 0.8, -1.5, -0.1, 0.8, -1.5, 0.1, 1.0, -1.5, -0.1, 1.0, -1.5], dtype=np.float64
+)
+DEFAULT_BASE_HEIGHT = 0.30  # m, standing height of the home keyframe in scene.xml
+
+# Limits from the unitree_ros go2_description URDF (see assets/go2/README.md).
+EFFORT_LIMIT = np.tile([23.7, 23.7, 35.55], NUM_FEET)  # N m
+VELOCITY_LIMIT = np.tile([30.1, 30.1, 20.07], NUM_FEET)  # rad/s
+JOINT_LOWER = np.array([-1.0472, -1.5708, -2.7227] * 2 + [-1.0472, -0.5236, -2.7227] * 2)
+JOINT_UPPER = np.array([1.0472, 3.4907, -0.83776] * 2 + [1.0472, 4.5379, -0.83776] * 2)
+
+# PD law of APEX (apex_digest section 1): tau = Kp (q_default + 0.25 a - q) - Kd qdot, every joint.
+KP = 20.0  # N m / rad
+KD = 0.5  # N m s / rad
+ACTION_SCALE = 0.25  # rad per unit action
+
+PHYSICS_DT = 0.005  # s (200 Hz)
+CONTROL_DT = 0.02  # s (50 Hz)
+SUBSTEPS = 4  # physics steps per control step
+
+FOOT_RADIUS = 0.022  # m, foot collision sphere
+GRAVITY = 9.81  # m/s^2, magnitude (MuJoCo default)
+
+
+def mean_effort_limit() -> float:
+    """Mean joint effort limit (N m): the torque scale of the label QP."""
+    return float(EFFORT_LIMIT.mean())

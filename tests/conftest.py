@@ -1,0 +1,39 @@
+"""Shared fixtures. JAX runs on the CPU in tests; motion data comes from the usual search path."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("JAX_PLATFORMS", "cpu")
+
+import pytest  # noqa: E402
+
+from omnimimic_jax.dynamics import Go2Dynamics  # noqa: E402
+from omnimimic_jax.motion import load_set  # noqa: E402
+from omnimimic_jax.motion.sources import MotionDataNotFound  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def dynamics() -> Go2Dynamics:
+    return Go2Dynamics()
+
+
+def _load_or_skip(name: str, dynamics: Go2Dynamics):
+    try:
+        return load_set(name, dynamics=dynamics)
+    except MotionDataNotFound as err:
+        # CI sets OMNIMIMIC_REQUIRE_MOTIONS=1: there a missing data folder is a failure, not a skip.
+        if os.environ.get("OMNIMIMIC_REQUIRE_MOTIONS") == "1":
+            raise
+        pytest.skip(str(err))
+
+
+@pytest.fixture(scope="session")
+def default_set(dynamics):
+    """The four forward clips of ``trot_pace_canter_pronk``."""
+    return _load_or_skip("trot_pace_canter_pronk", dynamics)
+
+
+@pytest.fixture(scope="session")
+def long_set(dynamics):
+    return _load_or_skip("long_clips", dynamics)
