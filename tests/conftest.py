@@ -6,11 +6,11 @@ import os
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 
-import pytest  # noqa: E402
+import pytest
 
-from omnimimic_jax.dynamics import Go2Dynamics  # noqa: E402
-from omnimimic_jax.motion import load_set  # noqa: E402
-from omnimimic_jax.motion.sources import MotionDataNotFound  # noqa: E402
+from omnimimic_jax.dynamics import Go2Dynamics
+from omnimimic_jax.motion import load_set
+from omnimimic_jax.motion.sources import MotionDataNotFound
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from omnimimic_jax import reflection
-from omnimimic_jax.motion import augment, clip as clip_lib
+from omnimimic_jax.motion import augment
+from omnimimic_jax.motion import clip as clip_lib
 
 ARRAY_FIELDS = [f.name for f in dataclasses.fields(clip_lib.Clip) if f.metadata.get("pytree_node", True)]
 
@@ -14,8 +15,10 @@ ARRAY_FIELDS = [f.name for f in dataclasses.fields(clip_lib.Clip) if f.metadata.
 def _assert_same(a, b, atol=1e-12, fields=ARRAY_FIELDS):
     for name in fields:
         np.testing.assert_allclose(
-            np.asarray(getattr(a, name), dtype=float), np.asarray(getattr(b, name), dtype=float),
-            atol=atol, err_msg=name,
+            np.asarray(getattr(a, name), dtype=float),
+            np.asarray(getattr(b, name), dtype=float),
+            atol=atol,
+            err_msg=name,
         )
 
 
@@ -42,12 +45,23 @@ def test_four_conditions_order(trot):
 
 def test_reversal_matches_differencing_the_reversed_positions(trot, dynamics):
     rev = augment.reverse(trot)
-    window = 2 * int(round(clip_lib.stride_frames(trot.contact) / 2)) + 1
+    window = clip_lib.command_window(trot.contact)
     fresh = clip_lib.clip_from_qpos(rev.qpos, trot.fps, trot.gait, dynamics, window=window)
     _assert_same(
-        rev, fresh, atol=1e-9,
-        fields=["qpos", "qvel", "qacc", "base_lin_vel", "base_ang_vel", "foot_pos_world",
-                "foot_pos_heading", "contact", "command"],
+        rev,
+        fresh,
+        atol=1e-9,
+        fields=[
+            "qpos",
+            "qvel",
+            "qacc",
+            "base_lin_vel",
+            "base_ang_vel",
+            "foot_pos_world",
+            "foot_pos_heading",
+            "contact",
+            "command",
+        ],
     )
     # Re-anchored: the reversed clip starts where the forward clip starts.
     np.testing.assert_allclose(rev.qpos[0, :2], trot.qpos[0, :2], atol=1e-12)
@@ -60,13 +74,24 @@ def test_reversal_matches_differencing_the_reversed_positions(trot, dynamics):
 
 def test_reflection_matches_kinematics_of_the_reflected_state(trot, dynamics):
     refl = augment.reflect(trot)
-    window = 2 * int(round(clip_lib.stride_frames(trot.contact) / 2)) + 1
+    window = clip_lib.command_window(trot.contact)
     fresh = clip_lib.clip_from_qpos(refl.qpos, trot.fps, trot.gait, dynamics, window=window)
     # The reflected clip's feet, from Pinocchio forward kinematics, are the mirrored feet.
     _assert_same(
-        refl, fresh, atol=1e-9,
-        fields=["qpos", "qvel", "qacc", "base_lin_vel", "base_ang_vel", "foot_pos_world",
-                "foot_pos_heading", "contact", "command"],
+        refl,
+        fresh,
+        atol=1e-9,
+        fields=[
+            "qpos",
+            "qvel",
+            "qacc",
+            "base_lin_vel",
+            "base_ang_vel",
+            "foot_pos_world",
+            "foot_pos_heading",
+            "contact",
+            "command",
+        ],
     )
     np.testing.assert_allclose(
         refl.foot_pos_world[:, 0], trot.foot_pos_world[:, 1] * reflection.LINEAR_SIGN, atol=1e-12

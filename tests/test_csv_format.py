@@ -31,7 +31,9 @@ def test_wrong_column_count_names_file_and_row(tmp_path):
     rows = [_row()] * 12
     rows[7] = ",".join(["0"] * 39)
     path = _write(tmp_path, rows)
-    with pytest.raises(MotionFormatError, match=r"clip\.csv: row 7 has 39 fields, expected one of \(40, 52\)"):
+    with pytest.raises(
+        MotionFormatError, match=r"clip\.csv: row 7 has 39 fields, expected one of \(40, 52\)"
+    ):
         csv_format.read_rows(path, 0, 11)
 
 

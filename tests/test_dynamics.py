@@ -79,9 +79,7 @@ def test_reflected_state_has_reflected_dynamics(dynamics):
     for _ in range(NUM_STATES):
         qpos, qvel = _random_state(rng)
         mass, bias = dynamics.mass_and_bias(qpos, qvel)
-        mass_r, bias_r = dynamics.mass_and_bias(
-            reflection.reflect_qpos(qpos), reflection.reflect_qvel(qvel)
-        )
+        mass_r, bias_r = dynamics.mass_and_bias(reflection.reflect_qpos(qpos), reflection.reflect_qvel(qvel))
         assert _rel(mass_r, g @ mass @ g) < 1e-12
         assert _rel(bias_r, g @ bias) < 1e-12
         np.testing.assert_allclose(

@@ -77,4 +77,6 @@ def test_checksum_mismatch_is_reported(tmp_path, default_set):
         warnings.simplefilter("always")
         result = sources.verify_checksums(ms, tmp_path)
     assert result == {ms.files[0]: False}
-    assert any(issubclass(w.category, sources.ChecksumMismatch) and str(copy) in str(w.message) for w in caught)
+    assert any(
+        issubclass(w.category, sources.ChecksumMismatch) and str(copy) in str(w.message) for w in caught
+    )

@@ -5,9 +5,7 @@ from omnimimic_jax import reflection
 
 def test_joint_map_values():
     q = np.arange(12.0) + 1  # FL(1,2,3) FR(4,5,6) RL(7,8,9) RR(10,11,12)
-    np.testing.assert_array_equal(
-        reflection.reflect_joints(q), [-4, 5, 6, -1, 2, 3, -10, 11, 12, -7, 8, 9]
-    )
+    np.testing.assert_array_equal(reflection.reflect_joints(q), [-4, 5, 6, -1, 2, 3, -10, 11, 12, -7, 8, 9])
 
 
 def test_qpos_and_qvel_values():

@@ -41,9 +41,7 @@ def test_timing_and_defaults(scene):
     # Default pose within limits and mirror-symmetric.
     assert np.all(robot.DEFAULT_JOINT_POS > robot.JOINT_LOWER)
     assert np.all(robot.DEFAULT_JOINT_POS < robot.JOINT_UPPER)
-    np.testing.assert_array_equal(
-        reflection.reflect_joints(robot.DEFAULT_JOINT_POS), robot.DEFAULT_JOINT_POS
-    )
+    np.testing.assert_array_equal(reflection.reflect_joints(robot.DEFAULT_JOINT_POS), robot.DEFAULT_JOINT_POS)
     home = scene.key("home").qpos
     np.testing.assert_allclose(home[7:], robot.DEFAULT_JOINT_POS)
     assert home[2] == pytest.approx(robot.DEFAULT_BASE_HEIGHT)

@@ -24,6 +24,7 @@ Derived quantities and their schemes:
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import mujoco
@@ -157,7 +158,7 @@ def _merge_short_runs(mask: np.ndarray, min_len: int) -> np.ndarray:
     out = mask.copy()
     edges = np.flatnonzero(np.diff(out.astype(np.int8))) + 1
     bounds = np.concatenate([[0], edges, [len(out)]])
-    for start, stop in zip(bounds[:-1], bounds[1:], strict=True):
+    for start, stop in itertools.pairwise(bounds):
         if 0 < start and stop < len(out) and stop - start < min_len:
             out[start:stop] = ~out[start]
     return out
@@ -191,6 +192,11 @@ def cycle_progress(contact: np.ndarray) -> np.ndarray:
     return np.mod(cycles, 1.0)
 
 
+def command_window(contact: np.ndarray) -> int:
+    """Odd window (frames) closest to one stride of a stance mask [N, 4]: the command average."""
+    return 2 * round(stride_frames(contact) / 2) + 1
+
+
 def centred_average(x: np.ndarray, window: int) -> np.ndarray:
     """Mean over a window of ``window`` frames (odd) centred on each frame; near the ends the window
     is shifted to lie inside the clip (a reversal-symmetric rule, so reversed clips average the same
@@ -198,7 +204,7 @@ def centred_average(x: np.ndarray, window: int) -> np.ndarray:
     n = x.shape[0]
     window = min(window, n - (1 - n % 2))
     half = window // 2
-    c = np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, axis=0)])
+    c = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
     start = np.clip(np.arange(n) - half, 0, n - window)
     return (c[start + window] - c[start]) / window
 
@@ -228,7 +234,7 @@ def clip_from_qpos(
     feet_heading = frames.world_to_heading(feet - qpos[:, None, 0:3], yaw[:, None])
     contact = stance_schedule(feet, dt)
     if window is None:
-        window = 2 * int(round(stride_frames(contact) / 2)) + 1
+        window = command_window(contact)
     return Clip(
         qpos=qpos,
         qvel=qvel,

@@ -87,8 +87,6 @@ def _parse_row(path: Path, data_row: int, fields: list[str], header: list[str]) 
                 f"{path}: row {data_row}, column {col} ({name}): {text!r} is not a number"
             ) from None
         if not np.isfinite(value):
-            raise MotionFormatError(
-                f"{path}: row {data_row}, column {col} ({name}): {text!r} is not finite"
-            )
+            raise MotionFormatError(f"{path}: row {data_row}, column {col} ({name}): {text!r} is not finite")
         out.append(value)
     return out

@@ -1,0 +1,41 @@
+# omnimimic-jax developer commands. `make install` once, then `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+SET ?= trot_pace_canter_pronk
+VARIANT ?= R3
+SEEDS ?= inverse_dynamics
+EXPERIMENT ?= trot_pace_canter_pronk
+
+.PHONY: install test lint format labels train bench inspect clean
+
+install:  ## virtual environment in .venv with the package and its dev tools (CPU JAX)
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --upgrade pip
+	$(BIN)/pip install -e ".[dev]"
+
+test:  ## the test suite (CPU, small batches)
+	$(BIN)/python -m pytest -q
+
+lint:  ## ruff lint and format check
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format:
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
+
+inspect:  ## statistics and plots of a motion set
+	$(BIN)/python -m experiments.inspect_motions $(SET)
+
+labels:  ## physical label bank (DMA) on the CPU: motion_bank/labels/<gait>.npz
+	$(BIN)/python -m experiments.make_labels --set $(SET) --variant $(VARIANT) --seeds $(SEEDS)
+
+train:  ## train a named experiment (see experiments/configs.py)
+	$(BIN)/python -m experiments.train $(EXPERIMENT)
+
+bench:  ## benchmarks that run on this machine (GPU figures: see benchmarks/RESULTS.md)
+	$(BIN)/python -m benchmarks.labels
+
+clean:
+	rm -rf runs/inspect .pytest_cache .ruff_cache
