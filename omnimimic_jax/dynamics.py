@@ -88,6 +88,12 @@ class Go2Dynamics:
             jacs.append(frames.jacobian_pin_to_mj(qpos, j_lin))
         return np.stack(jacs)
 
+    def com_jacobian(self, qpos: np.ndarray) -> np.ndarray:
+        """Jacobian [3, 18] (MuJoCo coordinates) of the whole-body centre of mass (world frame)."""
+        q = frames.qpos_mj_to_pin(qpos)
+        jac_pin = pin.jacobianCenterOfMass(self.model, self.data, q)
+        return frames.jacobian_pin_to_mj(qpos, jac_pin)
+
     # --- dynamics ---------------------------------------------------------------------------------
 
     def mass_matrix(self, qpos: np.ndarray) -> np.ndarray:

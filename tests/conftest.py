@@ -37,3 +37,11 @@ def default_set(dynamics):
 @pytest.fixture(scope="session")
 def long_set(dynamics):
     return _load_or_skip("long_clips", dynamics)
+
+
+@pytest.fixture(scope="session")
+def default_bank(default_set, dynamics):
+    """R3 label arrays of every gait of the default set, built in-process (about 6 s)."""
+    from omnimimic_jax.labels import bank
+
+    return {g: bank.build_gait_bank(dynamics, c) for g, c in default_set.clips.items()}

@@ -1,0 +1,235 @@
+"""Label-bank files: atomic writing, validated reading, and the device-ready bank with integer lookup.
+
+One ``<gait>.npz`` per gait (float64, see ``motion_bank/README.md`` for the schema) holds the arrays of
+:func:`omnimimic_jax.labels.bank.build_gait_bank` and the metadata that ties it to its inputs: the
+SHA-256 of the robot MJCF, the motion set's name and fingerprint, the variant, the seed source, fps and
+the schema version. A bank built from another model or motion set than the one being trained is refused.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from omnimimic_jax.labels.bank import CONDITION_NAMES
+
+SCHEMA_VERSION = 1
+DEFAULT_DIR = Path(__file__).resolve().parents[2] / "motion_bank" / "labels"
+
+# name -> shape after the leading [condition, frame] axes (None: a per-clip array without them).
+ARRAY_SCHEMA = {
+    "qpos": (19,),
+    "qvel": (18,),
+    "qacc": (18,),
+    "qacc_kinematic": (18,),
+    "tau": (12,),
+    "foot_force": (4, 3),
+    "foot_point": (4, 3),
+    "contact": (4,),
+    "contact_change": (4,),
+    "valid": (),
+    "confidence": (),
+    "load_share": (4,),
+    "touchdown_impulse": (4, 3),
+    "touchdown_valid": (4,),
+    "command": (3,),
+    "phase": (),
+    "source_frame": (),
+    "dynamics_residual": (),
+    "constraint_violation": (),
+    "solver_status": (),
+    "solver_iterations": (),
+    "solve_time_s": (),
+}
+META_KEYS = (
+    "schema_version",
+    "gait",
+    "fps",
+    "variant",
+    "seed_source",
+    "model_hash",
+    "motion_set",
+    "motion_set_fingerprint",
+)
+
+
+class LabelBankError(ValueError):
+    """A label-bank file is missing, malformed, or built from other inputs."""
+
+
+def bank_path(directory: Path | str, gait: str) -> Path:
+    return Path(directory) / f"{gait}.npz"
+
+
+def write_bank(path: Path | str, arrays: dict[str, np.ndarray], meta: dict[str, object]) -> Path:
+    """Write ``arrays`` and ``meta`` to ``path`` atomically (temp file, fsync, rename, fsync dir)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {k: np.asarray(v) for k, v in arrays.items()}
+    payload.update({k: np.asarray(v) for k, v in meta.items()})
+    missing = [k for k in (*ARRAY_SCHEMA, *META_KEYS) if k not in payload]
+    if missing:
+        raise LabelBankError(f"{path}: refusing to write a bank without {missing}")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".npz.tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **payload)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    dir_fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+    return path
+
+
+def read_bank(
+    path: Path | str,
+    model_hash: str | None = None,
+    motion_set_fingerprint: str | None = None,
+) -> dict[str, np.ndarray]:
+    """Read and validate one gait's bank; refuse one built from another model or motion set."""
+    path = Path(path)
+    if not path.is_file():
+        raise LabelBankError(f"{path}: no label bank here; build it with `make labels`")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError) as err:
+        raise LabelBankError(f"{path}: not a readable .npz label bank ({err})") from err
+    for key in (*META_KEYS, *ARRAY_SCHEMA):
+        if key not in data:
+            raise LabelBankError(f"{path}: field '{key}' is missing")
+    if int(data["schema_version"]) != SCHEMA_VERSION:
+        raise LabelBankError(
+            f"{path}: schema_version {int(data['schema_version'])}, expected {SCHEMA_VERSION}; rebuild it"
+        )
+    n = data["qpos"].shape[1] if data["qpos"].ndim == 3 else -1
+    for key, tail in ARRAY_SCHEMA.items():
+        expected = (len(CONDITION_NAMES), n, *tail)
+        if data[key].shape != expected:
+            raise LabelBankError(f"{path}: field '{key}' has shape {data[key].shape}, expected {expected}")
+    if model_hash is not None and str(data["model_hash"]) != model_hash:
+        raise LabelBankError(
+            f"{path}: built from a robot model with SHA-256 {str(data['model_hash'])[:12]}..., but the "
+            f"model in use has {model_hash[:12]}...; rebuild it with `make labels`"
+        )
+    if motion_set_fingerprint is not None and str(data["motion_set_fingerprint"]) != motion_set_fingerprint:
+        raise LabelBankError(
+            f"{path}: built from motion set '{data['motion_set']}' with another definition than the one "
+            "being trained; rebuild it with `make labels SET=...`"
+        )
+    return data
+
+
+@struct.dataclass
+class LabelBank:
+    """Device-ready labels of several gaits: arrays ``[gait, condition, frame, ...]`` (float32).
+
+    Clips are padded to the longest one; ``num_frames[g]`` gives each gait's length and padded frames
+    are invalid. Look up with :func:`lookup`.
+    """
+
+    qpos: jnp.ndarray
+    qvel: jnp.ndarray
+    qacc: jnp.ndarray
+    tau: jnp.ndarray
+    foot_force: jnp.ndarray
+    foot_point: jnp.ndarray
+    contact: jnp.ndarray
+    contact_change: jnp.ndarray
+    valid: jnp.ndarray
+    confidence: jnp.ndarray
+    load_share: jnp.ndarray
+    touchdown_impulse: jnp.ndarray
+    touchdown_valid: jnp.ndarray
+    command: jnp.ndarray
+    phase: jnp.ndarray
+    source_frame: jnp.ndarray
+    num_frames: jnp.ndarray  # [G] int32
+    gaits: tuple[str, ...] = struct.field(pytree_node=False, default=())
+    fps: float = struct.field(pytree_node=False, default=50.0)
+    variant: str = struct.field(pytree_node=False, default="R3")
+
+
+DEVICE_FIELDS = tuple(
+    f for f in LabelBank.__dataclass_fields__ if f not in ("num_frames", "gaits", "fps", "variant")
+)
+
+
+def load_device_bank(
+    gaits: tuple[str, ...],
+    directory: Path | str = DEFAULT_DIR,
+    model_hash: str | None = None,
+    motion_set_fingerprint: str | None = None,
+) -> LabelBank:
+    """Read every gait's bank, check they agree, pad, convert to float32 and stack into a LabelBank."""
+    banks = [read_bank(bank_path(directory, g), model_hash, motion_set_fingerprint) for g in gaits]
+    for g, b in zip(gaits, banks, strict=True):
+        if str(b["gait"]) != g:
+            raise LabelBankError(f"{bank_path(directory, g)}: holds gait '{b['gait']}', expected '{g}'")
+    for key in ("fps", "variant", "seed_source", "model_hash", "motion_set_fingerprint"):
+        values = {str(b[key]) for b in banks}
+        if len(values) > 1:
+            raise LabelBankError(f"{directory}: the gaits' banks disagree on '{key}': {sorted(values)}")
+    lengths = [b["qpos"].shape[1] for b in banks]
+    n_max = max(lengths)
+
+    def stacked(key):
+        out = []
+        for b in banks:
+            a = b[key]
+            pad = [(0, 0), (0, n_max - a.shape[1])] + [(0, 0)] * (a.ndim - 2)
+            out.append(np.pad(a, pad, mode="edge" if key != "valid" else "constant"))
+        arr = np.stack(out)
+        if arr.dtype == np.float64:
+            arr = arr.astype(np.float32)
+        return jnp.asarray(arr)
+
+    fields = {key: stacked(key) for key in DEVICE_FIELDS}
+    return LabelBank(
+        **fields,
+        num_frames=jnp.asarray(lengths, dtype=jnp.int32),
+        gaits=tuple(gaits),
+        fps=float(banks[0]["fps"]),
+        variant=str(banks[0]["variant"]),
+    )
+
+
+@struct.dataclass
+class FrameLabels:
+    """Labels of one (gait, condition, frame); shapes as in :class:`LabelBank` without the leading axes."""
+
+    qpos: jnp.ndarray
+    qvel: jnp.ndarray
+    qacc: jnp.ndarray
+    tau: jnp.ndarray
+    foot_force: jnp.ndarray
+    foot_point: jnp.ndarray
+    contact: jnp.ndarray
+    contact_change: jnp.ndarray
+    valid: jnp.ndarray
+    confidence: jnp.ndarray
+    load_share: jnp.ndarray
+    touchdown_impulse: jnp.ndarray
+    touchdown_valid: jnp.ndarray
+    command: jnp.ndarray
+    phase: jnp.ndarray
+    source_frame: jnp.ndarray
+
+
+def lookup(bank: LabelBank, gait: jnp.ndarray, condition: jnp.ndarray, frame: jnp.ndarray) -> FrameLabels:
+    """Integer lookup (jittable, one env): ``frame`` is clipped to the gait's last frame."""
+    frame = jnp.clip(frame, 0, bank.num_frames[gait] - 1)
+    return FrameLabels(**{k: getattr(bank, k)[gait, condition, frame] for k in DEVICE_FIELDS})
