@@ -1,0 +1,84 @@
+"""The CPU entry points run end to end on real data and print what they promise."""
+
+import numpy as np
+import pytest
+
+from experiments import inspect_labels, inspect_motions, make_labels
+from omnimimic_jax.labels import io as label_io
+
+
+def test_inspect_motions(tmp_path, capsys, default_set):
+    summary = inspect_motions.main(["trot_pace_canter_pronk", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert "canter  rev-refl" in out and "duty FL/FR/RL/RR" in out
+    assert set(summary) == {"trot", "pace", "canter", "pronk"}
+    # Measured foot-position RMSE against the file columns: 9.4 mm (trot, pace, pronk), 38 mm canter.
+    assert summary["trot"]["foot_fk_rmse"] == pytest.approx(0.0094, abs=0.001)
+    assert summary["canter"]["foot_fk_rmse"] == pytest.approx(0.038, abs=0.003)
+    for name in ("contacts", "commands"):
+        assert (tmp_path / f"{name}_trot_pace_canter_pronk.png").stat().st_size > 10_000
+
+
+@pytest.fixture(scope="module")
+def built_bank(tmp_path_factory, default_set):
+    out = tmp_path_factory.mktemp("labels")
+    results = make_labels.main(["--out", str(out), "--workers", "1"])
+    return out, results
+
+
+def test_make_labels_writes_every_gait_and_a_summary(built_bank, capsys):
+    out, results = built_bank
+    assert sorted(p.name for p in out.glob("*.npz")) == ["canter.npz", "pace.npz", "pronk.npz", "trot.npz"]
+    for gait, arrays in results.items():
+        data = label_io.read_bank(out / f"{gait}.npz")
+        assert str(data["seed_source"]) == "inverse_dynamics" and str(data["variant"]) == "R3"
+        np.testing.assert_array_equal(data["valid"], arrays["valid"])
+
+
+def test_tracked_seeds_path(tmp_path, built_bank, default_set):
+    """The pipeline accepts seeds from another source (here: the inverse-dynamics seeds saved as if
+    recorded by tracking policies, with a 0.05 rad tracking RMSE); the bank records the source."""
+    _, results = built_bank
+    seed_dir = tmp_path / "seeds"
+    seed_dir.mkdir()
+    for gait, ref in results.items():
+        n = ref["valid"].shape[1]
+        np.savez(
+            seed_dir / f"{gait}.npz",
+            qacc=ref["qacc"][0],
+            force=ref["foot_force"][0],
+            tau=ref["tau"][0],
+            tracking_rmse=np.full(n, 0.05),
+        )
+    out = tmp_path / "bank"
+    tracked = make_labels.main(
+        ["--seeds", "tracked", "--seed-dir", str(seed_dir), "--out", str(out), "--workers", "1"]
+    )
+    data = label_io.read_bank(out / "trot.npz")
+    assert str(data["seed_source"]) == "tracked"
+    # Same seeds, same completion; confidence now decays with the tracking RMSE: exp(-0.05 / 0.1).
+    np.testing.assert_allclose(tracked["trot"]["foot_force"], results["trot"]["foot_force"], atol=1e-9)
+    assert tracked["trot"]["confidence"][0].max() == pytest.approx(np.exp(-0.5))
+    ref = results["trot"]
+    np.savez(
+        seed_dir / "trot.npz",
+        qacc=ref["qacc"][0],
+        force=ref["foot_force"][0][:-1],
+        tau=ref["tau"][0],
+        tracking_rmse=np.zeros(400),
+    )
+    with pytest.raises(
+        ValueError, match=r"seeds field 'force' has shape \(399, 4, 3\), expected \(400, 4, 3\)"
+    ):
+        make_labels.read_tracked_seeds(seed_dir / "trot.npz", 400)
+
+
+def test_inspect_labels_r2_vs_r3(built_bank, tmp_path, capsys):
+    out, _ = built_bank
+    table = inspect_labels.main(["--bank", str(out), "--out", str(tmp_path)])
+    assert set(table) == {"trot", "pace", "canter", "pronk", "mean"}
+    # Completion changes the backward forces by a few newtons (the damping torque and smoothing).
+    assert 1.0 < table["mean"]["force_rmse"] < 50.0
+    assert 0.0 < table["mean"]["td_rmse"] < 5.0
+    assert (tmp_path / "labels_canter.png").is_file()
+    assert "R2 vs R3" in capsys.readouterr().out
