@@ -9,7 +9,6 @@ returned here is converted with :mod:`omnimimic_jax.frames` so that callers see 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -120,8 +119,8 @@ class Go2Dynamics:
         return -self.passive.damping * qvel
 
     def model_hash(self) -> str:
-        """SHA-256 of the MJCF text: stored in label banks so a bank built on another model is refused."""
-        return hashlib.sha256(self.xml_path.read_bytes()).hexdigest()
+        """SHA-256 of the MJCF text (see :func:`omnimimic_jax.robot.model_hash`)."""
+        return robot.model_hash(self.xml_path)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:

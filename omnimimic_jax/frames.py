@@ -13,16 +13,24 @@ Conventions (each is tested in ``tests/test_frames.py``):
   ``LOCAL_WORLD_ALIGNED`` point Jacobian. Generalized forces map as ``tau_mj = T^T tau_pin``.
 * Heading frame. The yaw-only frame of the base: ``R_yaw(psi)`` with ``psi`` the base yaw.
 
-Array-valued helpers work on NumPy arrays on the CPU (label generation). The JAX environment uses the
-MuJoCo convention throughout and needs no conversion.
+The orientation helpers (quaternion products, yaw, heading frame, rotation matrices) accept NumPy or
+JAX arrays and return the same kind, so the CPU label code and the jitted environment share one
+implementation; the MuJoCo <-> Pinocchio conversions are NumPy only (label generation).
 """
 
 from __future__ import annotations
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 FREE_JOINT_NQ = 7
 FREE_JOINT_NV = 6
+
+
+def _xp(x):
+    """The array namespace of ``x``: jax.numpy for JAX arrays (also under tracing), else NumPy."""
+    return jnp if isinstance(x, jax.Array) else np
 
 
 def xyzw_to_wxyz(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -37,47 +45,87 @@ def wxyz_to_xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.concatenate([quat_wxyz[..., 1:4], quat_wxyz[..., 0:1]], axis=-1)
 
 
-def quat_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
+def quat_to_matrix(quat_wxyz):
     """Rotation matrices ``[..., 3, 3]`` (body to world) of unit quaternions ``[..., 4]`` (w, x, y, z)."""
-    q = np.asarray(quat_wxyz, dtype=np.float64)
+    xp = _xp(quat_wxyz)
+    q = quat_wxyz if xp is jnp else np.asarray(quat_wxyz, dtype=np.float64)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    entries = (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+    if xp is jnp:
+        return jnp.stack([jnp.stack(row, axis=-1) for row in entries], axis=-2)
     out = np.empty((*q.shape[:-1], 3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - w * z)
-    out[..., 0, 2] = 2 * (x * z + w * y)
-    out[..., 1, 0] = 2 * (x * y + w * z)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - w * x)
-    out[..., 2, 0] = 2 * (x * z - w * y)
-    out[..., 2, 1] = 2 * (y * z + w * x)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    for i, row in enumerate(entries):
+        for j, value in enumerate(row):
+            out[..., i, j] = value
     return out
 
 
-def quat_yaw(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Yaw angle ``[...]`` (rad, about world z) of quaternions ``[..., 4]`` (w, x, y, z)."""
-    q = np.asarray(quat_wxyz, dtype=np.float64)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
-def yaw_matrix(yaw: np.ndarray) -> np.ndarray:
-    """Rotations ``[..., 3, 3]`` about world z by ``yaw`` (rad): heading frame to world."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    zero, one = np.zeros_like(c), np.ones_like(c)
-    return np.stack(
-        [np.stack([c, -s, zero], -1), np.stack([s, c, zero], -1), np.stack([zero, zero, one], -1)], -2
+def quat_mul(a, b):
+    """Hamilton product ``a * b`` of quaternions ``[..., 4]`` (w, x, y, z)."""
+    xp = _xp(a)
+    aw, ax, ay, az = (a[..., i] for i in range(4))
+    bw, bx, by, bz = (b[..., i] for i in range(4))
+    return xp.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
     )
 
 
-def world_to_heading(vec_world: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+def quat_yaw(quat_wxyz):
+    """Yaw angle ``[...]`` (rad, about world z) of quaternions ``[..., 4]`` (w, x, y, z)."""
+    xp = _xp(quat_wxyz)
+    q = quat_wxyz
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return xp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def yaw_quat(yaw):
+    """Quaternions ``[..., 4]`` of rotations about world z by ``yaw`` (rad)."""
+    xp = _xp(yaw)
+    half = yaw / 2
+    zero = xp.zeros_like(half)
+    return xp.stack([xp.cos(half), zero, zero, xp.sin(half)], axis=-1)
+
+
+def tilt_quat(quat_wxyz):
+    """The yaw-free part ``R_yaw^-1 q`` [..., 4] (roll and pitch only), with w >= 0."""
+    xp = _xp(quat_wxyz)
+    q = quat_mul(yaw_quat(-quat_yaw(quat_wxyz)), quat_wxyz)
+    return q * xp.where(q[..., :1] < 0, -1.0, 1.0)
+
+
+def yaw_matrix(yaw):
+    """Rotations ``[..., 3, 3]`` about world z by ``yaw`` (rad): heading frame to world."""
+    xp = _xp(yaw)
+    c, s = xp.cos(yaw), xp.sin(yaw)
+    zero, one = xp.zeros_like(c), xp.ones_like(c)
+    return xp.stack(
+        [xp.stack([c, -s, zero], -1), xp.stack([s, c, zero], -1), xp.stack([zero, zero, one], -1)], -2
+    )
+
+
+def world_to_heading(vec_world, yaw):
     """Express world vectors ``[..., 3]`` in the heading frame of yaw ``[...]``: ``R_yaw^T v``."""
-    return np.einsum("...ji,...j->...i", yaw_matrix(yaw), vec_world)
+    return _xp(vec_world).einsum("...ji,...j->...i", yaw_matrix(yaw), vec_world)
 
 
-def heading_to_world(vec_heading: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+def heading_to_world(vec_heading, yaw):
     """Inverse of :func:`world_to_heading`."""
-    return np.einsum("...ij,...j->...i", yaw_matrix(yaw), vec_heading)
+    return _xp(vec_heading).einsum("...ij,...j->...i", yaw_matrix(yaw), vec_heading)
+
+
+def projected_gravity(quat_wxyz):
+    """The unit gravity direction in the body frame ``R^T (0, 0, -1)`` [..., 3]."""
+    return -quat_to_matrix(quat_wxyz)[..., 2, :]
 
 
 def canonical_hemisphere(quat_wxyz: np.ndarray) -> np.ndarray:

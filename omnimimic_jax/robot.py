@@ -7,6 +7,7 @@ Joint order everywhere (actions, observations, labels, exports) is legs (FL, FR,
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -54,3 +55,8 @@ GRAVITY = 9.81  # m/s^2, magnitude (MuJoCo default)
 def mean_effort_limit() -> float:
     """Mean joint effort limit (N m): the torque scale of the label QP."""
     return float(EFFORT_LIMIT.mean())
+
+
+def model_hash(xml_path: Path | str = ROBOT_XML) -> str:
+    """SHA-256 of the robot MJCF text: stored in label banks so a bank built on another model is refused."""
+    return hashlib.sha256(Path(xml_path).read_bytes()).hexdigest()

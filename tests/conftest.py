@@ -45,3 +45,39 @@ def default_bank(default_set, dynamics):
     from omnimimic_jax.labels import bank
 
     return {g: bank.build_gait_bank(dynamics, c) for g, c in default_set.clips.items()}
+
+
+@pytest.fixture(scope="session")
+def trot_env(default_bank, default_set, dynamics, tmp_path_factory):
+    """A one-gait (trot) environment on a bank written to disk and loaded like in training, with
+    batched, jitted reset and step for 4 envs (compiled once for the whole session)."""
+    import jax
+    import jax.numpy as jnp
+
+    from omnimimic_jax.env import batch, config, go2, reference
+    from omnimimic_jax.env.state import Progress
+    from omnimimic_jax.labels import io
+
+    directory = tmp_path_factory.mktemp("trot_bank")
+    meta = {
+        "schema_version": io.SCHEMA_VERSION,
+        "gait": "trot",
+        "fps": 50.0,
+        "variant": "R3",
+        "seed_source": "inverse_dynamics",
+        "model_hash": dynamics.model_hash(),
+        "motion_set": "trot_pace_canter_pronk",
+        "motion_set_fingerprint": default_set.motion_set.fingerprint(),
+    }
+    io.write_bank(io.bank_path(directory, "trot"), default_bank["trot"], meta)
+    bank = io.load_device_bank(
+        ("trot",), directory, dynamics.model_hash(), default_set.motion_set.fingerprint()
+    )
+    tables = reference.build_reference_tables(bank)
+    cfg = config.EnvConfig(gaits=("trot",))
+    env = go2.Go2Env(cfg, tables)
+    progress = Progress(iteration=jnp.asarray(0.0), control_steps=jnp.asarray(0.0))
+    params = batch.make_params(jax.random.PRNGKey(0), 4, cfg.domain, progress)
+    reset = jax.jit(batch.batched_reset(env))
+    step = jax.jit(batch.batched_step(env))
+    return {"env": env, "params": params, "reset": reset, "step": step, "tables": tables, "config": cfg}

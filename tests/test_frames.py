@@ -90,3 +90,30 @@ def test_acceleration_offset_is_the_derivative_of_body_velocity():
     v1 = frames.qvel_mj_to_pin(d.qpos, d.qvel)
     v0 = frames.qvel_mj_to_pin(qpos0, qvel0)
     np.testing.assert_allclose((v1 - v0) / h, a_pin, atol=2e-5)
+
+
+def test_orientation_helpers_agree_on_numpy_and_jax():
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(4)
+    q = np.stack([_random_quat(rng) for _ in range(6)])
+    for fn in (frames.quat_to_matrix, frames.quat_yaw, frames.tilt_quat, frames.projected_gravity):
+        np.testing.assert_allclose(np.asarray(fn(jnp.asarray(q))), fn(q), atol=1e-6)
+    np.testing.assert_allclose(
+        np.asarray(frames.quat_mul(jnp.asarray(q[:3]), jnp.asarray(q[3:]))),
+        frames.quat_mul(q[:3], q[3:]),
+        atol=1e-6,
+    )
+
+
+def test_tilt_yaw_decomposition_and_projected_gravity():
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q = _random_quat(rng)
+        tilt = frames.tilt_quat(q)
+        assert abs(frames.quat_yaw(tilt)) < 1e-12 and tilt[0] >= 0
+        recomposed = frames.quat_mul(frames.yaw_quat(frames.quat_yaw(q)), tilt)
+        np.testing.assert_allclose(frames.quat_to_matrix(recomposed), frames.quat_to_matrix(q), atol=1e-12)
+        expected = np.zeros(3)
+        mujoco.mju_rotVecQuat(expected, np.array([0.0, 0.0, -1.0]), np.array([q[0], -q[1], -q[2], -q[3]]))
+        np.testing.assert_allclose(frames.projected_gravity(q), expected, atol=1e-12)

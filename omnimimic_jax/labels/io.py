@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from omnimimic_jax.labels.bank import CONDITION_NAMES
+from omnimimic_jax.motion.clip import CONDITIONS
 
 SCHEMA_VERSION = 1
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "motion_bank" / "labels"
@@ -117,7 +117,7 @@ def read_bank(
         )
     n = data["qpos"].shape[1] if data["qpos"].ndim == 3 else -1
     for key, tail in ARRAY_SCHEMA.items():
-        expected = (len(CONDITION_NAMES), n, *tail)
+        expected = (len(CONDITIONS), n, *tail)
         if data[key].shape != expected:
             raise LabelBankError(f"{path}: field '{key}' has shape {data[key].shape}, expected {expected}")
     if model_hash is not None and str(data["model_hash"]) != model_hash:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from omnimimic_jax.dynamics import Go2Dynamics
 from omnimimic_jax.motion.augment import four_conditions, reflect, reverse, to_condition
 from omnimimic_jax.motion.clip import CONDITIONS, Clip, load_clip
 from omnimimic_jax.motion.sources import (
@@ -43,10 +42,10 @@ class LoadedSet:
     checksums_ok: dict[str, bool]
 
 
-def load_set(
-    name: str, motion_dir: str | Path | None = None, dynamics: Go2Dynamics | None = None
-) -> LoadedSet:
-    """Find, verify and load every forward clip of motion set ``name``."""
+def load_set(name: str, motion_dir: str | Path | None = None, dynamics=None) -> LoadedSet:
+    """Find, verify and load every forward clip of motion set ``name`` (``dynamics``: a Go2Dynamics)."""
+    from omnimimic_jax.dynamics import Go2Dynamics  # Pinocchio: only where clips are derived
+
     motion_set = load_motion_set(name)
     root = resolve_motion_dir(motion_set, motion_dir)
     checks = verify_checksums(motion_set, root)

@@ -1,0 +1,1 @@
+"""The MJX Go2 environment: pure reset/step, DOCE, guidance, rewards, domain randomization."""

@@ -1,0 +1,139 @@
+"""Typed configuration of the Go2 environment. Frozen dataclasses of plain values (JSON-serialisable with
+``dataclasses.asdict``); defaults are the full method's settings. Units in the field comments."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from omnimimic_jax import robot
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverConfig:
+    iterations: int = 1  # MJX Newton iterations per physics step
+    ls_iterations: int = 4  # MJX line-search iterations
+    substep_unroll: int = 1  # unroll of the substep scan
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeConfig:
+    start: str = "reference"  # "reference" (reference-state init at a sampled frame) or "standing"
+    max_steps: int = 1000  # control steps (20 s); also a time-out at the reference clip's last frame
+    phase_bins: int = 8  # cycle-progress bins within which the four conditions are balanced
+    joint_noise: float = 0.05  # rad, uniform, on reference-state init
+    base_height_min: float = 0.005  # m: lowest base-box corner below this = base contact (terminates)
+    hip_height_min: float = 0.05  # m: hip body below this = hip contact (terminates)
+    tilt_cos_max: float = -0.5  # terminate when projected gravity z exceeds this (tilt beyond 60 deg)
+
+
+@dataclasses.dataclass(frozen=True)
+class CommandConfig:
+    sampler: str = "doce"  # "doce" (Eq. 5) or "uniform" (baselines)
+    c_max: tuple[float, float, float] = (2.0, 2.0, 1.5)  # m/s, m/s, rad/s
+    resample_steps: int = 100  # control steps between command draws
+    curriculum_iterations: float = 2000.0  # I_c: p = min(i / I_c, 1)
+    stand_threshold: float = 0.1  # m/s: |c_xy| below this is "stand": c_xy = 0, imitate the default pose
+    tolerance: tuple[float, float, float] = (0.5, 0.5, 0.5)  # per-axis tolerance of g_cmd
+
+
+@dataclasses.dataclass(frozen=True)
+class GuidanceConfig:
+    enabled: bool = True
+    physical_residual: bool = True  # False: APEX's kinematic prior only
+    decay_base: float = 0.998  # d_t = base^(n_t / decay_per)
+    decay_per: float = 100.0
+    alpha_stop: float = 2000.0  # alpha(i): half-cosine 1 -> 0 over [0, alpha_stop]
+    w_v: float = 0.12
+    w_tau: float = 0.016
+    w_s: float = 0.004
+    w_f: float = 0.03
+    gamma_tau: float = 0.05
+    stable_weight: float = 1.0  # weight of the stable-support indicator in the gate
+    touchdown_frames: int = 2  # "near touchdown": a reference touchdown within +-2 frames
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicsRewardConfig:
+    enabled: bool = True
+    lam: float = 0.2925
+    beta: tuple[float, ...] = (0.55, 0.08, 0.04, 0.08, 0.25, 0.02)  # Table I order
+    sigma: tuple[float, ...] = (0.25, 0.05, 0.1, 0.1, 0.25, 0.5)  # tolerances of R_k = exp(-e_k/sigma_k)
+    rho_start: float = 700.0
+    rho_stop: float = 2000.0
+    change_start: float = 1800.0  # beta_change ramp (canter only)
+    change_stop: float = 2200.0
+    change_gait: str = "canter"
+    contact_threshold: float = 1.0  # N: a foot is in contact above this normal force
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardScales:
+    """Scales of the named terms; each term is multiplied by its scale and the control dt."""
+
+    joint_imitation: float = 3.5
+    feet_imitation: float = 2.5
+    orientation_imitation: float = 0.5
+    physics: float = 1.0  # lambda is inside the term
+    lin_vel_tracking: float = 2.0
+    ang_vel_tracking: float = 1.5
+    height: float = -10.0
+    ang_vel_xy: float = -0.05
+    torques: float = -1e-5
+    joint_acceleration: float = -2.5e-7
+    action_rate: float = -0.01
+    feet_slip: float = -0.04
+    impact_reduction: float = 2.5e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class NoiseConfig:
+    level: float = 1.0
+    ang_vel: float = 0.2  # rad/s
+    gravity: float = 0.05
+    joint_pos: float = 0.01  # rad
+    joint_vel: float = 1.5  # rad/s
+
+
+@dataclasses.dataclass(frozen=True)
+class DomainRandomizationConfig:
+    enabled: bool = True
+    friction: tuple[float, float] = (0.3, 1.25)
+    added_mass: tuple[float, float] = (-1.0, 2.0)  # kg on the base
+    com_offset: tuple[float, float, float] = (0.05, 0.03, 0.03)  # m, +- per axis
+    kp_factor: tuple[float, float] = (0.9, 1.1)
+    kd_factor: tuple[float, float] = (0.9, 1.1)
+    motor_offset: float = 0.035  # rad, +-
+    push_interval: int = 200  # control steps; 0 disables pushes
+    push_lin_vel: float = 0.6  # m/s: base v_xy set to U(-v, v)
+    push_ang_vel: float = 0.8  # rad/s: base angular velocity set to U(-w, w)
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    gaits: tuple[str, ...] = ("trot", "pace", "canter", "pronk")
+    kp: float = robot.KP
+    kd: float = robot.KD
+    action_scale: float = robot.ACTION_SCALE
+    substeps: int = robot.SUBSTEPS
+    solver: SolverConfig = SolverConfig()
+    episode: EpisodeConfig = EpisodeConfig()
+    command: CommandConfig = CommandConfig()
+    guidance: GuidanceConfig = GuidanceConfig()
+    physics_reward: PhysicsRewardConfig = PhysicsRewardConfig()
+    rewards: RewardScales = RewardScales()
+    noise: NoiseConfig = NoiseConfig()
+    domain: DomainRandomizationConfig = DomainRandomizationConfig()
+
+    @property
+    def control_dt(self) -> float:
+        return robot.PHYSICS_DT * self.substeps
+
+
+def evaluation_config(config: EnvConfig) -> EnvConfig:
+    """The same environment with guidance, domain randomization and observation noise off."""
+    return dataclasses.replace(
+        config,
+        guidance=dataclasses.replace(config.guidance, enabled=False),
+        domain=dataclasses.replace(config.domain, enabled=False),
+        noise=dataclasses.replace(config.noise, level=0.0),
+    )

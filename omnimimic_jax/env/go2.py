@@ -1,0 +1,513 @@
+"""The Go2 imitation environment on MJX: pure ``reset(params, key)`` and ``step(params, state, action)``
+for ONE env; batch them with :mod:`omnimimic_jax.env.batch` (the one place ``vmap`` is applied).
+
+One control step (50 Hz):
+
+1. kinematics of the incoming state (fresh foot Jacobians and positions, also right after a reset);
+2. the guidance torque's per-step part (Eq. 2-3) from the reference frame f, the labels and the
+   contact forces measured at the end of the previous step;
+3. 4 physics substeps of ``mjx.step``; per substep tau = Kp f_kp (q* - q + offset) - f_kd Kd qdot +
+   d_t Kp (q_ref - q) + d_t alpha g clip(dtau_phy), clipped to the effort limits, q* = q_default + 0.25 a;
+4. kinematics of the new state, foot contact forces (MJX's constraint forces of the last substep);
+5. rewards against the same reference frame f (APEX's convention), terminations and time-outs;
+6. the frame advances to f + 1; commands are redrawn every ``resample_steps``; pushes;
+7. auto-reset of an env that is done (or went non-finite) to a freshly sampled reference state.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+from mujoco.mjx._src import support as mjx_support
+
+from omnimimic_jax import frames, robot
+from omnimimic_jax.env import doce, guidance, rewards, schedules
+from omnimimic_jax.env.config import EnvConfig
+from omnimimic_jax.env.reference import ReferenceTables
+from omnimimic_jax.env.state import (
+    DomainParams,
+    EnvParams,
+    EnvState,
+    PhysicsTerms,
+    Reference,
+    StyleTerms,
+    TaskTerms,
+)
+from omnimimic_jax.motion.sources import GAITS
+
+ACTOR_OBS_SIZE = 49
+CRITIC_OBS_SIZE = 81
+COMMAND_OBS_SCALE = (2.0, 2.0, 0.25)  # APEX's command scaling
+ANG_VEL_OBS_SCALE = 0.25
+JOINT_VEL_OBS_SCALE = 0.05
+LIN_VEL_OBS_SCALE = 2.0
+BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visual geom)
+CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
+
+
+class Go2Env:
+    """Static parts of the environment (MJX model, reference tables, config); its methods are pure."""
+
+    def __init__(self, config: EnvConfig, tables: ReferenceTables, mj_model: mujoco.MjModel | None = None):
+        self.config = config
+        self.tables = tables
+        m = mj_model if mj_model is not None else mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
+        m.opt.iterations = config.solver.iterations
+        m.opt.ls_iterations = config.solver.ls_iterations
+        self.mj_model = m
+        self.model = mjx.put_model(m)
+        self.foot_geoms = np.array([m.geom(s).id for s in robot.FOOT_SITES])
+        self.floor_geom = m.geom("floor").id
+        self.foot_sites = np.array([m.site(s).id for s in robot.FOOT_SITES])
+        self.foot_bodies = np.array([m.site_bodyid[i] for i in self.foot_sites])
+        self.base_body = m.body(robot.BASE_BODY).id
+        self.hip_bodies = np.array([m.body(f"{leg}_hip").id for leg in robot.LEGS])
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+        mujoco.mj_forward(m, d)
+        self._data0 = mjx.put_data(m, d)
+        # MJX keeps one contact slot per foot-floor pair, in a fixed order: map slots to feet.
+        slots = np.asarray(self._data0._impl.contact.geom)
+        self.contact_slot = np.array([int(np.flatnonzero(slots[:, 1] == g)[0]) for g in self.foot_geoms])
+        if not np.all(slots[self.contact_slot, 0] == self.floor_geom):
+            raise ValueError("expected every contact slot to be floor (geom1) against a foot (geom2)")
+        self.default_pose = jnp.asarray(robot.DEFAULT_JOINT_POS, dtype=jnp.float32)
+        self.effort_limit = jnp.asarray(robot.EFFORT_LIMIT, dtype=jnp.float32)
+        d.qpos[7:] = robot.DEFAULT_JOINT_POS
+        d.qpos[3:7] = [1, 0, 0, 0]
+        mujoco.mj_kinematics(m, d)
+        feet = d.site_xpos[self.foot_sites]
+        self.standing_height = float(d.qpos[2] - (feet[:, 2].min() - robot.FOOT_RADIUS))
+        self.default_feet_heading = jnp.asarray(feet - d.qpos[:3], dtype=jnp.float32)
+        self.command_sampler = doce.SAMPLERS[config.command.sampler]
+        self.total_mass = float(m.body_mass.sum())
+        self.touchdown_window = round(0.1 / config.control_dt)
+
+    # --- model and references -----------------------------------------------------------------
+
+    def _domain_model(self, domain: DomainParams) -> mjx.Model:
+        m = self.model
+        friction = m.geom_friction.at[self.foot_geoms, 0].set(domain.friction)
+        friction = friction.at[self.floor_geom, 0].set(domain.friction)
+        mass = m.body_mass.at[self.base_body].add(domain.added_mass)
+        ipos = m.body_ipos.at[self.base_body].add(domain.com_offset)
+        return m.replace(geom_friction=friction, body_mass=mass, body_ipos=ipos)
+
+    def _table(self, name: str, ref: Reference):
+        return getattr(self.tables, name)[ref.gait, ref.condition, ref.frame]
+
+    def _sample_reference(self, key) -> Reference:
+        """Gait uniform; cycle-progress bin uniform; condition uniform within the bin; frame uniform."""
+        t = self.tables
+        kg, kb, kc, kf = jax.random.split(key, 4)
+        gait = jax.random.randint(kg, (), 0, t.num_frames.shape[0])
+        b = jax.random.randint(kb, (), 0, t.reset_counts.shape[2])
+        cond = jax.random.randint(kc, (), 0, 4)
+        count = t.reset_counts[gait, cond, b]
+        k = jnp.floor(jax.random.uniform(kf, ()) * count).astype(jnp.int32)
+        return Reference(gait=gait, condition=cond, frame=t.reset_frames[gait, cond, b, k])
+
+    def _draw_command(self, key, ref: Reference, progress) -> jnp.ndarray:
+        cfg = self.config.command
+        signs = jnp.asarray(CONDITION_SIGNS)[ref.condition]
+        p = schedules.linear_progress(progress.iteration, cfg.curriculum_iterations)
+        c = self.command_sampler(key, self._table("command", ref), signs[0], signs[1], p, cfg.c_max)
+        stand = jnp.linalg.norm(c[:2]) < cfg.stand_threshold
+        return c.at[:2].set(jnp.where(stand, 0.0, c[:2]))
+
+    # --- reset ---------------------------------------------------------------------------------
+
+    def reset(self, params: EnvParams, key) -> EnvState:
+        k_ref, k_noise, k_cmd, k_state = jax.random.split(key, 4)
+        ref = self._sample_reference(k_ref)
+        ep = self.config.episode
+        if ep.start == "reference":
+            qpos = self._table("qpos", ref)
+            qvel = self._table("qvel", ref)
+            noise = jax.random.uniform(k_noise, (12,), minval=-ep.joint_noise, maxval=ep.joint_noise)
+            qpos = qpos.at[7:].add(noise)
+        elif ep.start == "standing":
+            k1, k2 = jax.random.split(k_noise)
+            joints = self.default_pose * jax.random.uniform(k1, (12,), minval=0.5, maxval=1.5)
+            qpos = jnp.concatenate([jnp.array([0.0, 0.0, self.standing_height, 1.0, 0.0, 0.0, 0.0]), joints])
+            qvel = jnp.concatenate([jax.random.uniform(k2, (6,), minval=-0.5, maxval=0.5), jnp.zeros(12)])
+        else:
+            raise ValueError(f"episode.start = '{ep.start}': expected 'reference' or 'standing'")
+        data = self._data0.replace(
+            qpos=qpos, qvel=qvel, ctrl=jnp.zeros(12), qacc_warmstart=jnp.zeros(robot.NV), time=jnp.zeros(())
+        )
+        command = self._draw_command(k_cmd, ref, params.progress)
+        zeros4, zeros43 = jnp.zeros(4), jnp.zeros((4, 3))
+        state = EnvState(
+            data=data,
+            ref=ref,
+            command=command,
+            resample_in=jnp.asarray(self.config.command.resample_steps, dtype=jnp.int32),
+            episode_step=jnp.zeros((), dtype=jnp.int32),
+            last_action=jnp.zeros(12),
+            last_joint_vel=qvel[6:],
+            last_foot_pos=zeros43,
+            last_foot_vz=zeros4,
+            last_contact=self._table("contact", ref) > 0.5,
+            foot_force=zeros43,
+            impulse_accum=zeros43,
+            impulse_ref=zeros43,
+            impulse_timer=jnp.zeros(4, dtype=jnp.int32),
+            obs=jnp.zeros(ACTOR_OBS_SIZE),
+            critic_obs=jnp.zeros(CRITIC_OBS_SIZE),
+            terminal_critic_obs=jnp.zeros(CRITIC_OBS_SIZE),
+            reward=jnp.zeros(2),
+            style=StyleTerms(*([jnp.zeros(())] * 4)),
+            task=TaskTerms(*([jnp.zeros(())] * 9)),
+            physics=PhysicsTerms(
+                r=jnp.zeros(6),
+                masks=jnp.zeros(6),
+                g_cmd=jnp.zeros(()),
+                gate=jnp.zeros(()),
+                guide_norm=jnp.zeros(()),
+            ),
+            done=jnp.zeros(()),
+            terminated=jnp.zeros(()),
+            truncated=jnp.zeros(()),
+            nonfinite=jnp.zeros(()),
+            key=k_state,
+        )
+        obs, critic = self._observe(state, k_noise)
+        return state.replace(obs=obs, critic_obs=critic, terminal_critic_obs=critic)
+
+    # --- observations --------------------------------------------------------------------------
+
+    def _observe(self, state: EnvState, key):
+        """Actor [49] (noisy) and critic [81] (noise-free, privileged) observations."""
+        qpos, qvel = state.data.qpos, state.data.qvel
+        quat = qpos[3:7]
+        gravity = frames.projected_gravity(quat)
+        ang_vel = qvel[3:6]
+        joint_pos = qpos[7:] - self.default_pose
+        joint_vel = qvel[6:]
+        gait_code = self.tables.gait_code[state.ref.gait]
+        one_hot = jax.nn.one_hot(gait_code, len(GAITS))
+        command = state.command * jnp.asarray(COMMAND_OBS_SCALE)
+        clean = [ang_vel * ANG_VEL_OBS_SCALE, gravity, joint_pos, joint_vel * JOINT_VEL_OBS_SCALE]
+        n = self.config.noise
+        scales = [n.ang_vel * ANG_VEL_OBS_SCALE, n.gravity, n.joint_pos, n.joint_vel * JOINT_VEL_OBS_SCALE]
+        keys = jax.random.split(key, 4)
+        noisy = [
+            x + n.level * s * jax.random.uniform(k, x.shape, minval=-1.0, maxval=1.0)
+            for x, s, k in zip(clean, scales, keys, strict=True)
+        ]
+        tail = [state.last_action, command, one_hot]
+        actor = jnp.concatenate([*noisy, *tail])
+        rot = frames.quat_to_matrix(quat)
+        lin_vel_body = rot.T @ qvel[:3]
+        t, ref = self.tables, state.ref
+        phase_index = ref.frame / jnp.maximum(t.num_frames[ref.gait] - 1, 1)
+        critic = jnp.concatenate(
+            [
+                *clean,
+                *tail,
+                lin_vel_body * LIN_VEL_OBS_SCALE,
+                phase_index[None],
+                self._table("qpos", ref)[7:],
+                self._table("feet_heading", ref).reshape(-1),
+                self._table("contact", ref),
+            ]
+        )
+        return actor, critic
+
+    # --- one control step ----------------------------------------------------------------------
+
+    def foot_forces(self, model: mjx.Model, data: mjx.Data) -> jnp.ndarray:
+        """World-frame contact forces on the four feet [4, 3] (N) from the last physics step."""
+        forces = [
+            mjx_support.contact_force(model, data, int(slot), to_world_frame=True)[:3]
+            for slot in self.contact_slot
+        ]
+        # The contact frame's normal points from geom1 (floor) to geom2 (foot): the force on the foot.
+        return jnp.stack(forces)
+
+    def step(self, params: EnvParams, state: EnvState, action: jnp.ndarray) -> EnvState:
+        cfg, t, ref = self.config, self.tables, state.ref
+        model = self._domain_model(params.domain)
+        progress = params.progress
+        key, k_noise, k_cmd, k_push, k_reset = jax.random.split(state.key, 5)
+
+        data = mjx.com_pos(model, mjx.kinematics(model, state.data))
+        feet_start = data.site_xpos[self.foot_sites]
+        last_foot_pos = jnp.where(state.episode_step == 0, feet_start, state.last_foot_pos)
+
+        # Guidance (Eq. 2-3), the per-step part.
+        robot_yaw = frames.quat_yaw(data.qpos[3:7])
+        ref_cmd = self._table("command", ref)
+        g_cmd = guidance.command_compatibility(state.command, ref_cmd, jnp.asarray(cfg.command.tolerance))
+        ref_contact = self._table("contact", ref)
+        gate = guidance.guidance_gate(
+            g_cmd,
+            self._table("stable_support", ref),
+            self._table("near_touchdown", ref),
+            (jnp.sum(ref_contact) > 0).astype(jnp.float32),
+            cfg.guidance.stable_weight,
+        )
+        valid, conf = self._table("valid", ref), self._table("confidence", ref)
+        g = cfg.guidance
+        weights = guidance.GuidanceWeights(g.w_v, g.w_tau, g.w_s, g.w_f, g.gamma_tau)
+        dtau_phy = jnp.zeros(12)
+        if g.physical_residual:
+            jac = self._foot_joint_jacobians(model, data, robot_yaw)
+            eta = valid * conf * ref_contact * (1.0 - self._table("transition", ref))
+            eta = eta * (state.episode_step > 0)  # no measured force yet after a reset
+            force_actual_h = frames.world_to_heading(state.foot_force, robot_yaw)
+            feedback = guidance.force_feedback(jac, self._table("force_heading", ref), force_actual_h, eta)
+            dtau_phy = guidance.physical_residual(
+                weights,
+                cfg.kd,
+                self._table("qvel", ref)[6:],
+                valid,
+                conf,
+                self._table("tau", ref),
+                self._table("tau_seed", ref),
+                feedback,
+            )
+        d_t = schedules.exponential_decay(progress.control_steps, g.decay_base, g.decay_per)
+        alpha = schedules.half_cosine_decay(progress.iteration, 0.0, g.alpha_stop)
+        enabled = 1.0 if g.enabled else 0.0
+        q_ref = self._table("qpos", ref)[7:]
+        residual = (
+            alpha
+            * gate
+            * jnp.clip(dtau_phy, -g.gamma_tau * self.effort_limit, g.gamma_tau * self.effort_limit)
+        )
+        kp = cfg.kp * params.domain.kp_factor
+        kd = cfg.kd * params.domain.kd_factor
+        q_target = self.default_pose + cfg.action_scale * action
+
+        data, taus, guides = self.simulate(
+            model, data, q_target, kp, kd, params.domain.motor_offset, enabled * d_t, q_ref, residual
+        )
+        data = mjx.kinematics(model, data)
+        foot_force = self.foot_forces(model, data)
+        finite = (
+            jnp.all(jnp.isfinite(data.qpos))
+            & jnp.all(jnp.isfinite(data.qvel))
+            & jnp.all(jnp.isfinite(foot_force))
+        )
+
+        # Measured quantities of the new state.
+        qpos, qvel = data.qpos, data.qvel
+        quat = qpos[3:7]
+        yaw = frames.quat_yaw(quat)
+        rot = frames.quat_to_matrix(quat)
+        lin_vel_body = rot.T @ qvel[:3]
+        feet = data.site_xpos[self.foot_sites]
+        feet_heading = frames.world_to_heading(feet - qpos[:3], yaw)
+        foot_vel = (feet - last_foot_pos) / cfg.control_dt
+        fz = foot_force[:, 2]
+        contact = fz > cfg.physics_reward.contact_threshold
+        total_fz = jnp.sum(fz)
+        loaded = total_fz > 0.05 * self.total_mass * robot.GRAVITY
+        load_share = jnp.where(loaded, fz / jnp.where(loaded, total_fz, 1.0), 0.0)
+        force_h = frames.world_to_heading(foot_force, yaw)
+
+        # Style rewards.
+        stand = jnp.linalg.norm(state.command[:2]) < cfg.command.stand_threshold
+        q_imit = jnp.where(stand, self.default_pose, q_ref)
+        feet_imit = jnp.where(stand, self.default_feet_heading, self._table("feet_heading", ref))
+        joint_r = rewards.joint_imitation(qpos[7:], q_imit)
+        feet_r = rewards.feet_imitation(feet_heading, feet_imit)
+        orient_r = rewards.orientation_imitation(frames.tilt_quat(quat), self._table("tilt_quat", ref))
+        phys, physics_terms, impulse = self._physics_reward(
+            state, ref, progress, g_cmd, gate, contact, load_share, total_fz, force_h, valid, conf
+        )
+        physics_terms = physics_terms.replace(guide_norm=jnp.linalg.norm(guides[-1]))
+
+        # Task rewards.
+        lin_r = rewards.lin_vel_tracking(state.command[:2], lin_vel_body[:2])
+        ang_r = rewards.ang_vel_tracking(state.command[2], qvel[5])
+        height_e = rewards.height_error(qpos[2], self._table("qpos", ref)[2])
+        task_terms_raw = (
+            lin_r,
+            ang_r,
+            height_e,
+            rewards.ang_vel_xy(qvel[3:6]),
+            rewards.torque_magnitude(taus[-1]),
+            rewards.joint_acceleration(qvel[6:], state.last_joint_vel, cfg.control_dt),
+            rewards.action_rate(action, state.last_action),
+            rewards.feet_slip(contact, state.last_contact, foot_vel[:, :2]),
+            rewards.impact_reduction(foot_vel[:, 2], state.last_foot_vz),
+        )
+        s, dt = cfg.rewards, cfg.control_dt
+        style = StyleTerms(
+            joint_imitation=s.joint_imitation * dt * joint_r,
+            feet_imitation=s.feet_imitation * dt * feet_r,
+            orientation_imitation=s.orientation_imitation * dt * orient_r,
+            physics=s.physics * dt * phys,
+        )
+        task_scales = (
+            s.lin_vel_tracking,
+            s.ang_vel_tracking,
+            s.height,
+            s.ang_vel_xy,
+            s.torques,
+            s.joint_acceleration,
+            s.action_rate,
+            s.feet_slip,
+            s.impact_reduction,
+        )
+        task = TaskTerms(*[scale * dt * v for scale, v in zip(task_scales, task_terms_raw, strict=True)])
+        reward = jnp.stack([sum(jax.tree.leaves(style)), sum(jax.tree.leaves(task))])
+
+        # Terminations and time-outs.
+        ep = cfg.episode
+        corners = jnp.asarray(np.array(np.meshgrid(*[[-1, 1]] * 3)).reshape(3, -1).T * BASE_HALF_EXTENTS)
+        base_lowest = jnp.min(qpos[2] + corners @ rot.T[:, 2])
+        hip_lowest = jnp.min(data.xpos[self.hip_bodies, 2])
+        gravity_z = -rot[2, 2]
+        terminated = (
+            (base_lowest < ep.base_height_min)
+            | (hip_lowest < ep.hip_height_min)
+            | (gravity_z > ep.tilt_cos_max)
+        )
+        next_frame = ref.frame + 1
+        truncated = (
+            (next_frame >= t.num_frames[ref.gait]) | (state.episode_step + 1 >= ep.max_steps)
+        ) & ~terminated
+        terminated = terminated | ~finite
+        done = terminated | truncated
+
+        # Advance the reference, redraw commands, push.
+        next_ref = ref.replace(frame=jnp.minimum(next_frame, t.num_frames[ref.gait] - 1))
+        resample = state.resample_in <= 1
+        command = jnp.where(resample, self._draw_command(k_cmd, next_ref, progress), state.command)
+        resample_in = jnp.where(resample, cfg.command.resample_steps, state.resample_in - 1)
+        dr = cfg.domain
+        if dr.enabled and dr.push_interval > 0:
+            push = ((state.episode_step + 1) % dr.push_interval) == 0
+            kv, kw = jax.random.split(k_push)
+            v_xy = jax.random.uniform(kv, (2,), minval=-dr.push_lin_vel, maxval=dr.push_lin_vel)
+            w = jax.random.uniform(kw, (3,), minval=-dr.push_ang_vel, maxval=dr.push_ang_vel)
+            pushed = qvel.at[0:2].set(v_xy).at[3:6].set(w)
+            data = data.replace(qvel=jnp.where(push, pushed, qvel))
+
+        next_state = state.replace(
+            data=data,
+            ref=next_ref,
+            command=command,
+            resample_in=resample_in.astype(jnp.int32),
+            episode_step=state.episode_step + 1,
+            last_action=action,
+            last_joint_vel=qvel[6:],
+            last_foot_pos=feet,
+            last_foot_vz=foot_vel[:, 2],
+            last_contact=contact,
+            foot_force=foot_force,
+            impulse_accum=impulse[0],
+            impulse_ref=impulse[1],
+            impulse_timer=impulse[2],
+            style=style,
+            task=task,
+            physics=physics_terms,
+            key=key,
+        )
+        obs, critic = self._observe(next_state, k_noise)
+        safe = lambda x: jnp.where(finite, x, jnp.zeros_like(x))  # noqa: E731
+        next_state = next_state.replace(
+            obs=safe(obs),
+            critic_obs=safe(critic),
+            terminal_critic_obs=safe(critic),
+            reward=safe(reward),
+            style=jax.tree.map(safe, style),
+            task=jax.tree.map(safe, task),
+            done=done.astype(jnp.float32),
+            terminated=terminated.astype(jnp.float32),
+            truncated=truncated.astype(jnp.float32),
+            nonfinite=(~finite).astype(jnp.float32),
+        )
+        fresh = self.reset(params, k_reset)
+        fresh = fresh.replace(
+            reward=next_state.reward,
+            style=next_state.style,
+            task=next_state.task,
+            physics=next_state.physics,
+            done=next_state.done,
+            terminated=next_state.terminated,
+            truncated=next_state.truncated,
+            nonfinite=next_state.nonfinite,
+            terminal_critic_obs=next_state.terminal_critic_obs,
+        )
+        return jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, next_state)
+
+    def simulate(self, model, data, q_target, kp, kd, motor_offset, guide_scale, q_ref, residual):
+        """The substeps of one control step. Per substep
+        ``tau = clip(kp (q* - q + offset) - kd qdot + guide_scale (Kp (q_ref - q) + residual), +-tau_max)``
+        with the nominal Kp in the guide (APEX: the prior is not randomized). Returns the new data and the
+        torques and guidance torques of every substep ([S, 12] each)."""
+        cfg = self.config
+
+        def substep(d, _):
+            qj, qdj = d.qpos[7:], d.qvel[6:]
+            pd = kp * (q_target - qj + motor_offset) - kd * qdj
+            guide = guide_scale * (cfg.kp * (q_ref - qj) + residual)
+            tau = jnp.clip(pd + guide, -self.effort_limit, self.effort_limit)
+            return mjx.step(model, d.replace(ctrl=tau)), (tau, guide)
+
+        data, (taus, guides) = jax.lax.scan(
+            substep, data, None, length=cfg.substeps, unroll=cfg.solver.substep_unroll
+        )
+        return data, taus, guides
+
+    def _foot_joint_jacobians(self, model, data, yaw) -> jnp.ndarray:
+        """Contact-point Jacobians w.r.t. the 12 joints, in the robot's heading frame [4, 3, 12]."""
+        offset = jnp.array([0.0, 0.0, -robot.FOOT_RADIUS])
+        columns = []
+        for site, body in zip(self.foot_sites, self.foot_bodies, strict=True):
+            jacp, _ = mjx_support.jac(model, data, data.site_xpos[site] + offset, int(body))
+            columns.append(frames.world_to_heading(jacp[6:], yaw))  # [12, 3]: one 3-vector per joint
+        return jnp.stack(columns).swapaxes(-1, -2)
+
+    def _physics_reward(
+        self, state, ref, progress, g_cmd, gate, contact, load_share, total_fz, force_h, valid, conf
+    ):
+        cfg = self.config.physics_reward
+        t = self.tables
+        dt = self.config.control_dt
+        start = self._table("touchdown_valid", ref) > 0.5
+        timer = state.impulse_timer
+        accum = jnp.where(
+            start[:, None], force_h * dt, state.impulse_accum + force_h * dt * (timer > 0)[:, None]
+        )
+        latched = jnp.where(start[:, None], self._table("touchdown_impulse", ref), state.impulse_ref)
+        new_timer = jnp.where(start, self.touchdown_window - 1, jnp.maximum(timer - 1, 0))
+        ended = (~start) & (timer == 1)
+        ref_contact = self._table("contact", ref)
+        stance = ref_contact
+        change = contact.astype(jnp.int32) - state.last_contact.astype(jnp.int32)
+        ref_change = self._table("contact_change", ref)
+        errors = rewards.PhysicsErrors(
+            contact=rewards.contact_error(contact, ref_contact > 0.5),
+            load_share=rewards.load_share_error(load_share, self._table("load_share", ref)),
+            total_force=rewards.total_force_error(
+                total_fz, self._table("total_fz", ref), t.force_norm[ref.gait]
+            ),
+            foot_force=rewards.foot_force_error(
+                force_h, self._table("force_heading", ref), stance, t.force_norm[ref.gait]
+            ),
+            impulse=rewards.impulse_error(
+                accum, latched, ended.astype(jnp.float32), t.impulse_norm[ref.gait]
+            ),
+            contact_change=rewards.contact_change_error(change, ref_change),
+        )
+        stable = self._table("stable_support", ref)
+        is_change = t.is_change_gait[ref.gait] * jnp.any(ref_change != 0)
+        masks = jnp.stack([1.0, stable, stable, stable, jnp.any(ended).astype(jnp.float32), is_change])
+        change_weight = schedules.half_cosine_ramp(progress.iteration, cfg.change_start, cfg.change_stop)
+        beta = jnp.asarray(cfg.beta).at[5].multiply(change_weight)  # beta_change(i), Table I
+        rho = schedules.half_cosine_ramp(progress.iteration, cfg.rho_start, cfg.rho_stop)
+        value, r = rewards.physics_reward(
+            errors, masks, beta, jnp.asarray(cfg.sigma), cfg.lam, rho, g_cmd, valid * conf
+        )
+        value = value if cfg.enabled else jnp.zeros(())
+        terms = PhysicsTerms(r=r, masks=masks, g_cmd=g_cmd, gate=gate, guide_norm=jnp.zeros(()))
+        return value, terms, (accum, latched, new_timer.astype(jnp.int32))

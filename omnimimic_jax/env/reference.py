@@ -1,0 +1,169 @@
+"""Reference tables for the environment: the label bank plus the per-frame quantities the rewards,
+guidance and resets read, precomputed once (NumPy) and stored on the device as one pytree.
+
+Every array is indexed ``[gait, condition, frame, ...]`` like the bank (see ``motion_bank/README.md``).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from omnimimic_jax import frames, robot
+from omnimimic_jax.labels.io import LabelBank
+from omnimimic_jax.motion.sources import GAITS
+
+
+@struct.dataclass
+class ReferenceTables:
+    qpos: jnp.ndarray  # [G, 4, N, 19]
+    qvel: jnp.ndarray  # [G, 4, N, 18]
+    tilt_quat: jnp.ndarray  # [G, 4, N, 4] yaw-free base orientation (w, x, y, z)
+    yaw: jnp.ndarray  # [G, 4, N] base yaw (rad)
+    feet_heading: jnp.ndarray  # [G, 4, N, 4, 3] base-relative feet in the heading frame (m)
+    contact: jnp.ndarray  # [G, 4, N, 4] float {0, 1}
+    contact_change: jnp.ndarray  # [G, 4, N, 4] float {-1, 0, 1}
+    transition: jnp.ndarray  # [G, 4, N] float: a contact change at this or a neighbouring frame
+    stable_support: jnp.ndarray  # [G, 4, N] float: >= 2 stance feet, loaded, no transition
+    near_touchdown: jnp.ndarray  # [G, 4, N] float: a touchdown within +-touchdown_frames
+    command: jnp.ndarray  # [G, 4, N, 3]
+    force_heading: jnp.ndarray  # [G, 4, N, 4, 3] label forces in the reference heading frame (N)
+    total_fz: jnp.ndarray  # [G, 4, N] (N)
+    load_share: jnp.ndarray  # [G, 4, N, 4]
+    touchdown_impulse: jnp.ndarray  # [G, 4, N, 4, 3] heading frame (N s)
+    touchdown_valid: jnp.ndarray  # [G, 4, N, 4] float
+    tau: jnp.ndarray  # [G, 4, N, 12] completed (or forward) torque labels
+    tau_seed: jnp.ndarray  # [G, 4, N, 12] the forward seed torque of the source frame, reflected as needed
+    valid: jnp.ndarray  # [G, 4, N] float b_t
+    confidence: jnp.ndarray  # [G, 4, N]
+    phase: jnp.ndarray  # [G, 4, N] cycle progress in [0, 1)
+    num_frames: jnp.ndarray  # [G] int32
+    gait_code: jnp.ndarray  # [G] int32: index into omnimimic_jax.motion.GAITS (the one-hot order)
+    force_norm: jnp.ndarray  # [G] median total vertical force on loaded frames (N), fwd/bwd averaged
+    impulse_norm: jnp.ndarray  # [G] median touchdown-impulse norm (N s), fwd/bwd averaged
+    is_change_gait: jnp.ndarray  # [G] float: the gait whose signed contact change is rewarded
+    reset_frames: jnp.ndarray  # [G, 4, B, K] int32: frames of each cycle-progress bin
+    reset_counts: jnp.ndarray  # [G, 4, B] int32
+    gaits: tuple[str, ...] = struct.field(pytree_node=False, default=())
+
+
+def build_reference_tables(
+    bank: LabelBank,
+    phase_bins: int = 8,
+    touchdown_frames: int = 2,
+    change_gait: str = "canter",
+    total_mass: float = 15.017,
+) -> ReferenceTables:
+    """Derive every table from a device :class:`LabelBank` (see the module docstring)."""
+    a = {
+        k: np.asarray(getattr(bank, k), dtype=np.float64)
+        for k in (
+            "qpos",
+            "qvel",
+            "foot_force",
+            "foot_point",
+            "load_share",
+            "touchdown_impulse",
+            "tau",
+            "confidence",
+            "command",
+            "phase",
+        )
+    }
+    contact = np.asarray(bank.contact).astype(bool)
+    change = np.asarray(bank.contact_change).astype(np.float64)
+    valid = np.asarray(bank.valid).astype(bool)
+    td_valid = np.asarray(bank.touchdown_valid).astype(bool)
+    source = np.asarray(bank.source_frame).astype(np.int64)
+    n_frames = np.asarray(bank.num_frames)
+    g_count = valid.shape[0]
+
+    quat = a["qpos"][..., 3:7]
+    yaw = frames.quat_yaw(quat)
+    tilt = frames.tilt_quat(quat)
+    centres = a["foot_point"] - np.array([0.0, 0.0, -robot.FOOT_RADIUS])
+    feet_heading = frames.world_to_heading(centres - a["qpos"][..., None, 0:3], yaw[..., None])
+    force_heading = frames.world_to_heading(a["foot_force"], yaw[..., None])
+    impulse_heading = frames.world_to_heading(a["touchdown_impulse"], yaw[..., None])
+    total_fz = a["foot_force"][..., 2].sum(-1)
+
+    any_change = np.any(change != 0, axis=-1)
+    transition = any_change.copy()
+    transition[..., :-1] |= any_change[..., 1:]
+    loaded = total_fz > 0.05 * total_mass * robot.GRAVITY
+    stable = (contact.sum(-1) >= 2) & loaded & ~transition & valid
+    touch = np.any(change > 0, axis=-1)
+    near = np.zeros_like(touch)
+    for s in range(-touchdown_frames, touchdown_frames + 1):
+        near |= np.roll(touch, s, axis=-1)
+
+    # The forward seed torque of each frame's source frame, in that condition's reflection.
+    tau_seed = np.empty_like(a["tau"])
+    for c in range(4):
+        base = 2 if c in (2, 3) else 0
+        tau_seed[:, c] = np.take_along_axis(a["tau"][:, base], source[:, c][..., None], axis=1)
+
+    force_norm = np.zeros(g_count)
+    impulse_norm = np.zeros(g_count)
+    for g in range(g_count):
+        meds_f, meds_i = [], []
+        for conds in ((0, 2), (1, 3)):  # forward and backward banks
+            fz = total_fz[g, list(conds)][loaded[g, list(conds)]]
+            meds_f.append(np.median(fz))
+            imp = np.linalg.norm(a["touchdown_impulse"][g, list(conds)], axis=-1)[td_valid[g, list(conds)]]
+            meds_i.append(np.median(imp) if imp.size else 1.0)
+        force_norm[g] = np.mean(meds_f)
+        impulse_norm[g] = np.mean(meds_i)
+
+    # Cycle-progress bins: frames of each (gait, condition, bin); episodes need >= 1 frame left.
+    bins = np.minimum((a["phase"] * phase_bins).astype(np.int64), phase_bins - 1)
+    k_max = 1
+    lists = {}
+    for g in range(g_count):
+        for c in range(4):
+            usable = np.arange(n_frames[g] - 1)
+            for b in range(phase_bins):
+                sel = usable[bins[g, c, usable] == b]
+                lists[g, c, b] = sel
+                k_max = max(k_max, sel.size)
+    reset_frames = np.zeros((g_count, 4, phase_bins, k_max), dtype=np.int32)
+    reset_counts = np.zeros((g_count, 4, phase_bins), dtype=np.int32)
+    for (g, c, b), sel in lists.items():
+        reset_frames[g, c, b, : sel.size] = sel
+        reset_counts[g, c, b] = sel.size
+    if np.any(reset_counts == 0):
+        raise ValueError("a cycle-progress bin holds no frame; use fewer phase_bins")
+
+    f32 = lambda x: jnp.asarray(np.asarray(x, dtype=np.float32))  # noqa: E731
+    return ReferenceTables(
+        qpos=f32(a["qpos"]),
+        qvel=f32(a["qvel"]),
+        tilt_quat=f32(tilt),
+        yaw=f32(yaw),
+        feet_heading=f32(feet_heading),
+        contact=f32(contact),
+        contact_change=f32(change),
+        transition=f32(transition),
+        stable_support=f32(stable),
+        near_touchdown=f32(near),
+        command=f32(a["command"]),
+        force_heading=f32(force_heading),
+        total_fz=f32(total_fz),
+        load_share=f32(a["load_share"]),
+        touchdown_impulse=f32(impulse_heading),
+        touchdown_valid=f32(td_valid),
+        tau=f32(a["tau"]),
+        tau_seed=f32(tau_seed),
+        valid=f32(valid),
+        confidence=f32(a["confidence"]),
+        phase=f32(a["phase"]),
+        num_frames=jnp.asarray(n_frames, dtype=jnp.int32),
+        gait_code=jnp.asarray([GAITS.index(g) for g in bank.gaits], dtype=jnp.int32),
+        force_norm=f32(force_norm),
+        impulse_norm=f32(impulse_norm),
+        is_change_gait=f32([g == change_gait for g in bank.gaits]),
+        reset_frames=jnp.asarray(reset_frames),
+        reset_counts=jnp.asarray(reset_counts),
+        gaits=tuple(bank.gaits),
+    )

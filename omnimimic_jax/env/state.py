@@ -1,0 +1,104 @@
+"""Frozen pytrees of the environment: per-env parameters, training progress, state and reward terms."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from flax import struct
+from mujoco import mjx
+
+
+@struct.dataclass
+class DomainParams:
+    """Domain randomization of one env, sampled once per env (``randomize.sample_domain``)."""
+
+    friction: jnp.ndarray  # [] foot-floor friction coefficient
+    added_mass: jnp.ndarray  # [] kg on the base
+    com_offset: jnp.ndarray  # [3] m, base centre-of-mass shift
+    kp_factor: jnp.ndarray  # []
+    kd_factor: jnp.ndarray  # []
+    motor_offset: jnp.ndarray  # [12] rad, added to the position error
+
+
+@struct.dataclass
+class Progress:
+    """Training progress shared by all envs: drives every curriculum and decay."""
+
+    iteration: jnp.ndarray  # [] float, training iteration i
+    control_steps: jnp.ndarray  # [] float, accumulated training control steps n_t (per env)
+
+
+@struct.dataclass
+class EnvParams:
+    domain: DomainParams
+    progress: Progress
+
+
+@struct.dataclass
+class Reference:
+    """Which reference an env follows: gait (bank index), condition (0..3) and frame."""
+
+    gait: jnp.ndarray
+    condition: jnp.ndarray
+    frame: jnp.ndarray
+
+
+@struct.dataclass
+class StyleTerms:
+    joint_imitation: jnp.ndarray
+    feet_imitation: jnp.ndarray
+    orientation_imitation: jnp.ndarray
+    physics: jnp.ndarray
+
+
+@struct.dataclass
+class TaskTerms:
+    lin_vel_tracking: jnp.ndarray
+    ang_vel_tracking: jnp.ndarray
+    height: jnp.ndarray
+    ang_vel_xy: jnp.ndarray
+    torques: jnp.ndarray
+    joint_acceleration: jnp.ndarray
+    action_rate: jnp.ndarray
+    feet_slip: jnp.ndarray
+    impact_reduction: jnp.ndarray
+
+
+@struct.dataclass
+class PhysicsTerms:
+    """The physics reward's per-term R_k, masks m_k (Table I order) and the gate values."""
+
+    r: jnp.ndarray  # [6]
+    masks: jnp.ndarray  # [6]
+    g_cmd: jnp.ndarray
+    gate: jnp.ndarray
+    guide_norm: jnp.ndarray  # |tau_guide| (N m) applied in this step
+
+
+@struct.dataclass
+class EnvState:
+    data: mjx.Data
+    ref: Reference
+    command: jnp.ndarray  # [3]
+    resample_in: jnp.ndarray  # control steps until the next command draw
+    episode_step: jnp.ndarray
+    last_action: jnp.ndarray  # [12]
+    last_joint_vel: jnp.ndarray  # [12]
+    last_foot_pos: jnp.ndarray  # [4, 3] world
+    last_foot_vz: jnp.ndarray  # [4]
+    last_contact: jnp.ndarray  # [4] bool
+    foot_force: jnp.ndarray  # [4, 3] world, measured at the end of the last step
+    impulse_accum: jnp.ndarray  # [4, 3] robot heading frame (N s)
+    impulse_ref: jnp.ndarray  # [4, 3]
+    impulse_timer: jnp.ndarray  # [4] int, frames left in the touchdown window (0: none)
+    obs: jnp.ndarray  # [49] actor observation
+    critic_obs: jnp.ndarray  # [81] privileged observation
+    terminal_critic_obs: jnp.ndarray  # [81] critic observation at the end of this step, before any reset
+    reward: jnp.ndarray  # [2] (style, task), scaled and multiplied by dt
+    style: StyleTerms
+    task: TaskTerms
+    physics: PhysicsTerms
+    done: jnp.ndarray  # float: episode ended this step (termination or time-out)
+    terminated: jnp.ndarray  # float: failure (no bootstrapping)
+    truncated: jnp.ndarray  # float: time-out (bootstrap from the value)
+    nonfinite: jnp.ndarray  # float: the physics went non-finite this step and the env was reset
+    key: jnp.ndarray

@@ -1,0 +1,146 @@
+"""The MJX environment on the CPU with 4 envs: shapes, long rollouts, resets, contact forces, symmetry."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from omnimimic_jax import reflection, robot
+from omnimimic_jax.env import go2
+
+
+def _rollout(trot_env, steps, key=0, action_scale=0.3):
+    state = trot_env["reset"](trot_env["params"], jax.random.split(jax.random.PRNGKey(key), 4))
+    rng = np.random.default_rng(key)
+    history = []
+    for _ in range(steps):
+        action = jnp.asarray(rng.uniform(-1, 1, (4, 12)) * action_scale, dtype=jnp.float32)
+        state = trot_env["step"](trot_env["params"], state, action)
+        history.append(state)
+    return state, history
+
+
+def test_shapes_and_200_steps_without_nan(trot_env):
+    state, history = _rollout(trot_env, 200)
+    assert state.obs.shape == (4, go2.ACTOR_OBS_SIZE) == (4, 49)
+    assert state.critic_obs.shape == (4, go2.CRITIC_OBS_SIZE)
+    assert state.reward.shape == (4, 2)
+    for s in history:
+        for leaf in (s.obs, s.critic_obs, s.reward, s.data.qpos, s.data.qvel):
+            assert np.all(np.isfinite(np.asarray(leaf)))
+    assert sum(float(s.nonfinite.sum()) for s in history) == 0.0
+    # The actor observation's last 4 entries are the trot one-hot (GAITS order: trot first).
+    np.testing.assert_array_equal(np.asarray(state.obs[:, -4:]), np.tile([1, 0, 0, 0], (4, 1)))
+    # Time-outs and terminations are kept apart, and both end episodes.
+    dones = np.stack([np.asarray(s.done) for s in history])
+    term = np.stack([np.asarray(s.terminated) for s in history])
+    trunc = np.stack([np.asarray(s.truncated) for s in history])
+    np.testing.assert_array_equal(dones, np.maximum(term, trunc))
+    assert not np.any(term * trunc)
+    assert dones.sum() > 0
+    # After every done the env starts a new episode.
+    steps = np.stack([np.asarray(s.episode_step) for s in history])
+    assert np.all(steps[dones > 0] == 0) and np.all(steps[dones == 0] > 0)
+
+
+def test_reference_frames_advance_once_per_step(trot_env):
+    state = trot_env["reset"](trot_env["params"], jax.random.split(jax.random.PRNGKey(5), 4))
+    nxt = trot_env["step"](trot_env["params"], state, jnp.zeros((4, 12)))
+    cont = np.asarray(nxt.done) == 0
+    np.testing.assert_array_equal(np.asarray(nxt.ref.frame)[cont], np.asarray(state.ref.frame)[cont] + 1)
+    np.testing.assert_array_equal(np.asarray(nxt.ref.condition)[cont], np.asarray(state.ref.condition)[cont])
+
+
+def test_reset_balances_conditions_within_progress_bins(trot_env):
+    env, tables = trot_env["env"], trot_env["tables"]
+    refs = jax.vmap(env._sample_reference)(jax.random.split(jax.random.PRNGKey(7), 16_000))
+    cond, frame = np.asarray(refs.condition), np.asarray(refs.frame)
+    assert np.all(frame < 399)  # at least one frame left to follow
+    phase = np.asarray(tables.phase)[0, cond, frame]
+    bins = np.minimum((phase * env.config.episode.phase_bins).astype(int), env.config.episode.phase_bins - 1)
+    for b in range(env.config.episode.phase_bins):
+        in_bin = bins == b
+        assert in_bin.mean() == pytest.approx(1 / 8, abs=0.015)  # bins equally likely
+        for c in range(4):
+            assert np.mean(cond[in_bin] == c) == pytest.approx(0.25, abs=0.04)  # conditions balanced
+
+
+def test_nonfinite_env_resets_alone(trot_env):
+    state = trot_env["reset"](trot_env["params"], jax.random.split(jax.random.PRNGKey(9), 4))
+    bad = state.replace(data=state.data.replace(qvel=state.data.qvel.at[0, 3].set(jnp.nan)))
+    clean = trot_env["step"](trot_env["params"], state, jnp.zeros((4, 12)))
+    out = trot_env["step"](trot_env["params"], bad, jnp.zeros((4, 12)))
+    assert float(out.nonfinite[0]) == 1.0 and float(out.done[0]) == 1.0
+    assert np.all(np.isfinite(np.asarray(out.data.qpos))) and np.all(np.isfinite(np.asarray(out.reward)))
+    assert float(out.reward[0].sum()) == 0.0 and int(out.episode_step[0]) == 0
+    np.testing.assert_array_equal(np.asarray(out.nonfinite[1:]), 0.0)
+    np.testing.assert_allclose(np.asarray(out.data.qpos[1:]), np.asarray(clean.data.qpos[1:]))
+
+
+def test_foot_forces_match_mujoco_contact_force(trot_env):
+    """MJX contact forces, decoded from the pyramidal constraint forces, equal mj_contactForce."""
+    env = trot_env["env"]
+    state, _ = _rollout(trot_env, 15, key=3)
+    single = jax.tree.map(lambda x: x[1], state.data)
+    model = env._domain_model(jax.tree.map(lambda x: x[1], trot_env["params"].domain))
+    ours = np.asarray(env.foot_forces(model, single))
+    m = env.mj_model
+    m_env = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
+    d = mjx.get_data(m_env, single)
+    expected = np.zeros((4, 3))
+    for i in range(d.ncon):
+        foot = list(env.foot_geoms).index(d.contact[i].geom[1])
+        r = np.zeros(6)
+        mujoco.mj_contactForce(m, d, i, r)
+        expected[foot] = r[:3] @ d.contact[i].frame.reshape(3, 3)
+    np.testing.assert_allclose(ours, expected, rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(ours, np.asarray(state.foot_force[1]), atol=1e-3)
+    assert ours[:, 2].max() > 1.0  # something is in contact
+
+
+def test_mirror_symmetry_of_the_physics(trot_env):
+    """Stepping the reflected state with the reflected action gives the reflected next state."""
+    env = trot_env["env"]
+    tables = trot_env["tables"]
+    qpos = tables.qpos[0, 0, 50]
+    qvel = tables.qvel[0, 0, 50]
+    action = jnp.asarray(np.random.default_rng(0).uniform(-0.5, 0.5, 12), dtype=jnp.float32)
+    simulate = jax.jit(
+        lambda qp, qv, a: env.simulate(
+            env.model,
+            env._data0.replace(qpos=qp, qvel=qv),
+            env.default_pose + 0.25 * a,
+            20.0,
+            0.5,
+            jnp.zeros(12),
+            0.0,
+            jnp.zeros(12),
+            jnp.zeros(12),
+        )[0]
+    )
+    out = simulate(qpos, qvel, action)
+    mirrored = simulate(
+        reflection.reflect_qpos(qpos), reflection.reflect_qvel(qvel), reflection.reflect_joints(action)
+    )
+    np.testing.assert_allclose(
+        np.asarray(mirrored.qpos), np.asarray(reflection.reflect_qpos(out.qpos)), atol=2e-5
+    )
+    np.testing.assert_allclose(
+        np.asarray(mirrored.qvel), np.asarray(reflection.reflect_qvel(out.qvel)), atol=2e-3
+    )
+    assert float(jnp.abs(out.qvel - qvel).max()) > 0.1  # the state did move
+
+
+def test_env_and_bank_loading_need_no_pinocchio():
+    """The GPU machine has no Pinocchio or ProxSuite: the training stack must not import them."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import omnimimic_jax.env.go2, omnimimic_jax.env.batch, omnimimic_jax.labels.io; "
+        "print('pinocchio' in sys.modules, 'proxsuite' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "False False"

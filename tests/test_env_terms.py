@@ -1,0 +1,157 @@
+"""Reward terms, guidance torque, DOCE and schedules against hand-computed numbers (no simulation)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from omnimimic_jax.env import doce, guidance, rewards, schedules
+
+
+def test_style_terms():
+    q_ref = jnp.zeros(12)
+    assert rewards.joint_imitation(q_ref + 0.1, q_ref) == pytest.approx(np.exp(-1.0), rel=1e-6)
+    feet = jnp.zeros((4, 3))
+    # 12 coordinates off by 0.02 m: sum of squares 12 x 4e-4 = 4.8e-3 -> exp(-0.48).
+    assert rewards.feet_imitation(feet + 0.02, feet) == pytest.approx(np.exp(-0.48), rel=1e-6)
+    q = jnp.array([1.0, 0.0, 0.0, 0.0])
+    assert rewards.orientation_imitation(q, -q) == pytest.approx(1.0)  # q and -q: the same rotation
+    tilted = jnp.array([np.cos(0.1), np.sin(0.1), 0.0, 0.0])
+    err = (1 - np.cos(0.1)) ** 2 + np.sin(0.1) ** 2
+    assert rewards.orientation_imitation(tilted, q) == pytest.approx(np.exp(-err / 0.5), rel=1e-6)
+
+
+def test_physics_error_terms():
+    c = jnp.array([1, 1, 0, 0])
+    assert rewards.contact_error(c, jnp.array([1, 0, 0, 1])) == pytest.approx(0.5)
+    share = jnp.array([0.5, 0.5, 0.0, 0.0])
+    assert rewards.load_share_error(share, jnp.array([0.25, 0.25, 0.25, 0.25])) == pytest.approx(0.0625)
+    assert rewards.total_force_error(160.0, 150.0, 100.0) == pytest.approx(0.01)
+    f = jnp.zeros((4, 3)).at[0, 2].set(10.0)
+    stance = jnp.array([1.0, 1.0, 0.0, 0.0])
+    # Foot 0 off by 10 N (0.1 of F_norm 100 N): 0.01 over 2 stance feet -> 0.005.
+    assert rewards.foot_force_error(f, jnp.zeros((4, 3)), stance, 100.0) == pytest.approx(0.005)
+    assert rewards.foot_force_error(f, jnp.zeros((4, 3)), jnp.zeros(4), 100.0) == 0.0
+    imp = jnp.zeros((4, 3)).at[1].set([0.0, 0.0, 2.0])
+    assert rewards.impulse_error(imp, jnp.zeros((4, 3)), jnp.array([0.0, 1.0, 0, 0]), 4.0) == pytest.approx(
+        0.25
+    )
+    assert rewards.contact_change_error(jnp.array([1, 0, 0, -1]), jnp.array([1, 0, 0, 0])) == pytest.approx(
+        0.25
+    )
+
+
+def test_physics_reward_equation_4():
+    errors = rewards.PhysicsErrors(*[jnp.asarray(v) for v in (0.25, 0.05, 0.0, 0.1, 0.0, 0.0)])
+    sigma = jnp.array([0.25, 0.05, 0.1, 0.1, 0.25, 0.5])
+    beta = jnp.array([0.55, 0.08, 0.04, 0.08, 0.25, 0.02])
+    masks = jnp.array([1.0, 1.0, 1.0, 1.0, 0.0, 0.0])  # no touchdown window, no contact change
+    value, r = rewards.physics_reward(errors, masks, beta, sigma, lam=0.2925, rho=0.5, g_cmd=0.8, chi=0.9)
+    np.testing.assert_allclose(r, np.exp(-np.array([1.0, 1.0, 0.0, 1.0, 0.0, 0.0])), rtol=1e-6)
+    mixed = (0.55 * np.exp(-1) + 0.08 * np.exp(-1) + 0.04 * 1.0 + 0.08 * np.exp(-1)) / (
+        0.55 + 0.08 + 0.04 + 0.08
+    )
+    assert value == pytest.approx(0.2925 * 0.5 * 0.8 * 0.9 * mixed, rel=1e-6)
+    zero, _ = rewards.physics_reward(errors, jnp.zeros(6), beta, sigma, 0.2925, 1.0, 1.0, 1.0)
+    assert zero == 0.0  # all masks off: epsilon guard, no division by zero
+
+
+def test_task_terms():
+    assert rewards.lin_vel_tracking(jnp.array([1.0, 0.0]), jnp.array([0.5, 0.0])) == pytest.approx(
+        np.exp(-1.0)
+    )
+    assert rewards.ang_vel_tracking(1.0, 0.5) == pytest.approx(np.exp(-1.0))
+    assert rewards.height_error(0.3, 0.25) == pytest.approx(0.0025)
+    assert rewards.ang_vel_xy(jnp.array([1.0, 2.0, 5.0])) == pytest.approx(5.0)
+    assert rewards.torque_magnitude(jnp.full(12, 2.0)) == pytest.approx(48.0)
+    assert rewards.joint_acceleration(jnp.ones(12), jnp.zeros(12), 0.02) == pytest.approx(12 * 2500.0)
+    assert rewards.action_rate(jnp.ones(12), jnp.zeros(12)) == pytest.approx(12.0)
+    vel = jnp.array([[1.0, 0.0], [0.0, 2.0], [3.0, 0.0], [0.0, 0.0]])
+    slip = rewards.feet_slip(jnp.array([1, 0, 0, 0], bool), jnp.array([0, 1, 0, 0], bool), vel)
+    assert slip == pytest.approx(1.0 + 4.0)  # foot 2 (3 m/s) is in swing now and before
+    assert rewards.impact_reduction(jnp.array([1.0, 2.0, 0, 0]), jnp.zeros(4)) == pytest.approx(-(1.0 + 2.0))
+
+
+def test_guidance_torque_equations_2_and_3():
+    w = guidance.GuidanceWeights()
+    kd = 0.5
+    qdot_ref = jnp.full(12, 2.0)
+    tau_comp, tau_seed = jnp.full(12, 10.0), jnp.full(12, 20.0)
+    feedback = jnp.full(12, 5.0)
+    dtau = guidance.physical_residual(w, kd, qdot_ref, 1.0, 0.75, tau_comp, tau_seed, feedback)
+    # 0.12 * 0.5 * 2 + [0.016 * 0.75 * 10 + 0.004 * 0.25 * 20] + 0.03 * 5 = 0.12 + 0.14 + 0.15
+    np.testing.assert_allclose(dtau, 0.41, rtol=1e-6)
+    masked = guidance.physical_residual(w, kd, qdot_ref, 0.0, 0.75, tau_comp, tau_seed, feedback)
+    np.testing.assert_allclose(masked, 0.27, rtol=1e-6)  # b_t = 0 drops the label prior
+    q, q_ref = jnp.zeros(12), jnp.full(12, 0.1)
+    tau = guidance.guidance_torque(w, d_t=0.5, alpha=0.8, gate=0.5, kp=20.0, q_ref=q_ref, q=q, dtau_phy=dtau)
+    np.testing.assert_allclose(tau, 0.5 * (20 * 0.1 + 0.8 * 0.5 * 0.41), rtol=1e-6)
+    # Only the residual is clipped, to 5 % of the effort limits (1.185 N m hip, 1.7775 N m calf).
+    big = guidance.guidance_torque(w, 1.0, 1.0, 1.0, 20.0, q_ref, q, jnp.full(12, 100.0))
+    np.testing.assert_allclose(big[:3], [2.0 + 1.185, 2.0 + 1.185, 2.0 + 1.7775], rtol=1e-6)
+
+
+def test_force_feedback_and_gate():
+    jac = jnp.zeros((4, 3, 12)).at[0, 2, 2].set(0.2)  # FL calf moves the FL contact point in z
+    f_ref = jnp.zeros((4, 3)).at[0, 2].set(50.0)
+    eta = jnp.array([1.0, 1.0, 1.0, 1.0])
+    fb = guidance.force_feedback(jac, f_ref, jnp.zeros((4, 3)), eta)
+    np.testing.assert_allclose(fb, np.eye(12)[2] * 10.0)  # J^T (f_ref - f) = 0.2 x 50
+    assert (
+        float(jnp.abs(guidance.force_feedback(jac, f_ref, f_ref, eta)).max()) == 0.0
+    )  # vanishes when matched
+    g_cmd = guidance.command_compatibility(jnp.array([1.0, 0, 0]), jnp.array([0.5, 0, 0]), jnp.full(3, 0.5))
+    assert g_cmd == pytest.approx(np.exp(-1.0 / 3.0))
+    assert (
+        guidance.guidance_gate(
+            1.0, stable_support=1.0, near_touchdown=1.0, ref_in_contact=0.0, stable_weight=1.0
+        )
+        == 0.0
+    )
+    assert guidance.guidance_gate(0.5, 0.0, 1.0, 1.0, 1.0) == pytest.approx(0.5)
+    assert guidance.guidance_gate(0.5, 1.0, 0.0, 1.0, 0.6) == pytest.approx(0.3)
+
+
+def test_doce_at_p0_is_the_reference_command():
+    ref = jnp.array([0.8, 0.13, -0.05])
+    out = doce.doce_command(jax.random.PRNGKey(0), ref, 1, 1, 0.0)
+    np.testing.assert_array_equal(np.asarray(out), np.asarray(ref))
+    rev = doce.doce_command(jax.random.PRNGKey(1), -ref, -1, 1, 0.0)
+    np.testing.assert_array_equal(np.asarray(rev), np.asarray(-ref))
+
+
+def test_doce_at_p1_covers_the_box_with_independent_signs():
+    keys = jax.random.split(jax.random.PRNGKey(2), 40_000)
+    ref = jnp.array([0.8, 0.1, 0.0])
+    for s_x, s_r in ((1, 1), (-1, 1), (1, -1), (-1, -1)):
+        draw = jax.vmap(doce.doce_command, in_axes=(0, None, None, None, None))
+        c = np.asarray(draw(keys, ref * jnp.array([s_x, s_r, s_r]), s_x, s_r, 1.0))
+        vx, vy, wz = c.T
+        assert np.all(s_x * vx >= 0) and np.abs(vx).max() <= 2.0  # v_x <- s_x |v_x|
+        assert np.mean(np.abs(vx)) == pytest.approx(1.0, abs=0.02)  # |U(-2, 2)| has mean 1
+        assert vy.min() < -1.95 and vy.max() > 1.95 and np.abs(wz).max() <= 1.5 and wz.min() < -1.45
+        for sy in (-1, 1):
+            for sw in (-1, 1):
+                share = np.mean((np.sign(vy) == sy) & (np.sign(wz) == sw))
+                assert share == pytest.approx(0.25, abs=0.01)  # lateral and yaw signs independent
+        assert np.corrcoef(vy, wz)[0, 1] == pytest.approx(0.0, abs=0.02)
+    half = np.asarray(jax.vmap(lambda k: doce.doce_command(k, ref, 1, 1, 0.5))(keys))
+    assert half[:, 1].mean() == pytest.approx(0.05, abs=0.01)  # (1 - p) c^E + p E[S c_max xi]
+
+
+def test_uniform_sampler_shares_the_signature():
+    keys = jax.random.split(jax.random.PRNGKey(3), 20_000)
+    c = np.asarray(jax.vmap(lambda k: doce.uniform_command(k, jnp.zeros(3), 1, 1, 0.0))(keys))
+    np.testing.assert_allclose(c.mean(axis=0), 0.0, atol=0.03)
+    np.testing.assert_allclose(c.std(axis=0), np.array([2.0, 2.0, 1.5]) / np.sqrt(3), rtol=0.02)
+
+
+def test_schedules():
+    assert schedules.half_cosine_decay(0.0, 0.0, 2000.0) == 1.0
+    assert schedules.half_cosine_decay(1000.0, 0.0, 2000.0) == pytest.approx(0.5)
+    assert schedules.half_cosine_decay(2500.0, 0.0, 2000.0) == 0.0
+    assert schedules.half_cosine_ramp(500.0, 700.0, 2000.0) == 0.0
+    assert schedules.half_cosine_ramp(1350.0, 700.0, 2000.0) == pytest.approx(0.5)
+    assert schedules.half_cosine_ramp(2100.0, 700.0, 2000.0) == 1.0
+    assert schedules.exponential_decay(100.0 * 200.0) == pytest.approx(0.998**200, rel=1e-5)
+    assert schedules.linear_progress(3000.0, 2000.0) == 1.0
