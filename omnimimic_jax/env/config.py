@@ -115,14 +115,14 @@ class EnvConfig:
     kd: float = robot.KD
     action_scale: float = robot.ACTION_SCALE
     substeps: int = robot.SUBSTEPS
-    solver: SolverConfig = SolverConfig()
-    episode: EpisodeConfig = EpisodeConfig()
-    command: CommandConfig = CommandConfig()
-    guidance: GuidanceConfig = GuidanceConfig()
-    physics_reward: PhysicsRewardConfig = PhysicsRewardConfig()
-    rewards: RewardScales = RewardScales()
-    noise: NoiseConfig = NoiseConfig()
-    domain: DomainRandomizationConfig = DomainRandomizationConfig()
+    solver: SolverConfig = dataclasses.field(default_factory=SolverConfig)
+    episode: EpisodeConfig = dataclasses.field(default_factory=EpisodeConfig)
+    command: CommandConfig = dataclasses.field(default_factory=CommandConfig)
+    guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
+    physics_reward: PhysicsRewardConfig = dataclasses.field(default_factory=PhysicsRewardConfig)
+    rewards: RewardScales = dataclasses.field(default_factory=RewardScales)
+    noise: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)
+    domain: DomainRandomizationConfig = dataclasses.field(default_factory=DomainRandomizationConfig)
 
     @property
     def control_dt(self) -> float:

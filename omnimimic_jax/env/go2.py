@@ -160,6 +160,7 @@ class Go2Env:
             critic_obs=jnp.zeros(CRITIC_OBS_SIZE),
             terminal_critic_obs=jnp.zeros(CRITIC_OBS_SIZE),
             reward=jnp.zeros(2),
+            base_velocity=jnp.zeros(3),
             style=StyleTerms(*([jnp.zeros(())] * 4)),
             task=TaskTerms(*([jnp.zeros(())] * 9)),
             physics=PhysicsTerms(
@@ -418,6 +419,7 @@ class Go2Env:
             critic_obs=safe(critic),
             terminal_critic_obs=safe(critic),
             reward=safe(reward),
+            base_velocity=safe(jnp.stack([lin_vel_body[0], lin_vel_body[1], qvel[5]])),
             style=jax.tree.map(safe, style),
             task=jax.tree.map(safe, task),
             done=done.astype(jnp.float32),
@@ -428,6 +430,7 @@ class Go2Env:
         fresh = self.reset(params, k_reset)
         fresh = fresh.replace(
             reward=next_state.reward,
+            base_velocity=next_state.base_velocity,
             style=next_state.style,
             task=next_state.task,
             physics=next_state.physics,

@@ -94,6 +94,7 @@ class EnvState:
     critic_obs: jnp.ndarray  # [81] privileged observation
     terminal_critic_obs: jnp.ndarray  # [81] critic observation at the end of this step, before any reset
     reward: jnp.ndarray  # [2] (style, task), scaled and multiplied by dt
+    base_velocity: jnp.ndarray  # [3] body-frame (v_x, v_y, w_z) measured at the end of this step
     style: StyleTerms
     task: TaskTerms
     physics: PhysicsTerms

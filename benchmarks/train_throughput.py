@@ -1,0 +1,132 @@
+"""End-to-end training throughput of our PPO loop: env steps per second of ``train_iteration``
+(collection and update together), with per-phase times (rollout, advantage, update).
+
+    python -m benchmarks.train_throughput [--envs 4096 8192] [--iterations 5] [--bank DIR] [--out FILE]
+
+Each size: one compile call, then ``--iterations`` timed iterations of the full method's config.
+Per-phase times come from the same computations jitted separately on the same state.
+Brax's own PPO trainer on a thin adapter over this env is not measured here yet (see RESULTS.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import subprocess
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from experiments import configs
+from experiments.train import build_trainer
+from omnimimic_jax.env.state import Progress
+from omnimimic_jax.learn import ppo
+
+
+def time_call(fn, *args, repeats=3):
+    jax.block_until_ready(fn(*args))
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        out = fn(*args)
+    jax.block_until_ready(out)
+    return (time.perf_counter() - t0) / repeats
+
+
+def measure(num_envs: int, iterations: int, bank: str | None) -> dict:
+    cfg = configs.get("trot_pace_canter_pronk")
+    cfg = dataclasses.replace(cfg, num_envs=num_envs, **({"bank_dir": bank} if bank else {}))
+    trainer = build_trainer(cfg)
+    state = trainer.init(jax.random.PRNGKey(0))
+    t0 = time.perf_counter()
+    state, m = trainer.train_iteration(state)
+    jax.block_until_ready(m)
+    compile_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(iterations):
+        state, m = trainer.train_iteration(state)
+    jax.block_until_ready(m)
+    per_iter = (time.perf_counter() - t0) / iterations
+    steps = num_envs * cfg.learner.ppo.steps_per_env
+
+    env_params = state.env_params.replace(
+        progress=Progress(iteration=state.iteration.astype(jnp.float32), control_steps=state.control_steps)
+    )
+    rollout = jax.jit(lambda s: trainer._rollout(s, env_params)[2])
+    t_rollout = time_call(rollout, state)
+    traj = rollout(state)
+    p = cfg.learner.ppo
+
+    @jax.jit
+    def advantage(s, tr):
+        v = jax.vmap(lambda c: trainer._values(s.params, s.critic_stats, c))(tr.critic_obs)
+        nv = jax.vmap(lambda c: trainer._values(s.params, s.critic_stats, c))(tr.next_critic_obs)
+        advs = [
+            ppo.gae(tr.reward[..., g], v[:, g], nv[:, g], tr.done, tr.truncated, p.gamma, p.lam)[0]
+            for g in range(2)
+        ]
+        return ppo.combine_advantages(advs, p.group_weights)
+
+    t_adv = time_call(advantage, state, traj)
+    n = steps
+    mb = ppo.Minibatch(
+        obs=traj.obs.reshape(n, -1),
+        critic_obs=traj.critic_obs.reshape(n, -1),
+        action=traj.action.reshape(n, -1),
+        log_prob=traj.log_prob.reshape(n),
+        mean=traj.mean.reshape(n, -1),
+        advantage=jnp.zeros(n),
+        values=jnp.zeros((2, n)),
+        returns=jnp.zeros((2, n)),
+    )
+    update = jax.jit(
+        lambda s, b: trainer._update(
+            s.params, s.opt_state, s.learning_rate, b, s.params.log_std, jax.random.PRNGKey(1)
+        )[0]
+    )
+    t_update = time_call(update, state, mb)
+    return {
+        "envs": num_envs,
+        "env_steps_per_s": steps / per_iter,
+        "iteration_s": per_iter,
+        "compile_s": compile_s,
+        "rollout_s": t_rollout,
+        "advantage_s": t_adv,
+        "update_s": t_update,
+        "budget_2400_iterations_min": 2400 * per_iter / 60.0,
+    }
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--envs", type=int, nargs="+", default=[4096, 8192])
+    parser.add_argument("--iterations", type=int, default=5)
+    parser.add_argument("--bank", default=None)
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
+    print(f"device {jax.devices()[0].device_kind}, jax {jax.__version__}, commit {commit}", flush=True)
+    rows = []
+    for n in args.envs:
+        r = measure(n, args.iterations, args.bank)
+        rows.append(r)
+        print(
+            f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
+            f"iteration {r['iteration_s']:.3f} s "
+            f"(rollout {r['rollout_s']:.3f}, advantage {r['advantage_s']:.4f}, update {r['update_s']:.3f}) | "
+            f"2400 iterations: {r['budget_2400_iterations_min']:.1f} min | compile {r['compile_s']:.0f} s",
+            flush=True,
+        )
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump({"device": jax.devices()[0].device_kind, "commit": commit, "rows": rows}, fh, indent=1)
+    return rows
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=3)
+    main()

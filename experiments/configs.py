@@ -1,0 +1,125 @@
+"""Named experiments: one typed, frozen config each, saved as JSON beside every checkpoint.
+
+``trot_pace_canter_pronk`` is the full method (DOCE + SMP + DMA, 4096 envs, 2400 iterations). Override
+any field from the command line with ``--set dotted.key=value`` (e.g. ``--set env.command.sampler=uniform``,
+``--set learner.ppo.learning_rate=5e-4``); unknown keys and ill-typed values are refused with the valid keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import types
+import typing
+from typing import Any
+
+from omnimimic_jax.env.config import EnvConfig
+from omnimimic_jax.learn.trainer import LearnerConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    name: str = "trot_pace_canter_pronk"
+    motion_set: str = "trot_pace_canter_pronk"
+    bank_dir: str = "motion_bank/labels"
+    num_envs: int = 4096
+    iterations: int = 2400
+    seed: int = 0
+    checkpoint_every: int = 100  # iterations
+    keep_checkpoints: int = 3
+    env: EnvConfig = dataclasses.field(default_factory=EnvConfig)
+    learner: LearnerConfig = dataclasses.field(default_factory=LearnerConfig)
+
+
+def full_method() -> ExperimentConfig:
+    """DOCE + SMP + DMA (the paper's variant D)."""
+    return ExperimentConfig()
+
+
+EXPERIMENTS = {"trot_pace_canter_pronk": full_method}
+
+
+def get(name: str) -> ExperimentConfig:
+    if name not in EXPERIMENTS:
+        raise SystemExit(f"unknown experiment '{name}'; available: {', '.join(sorted(EXPERIMENTS))}")
+    return EXPERIMENTS[name]()
+
+
+# --- overrides and JSON ---------------------------------------------------------------------------
+
+
+def valid_keys(cfg=None, prefix: str = "") -> list[str]:
+    cfg = cfg if cfg is not None else ExperimentConfig()
+    keys = []
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(value):
+            keys += valid_keys(value, f"{prefix}{f.name}.")
+        else:
+            keys.append(prefix + f.name)
+    return keys
+
+
+def _field_type(cls, name: str):
+    return typing.get_type_hints(cls)[name]
+
+
+def _parse(text: str, kind, key: str):
+    origin = typing.get_origin(kind)
+    try:
+        if kind is bool:
+            if text.lower() not in ("true", "false", "1", "0"):
+                raise ValueError
+            return text.lower() in ("true", "1")
+        if kind in (int, float, str):
+            return kind(text)
+        if origin is tuple:
+            items = [t for t in text.strip("()[] ").split(",") if t.strip()]
+            args = typing.get_args(kind)
+            item_type = args[0]
+            return tuple(item_type(t.strip()) for t in items)
+        if origin in (typing.Union, types.UnionType):
+            raise ValueError
+    except ValueError:
+        raise SystemExit(f"--set {key}={text}: expected a value of type {kind}") from None
+    raise SystemExit(f"--set {key}: fields of type {kind} cannot be set from the command line")
+
+
+def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
+    """Apply ``dotted.key=value`` overrides to a frozen config (a new config is returned)."""
+    for item in overrides:
+        if "=" not in item:
+            raise SystemExit(f"--set {item}: expected key=value")
+        key, text = item.split("=", 1)
+        if key not in valid_keys():
+            raise SystemExit(f"--set {key}: unknown key; valid keys:\n  " + "\n  ".join(valid_keys()))
+        cfg = _replace_path(cfg, key.split("."), text, key)
+    return cfg
+
+
+def _replace_path(obj, path: list[str], text: str, key: str):
+    name = path[0]
+    if len(path) == 1:
+        return dataclasses.replace(obj, **{name: _parse(text, _field_type(type(obj), name), key)})
+    return dataclasses.replace(obj, **{name: _replace_path(getattr(obj, name), path[1:], text, key)})
+
+
+def to_dict(cfg) -> dict[str, Any]:
+    return json.loads(json.dumps(dataclasses.asdict(cfg)))
+
+
+def from_dict(data: dict, cls=ExperimentConfig):
+    """Rebuild a config from :func:`to_dict`'s output, refusing unknown fields."""
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for key, value in data.items():
+        if key not in hints:
+            raise ValueError(f"config field '{key}' is not a field of {cls.__name__}")
+        kind = hints[key]
+        if dataclasses.is_dataclass(kind):
+            kwargs[key] = from_dict(value, kind)
+        elif typing.get_origin(kind) is tuple:
+            kwargs[key] = tuple(value)
+        else:
+            kwargs[key] = value
+    return cls(**kwargs)

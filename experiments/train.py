@@ -1,0 +1,198 @@
+"""Train a named experiment.
+
+    python -m experiments.train NAME [--iterations N] [--num-envs N] [--seed S] [--resume RUN_DIR]
+                                [--set key=value ...] [--bank DIR] [--runs-dir DIR]
+
+A new run writes ``runs/NAME/<YYYY-mm-dd_HH-MM-SS>/``: ``config.json``, ``metrics.jsonl`` (one line per
+iteration), TensorBoard events under ``tb/`` and Orbax checkpoints under ``checkpoints/`` (every
+``checkpoint_every`` iterations, on SIGTERM/SIGINT, and at the end). ``--resume RUN_DIR`` restores the
+latest checkpoint of that run (parameters, optimizer, normalizers, RNG, env states, schedule counters)
+and continues it exactly; ``--iterations`` then sets the new total.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from experiments import configs
+from omnimimic_jax import robot
+from omnimimic_jax.env.go2 import Go2Env
+from omnimimic_jax.env.reference import build_reference_tables
+from omnimimic_jax.labels import io as label_io
+from omnimimic_jax.learn.checkpoint import RunCheckpoints
+from omnimimic_jax.learn.trainer import Trainer
+from omnimimic_jax.motion.sources import REPO_ROOT, load_motion_set
+
+TERM_ABBREVIATIONS = {
+    "joint_imitation": "q",
+    "feet_imitation": "feet",
+    "orientation_imitation": "ori",
+    "physics": "phy",
+    "lin_vel_tracking": "v",
+    "ang_vel_tracking": "w",
+    "height": "h",
+    "ang_vel_xy": "wxy",
+    "torques": "tau",
+    "joint_acceleration": "qdd",
+    "action_rate": "da",
+    "feet_slip": "slip",
+    "impact_reduction": "imp",
+}
+
+
+def build_trainer(cfg: configs.ExperimentConfig) -> Trainer:
+    bank_dir = Path(cfg.bank_dir)
+    if not bank_dir.is_absolute():
+        bank_dir = REPO_ROOT / bank_dir
+    fingerprint = load_motion_set(cfg.motion_set).fingerprint()
+    bank = label_io.load_device_bank(cfg.env.gaits, bank_dir, robot.model_hash(), fingerprint)
+    tables = build_reference_tables(
+        bank,
+        phase_bins=cfg.env.episode.phase_bins,
+        touchdown_frames=cfg.env.guidance.touchdown_frames,
+        change_gait=cfg.env.physics_reward.change_gait,
+    )
+    return Trainer(Go2Env(cfg.env, tables), cfg.learner, cfg.num_envs)
+
+
+def flatten_metrics(metrics, prefix: str = "") -> dict[str, float]:
+    out = {}
+    for f in dataclasses.fields(metrics):
+        value = getattr(metrics, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(flatten_metrics(value, f"{prefix}{f.name}/"))
+        else:
+            out[prefix + f.name] = float(np.asarray(value))
+    return out
+
+
+def progress_line(m: dict, total: int, steps_per_s: float, eta_s: float) -> str:
+    style = " ".join(
+        f"{TERM_ABBREVIATIONS[k.split('/')[1]]} {v:.4f}" for k, v in m.items() if k.startswith("style/")
+    )
+    task = " ".join(
+        f"{TERM_ABBREVIATIONS[k.split('/')[1]]} {v:+.4f}" for k, v in m.items() if k.startswith("task/")
+    )
+    return (
+        f"it {int(m['iteration']):5d}/{total} | {steps_per_s:10,.0f} steps/s | "
+        f"style {m['style_reward']:.4f} [{style}] | task {m['task_reward']:+.4f} [{task}] | "
+        f"|v err| {m['lin_vel_error']:.3f} |w err| {m['yaw_rate_error']:.3f} | "
+        f"p {m['curriculum_p']:.3f} d_t {m['d_t']:.3f} alpha {m['alpha']:.3f} rho {m['rho']:.3f} | "
+        f"kl {m['kl']:.4f} lr {m['learning_rate']:.1e} std {m['action_std']:.3f} | "
+        f"ends {int(m['episode_ends'])} nonfinite {int(m['nonfinite'])} | "
+        f"ETA {datetime.timedelta(seconds=int(eta_s))}"
+    )
+
+
+class _StopFlag:
+    def __init__(self):
+        self.stop = False
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame):
+        del frame
+        print(f"signal {signum}: saving a checkpoint and stopping after this iteration", flush=True)
+        self.stop = True
+
+
+def train(cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False) -> dict[str, float]:
+    """Run (or continue) ``cfg`` in ``run_dir``; returns the last iteration's metrics."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    config_dict = configs.to_dict(cfg)
+    (run_dir / "config.json").write_text(json.dumps(config_dict, indent=1))
+    trainer = build_trainer(cfg)
+    checkpoints = RunCheckpoints(run_dir / "checkpoints", cfg.keep_checkpoints, cfg.checkpoint_every)
+    state = trainer.init(jax.random.PRNGKey(cfg.seed))
+    if resume:
+        state, _ = checkpoints.restore(state)
+        print(f"resumed {run_dir} at iteration {int(state.iteration)}", flush=True)
+    from tensorboardX import SummaryWriter
+
+    writer = SummaryWriter(str(run_dir / "tb"))
+    stop = _StopFlag()
+    last: dict[str, float] = {}
+    times = []
+    start = int(state.iteration)
+    print(
+        f"{cfg.name}: {cfg.num_envs} envs on {len(trainer.devices)} {jax.devices()[0].device_kind} "
+        "device(s), "
+        f"iterations {start} -> {cfg.iterations}, run dir {run_dir}",
+        flush=True,
+    )
+    with open(run_dir / "metrics.jsonl", "a") as log:
+        for it in range(start, cfg.iterations):
+            t0 = time.perf_counter()
+            state, metrics = trainer.train_iteration(state)
+            last = flatten_metrics(jax.device_get(metrics))
+            elapsed = time.perf_counter() - t0
+            times.append(elapsed)
+            steady = np.mean(times[1:]) if len(times) > 1 else elapsed
+            last["iteration_s"] = elapsed
+            last["env_steps_per_s"] = last["env_steps"] / elapsed
+            print(
+                progress_line(
+                    last, cfg.iterations, last["env_steps_per_s"], steady * (cfg.iterations - it - 1)
+                ),
+                flush=True,
+            )
+            log.write(json.dumps(last) + "\n")
+            log.flush()
+            for key, value in last.items():
+                writer.add_scalar(key, value, it + 1)
+            finished = it + 1 == cfg.iterations
+            checkpoints.save(it + 1, state, config_dict, force=finished or stop.stop)
+            if stop.stop:
+                break
+    checkpoints.close()
+    writer.close()
+    return last
+
+
+def main(argv: list[str] | None = None) -> dict[str, float]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("name", help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}")
+    parser.add_argument("--iterations", type=int)
+    parser.add_argument("--num-envs", type=int)
+    parser.add_argument("--seed", type=int)
+    parser.add_argument("--resume", type=Path, help="run directory to continue")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--bank", help="label-bank directory (default: the config's bank_dir)")
+    parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "runs")
+    args = parser.parse_args(argv)
+
+    if args.resume is not None:
+        saved = json.loads((args.resume / "config.json").read_text())
+        cfg = configs.from_dict(saved)
+        if cfg.name != args.name:
+            raise SystemExit(f"{args.resume} is a run of '{cfg.name}', not '{args.name}'")
+        if args.set or args.num_envs or args.seed is not None:
+            raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
+        run_dir = args.resume
+    else:
+        cfg = configs.apply_overrides(configs.get(args.name), args.set)
+        stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+        run_dir = args.runs_dir / args.name / stamp
+    updates = {
+        "iterations": args.iterations,
+        "num_envs": args.num_envs,
+        "seed": args.seed,
+        "bank_dir": args.bank,
+    }
+    cfg = dataclasses.replace(cfg, **{k: v for k, v in updates.items() if v is not None})
+    return train(cfg, run_dir, resume=args.resume is not None)
+
+
+if __name__ == "__main__":
+    main()
+    sys.exit(0)

@@ -1,0 +1,66 @@
+"""Resumable runs: Orbax ``CheckpointManager`` over the whole :class:`TrainState` (parameters, optimizer
+state, normalizers, RNG, iteration, schedule counters and the env states, so a resumed run continues
+exactly), with the experiment's config saved as JSON beside every checkpoint.
+
+Orbax writes each step to a temporary directory and renames it when complete (atomic); leftover
+temporary directories from a killed save are cleaned at start-up, and only finalized steps are restored.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import orbax.checkpoint as ocp
+
+
+def _leaves(tree) -> dict:
+    """Non-empty leaves keyed by their path (Orbax refuses zero-size arrays, which mjx.Data has)."""
+    return {jax.tree_util.keystr(p): x for p, x in jax.tree_util.tree_flatten_with_path(tree)[0] if x.size}
+
+
+def _rebuild(like, leaves: dict):
+    paths, treedef = jax.tree_util.tree_flatten_with_path(like)
+    return jax.tree_util.tree_unflatten(treedef, [leaves.get(jax.tree_util.keystr(p), x) for p, x in paths])
+
+
+class RunCheckpoints:
+    def __init__(self, directory: Path | str, max_to_keep: int = 3, save_interval: int = 50):
+        self.directory = Path(directory).absolute()
+        options = ocp.CheckpointManagerOptions(
+            max_to_keep=max_to_keep,
+            save_interval_steps=save_interval,
+            create=True,
+            cleanup_tmp_directories=True,
+        )
+        self.manager = ocp.CheckpointManager(self.directory, options=options)
+
+    def latest_step(self) -> int | None:
+        return self.manager.latest_step()
+
+    def save(self, step: int, state, config: dict, force: bool = False) -> bool:
+        """Save ``state`` and ``config`` at ``step`` (on the interval, or always with ``force``)."""
+        args = ocp.args.Composite(
+            state=ocp.args.StandardSave(_leaves(state)), config=ocp.args.JsonSave(config)
+        )
+        return self.manager.save(step, args=args, force=force)
+
+    def restore(self, like, step: int | None = None):
+        """Restore (state, config) at ``step`` (default: the latest) onto the structure and shardings of
+        ``like`` (a freshly initialised state)."""
+        step = self.latest_step() if step is None else step
+        if step is None:
+            raise FileNotFoundError(f"{self.directory}: no finished checkpoint to resume from")
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _leaves(like))
+        out = self.manager.restore(
+            step,
+            args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract), config=ocp.args.JsonRestore()),
+        )
+        return _rebuild(like, out.state), out.config
+
+    def wait(self) -> None:
+        self.manager.wait_until_finished()
+
+    def close(self) -> None:
+        self.manager.wait_until_finished()
+        self.manager.close()

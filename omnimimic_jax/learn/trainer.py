@@ -1,0 +1,359 @@
+"""One jitted PPO iteration (rollout with ``lax.scan`` and the update) over a batch of envs sharded
+across the local devices.
+
+``Trainer(env, config, num_envs)`` builds pure functions; ``init(key)`` makes the :class:`TrainState`
+and ``train_iteration(state) -> (state, IterationMetrics)`` advances it by one iteration (buffers
+donated). Envs are sharded along the batch axis with ``jax.sharding`` over a 1-D mesh of the local
+devices; every mean in the losses and the normalizer statistics is over the global batch, so
+gradients and statistics are averaged across devices by XLA.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax import struct
+from jax.sharding import Mesh, NamedSharding
+from jax.sharding import PartitionSpec as P
+
+from omnimimic_jax.env import batch as env_batch
+from omnimimic_jax.env import schedules
+from omnimimic_jax.env.go2 import ACTOR_OBS_SIZE, CRITIC_OBS_SIZE, Go2Env
+from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
+from omnimimic_jax.learn import networks, normalizer, ppo
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnerConfig:
+    actor: str = "smp"  # "smp" or "dense"
+    gamma_r: float = 0.2
+    ppo: ppo.PPOConfig = dataclasses.field(default_factory=ppo.PPOConfig)
+
+
+@struct.dataclass
+class Params:
+    actor: dict
+    critic_style: dict
+    critic_task: dict
+    log_std: jnp.ndarray  # [12]
+
+
+@struct.dataclass
+class TrainState:
+    params: Params
+    opt_state: optax.OptState
+    actor_stats: normalizer.RunningStats
+    critic_stats: normalizer.RunningStats
+    env_state: EnvState
+    env_params: EnvParams
+    key: jnp.ndarray
+    iteration: jnp.ndarray  # int32, completed iterations
+    control_steps: jnp.ndarray  # float32, n_t: accumulated control steps per env
+    learning_rate: jnp.ndarray
+
+
+@struct.dataclass
+class Transition:
+    """Time-major rollout buffers [T, B, ...]."""
+
+    obs: jnp.ndarray
+    critic_obs: jnp.ndarray
+    next_critic_obs: jnp.ndarray  # critic obs after the step; at a time-out, of the cut-off state
+    action: jnp.ndarray
+    log_prob: jnp.ndarray
+    mean: jnp.ndarray
+    reward: jnp.ndarray  # [T, B, 2]
+    done: jnp.ndarray
+    truncated: jnp.ndarray
+    style: StyleTerms
+    task: TaskTerms
+    lin_vel_error: jnp.ndarray  # |c_xy - v_xy| (m/s)
+    yaw_rate_error: jnp.ndarray  # |c_wz - w_z| (rad/s)
+    nonfinite: jnp.ndarray
+    gate: jnp.ndarray
+
+
+@struct.dataclass
+class IterationMetrics:
+    iteration: jnp.ndarray
+    env_steps: jnp.ndarray
+    style_reward: jnp.ndarray  # mean per-step reward of each group
+    task_reward: jnp.ndarray
+    style: StyleTerms
+    task: TaskTerms
+    episode_ends: jnp.ndarray  # done count in this rollout
+    terminations: jnp.ndarray
+    nonfinite: jnp.ndarray
+    lin_vel_error: jnp.ndarray
+    yaw_rate_error: jnp.ndarray
+    surrogate: jnp.ndarray
+    value_loss: jnp.ndarray
+    entropy: jnp.ndarray
+    kl: jnp.ndarray
+    learning_rate: jnp.ndarray
+    action_std: jnp.ndarray
+    curriculum_p: jnp.ndarray
+    d_t: jnp.ndarray
+    alpha: jnp.ndarray
+    rho: jnp.ndarray
+    gate: jnp.ndarray
+
+
+class Trainer:
+    def __init__(self, env: Go2Env, config: LearnerConfig, num_envs: int, devices=None):
+        self.env = env
+        self.config = config
+        self.num_envs = num_envs
+        self.devices = list(devices or jax.local_devices())
+        if num_envs % len(self.devices):
+            raise ValueError(f"num_envs {num_envs} is not a multiple of the {len(self.devices)} devices")
+        batch_size = num_envs * config.ppo.steps_per_env
+        if batch_size % config.ppo.minibatches:
+            raise ValueError(f"batch {batch_size} is not divisible into {config.ppo.minibatches} minibatches")
+        self.mesh = Mesh(np.array(self.devices), ("envs",))
+        self.actor = networks.make_actor(config.actor, config.gamma_r)
+        self.critic = networks.Critic()
+        self.optimizer = optax.chain(
+            optax.clip_by_global_norm(config.ppo.max_grad_norm), optax.scale_by_adam()
+        )
+        self._reset = env_batch.batched_reset(env)
+        self._step = env_batch.batched_step(env)
+        self._compiled = None
+
+    def train_iteration(self, state: TrainState):
+        """One iteration: ``(state, metrics)``; ``state``'s buffers are donated."""
+        if self._compiled is None:
+            # Fixed output shardings: the next call then finds the same input layout (no recompile).
+            self._compiled = jax.jit(
+                self._train_iteration, donate_argnums=0, out_shardings=(self.shardings(state), None)
+            )
+        return self._compiled(state)
+
+    # --- state ---------------------------------------------------------------------------------
+
+    def init(self, key) -> TrainState:
+        k_actor, k_style, k_task, k_dr, k_env, k_state = jax.random.split(key, 6)
+        params = Params(
+            actor=self.actor.init(k_actor, jnp.zeros((1, ACTOR_OBS_SIZE))),
+            critic_style=self.critic.init(k_style, jnp.zeros((1, CRITIC_OBS_SIZE))),
+            critic_task=self.critic.init(k_task, jnp.zeros((1, CRITIC_OBS_SIZE))),
+            log_std=jnp.full(12, np.log(self.config.ppo.init_std), dtype=jnp.float32),
+        )
+        progress = Progress(iteration=jnp.asarray(0.0), control_steps=jnp.asarray(0.0))
+        env_params = env_batch.make_params(k_dr, self.num_envs, self.env.config.domain, progress)
+        env_state = jax.jit(self._reset)(env_params, jax.random.split(k_env, self.num_envs))
+        state = TrainState(
+            params=params,
+            opt_state=self.optimizer.init(params),
+            actor_stats=normalizer.init_stats(ACTOR_OBS_SIZE),
+            critic_stats=normalizer.init_stats(CRITIC_OBS_SIZE),
+            env_state=env_state,
+            env_params=env_params,
+            key=k_state,
+            iteration=jnp.asarray(0, dtype=jnp.int32),
+            control_steps=jnp.asarray(0.0, dtype=jnp.float32),
+            learning_rate=jnp.asarray(self.config.ppo.learning_rate, dtype=jnp.float32),
+        )
+        return self.shard(state)
+
+    def shardings(self, state: TrainState):
+        """Env-batched leaves split over the devices, everything else replicated."""
+        replicated = NamedSharding(self.mesh, P())
+        split = NamedSharding(self.mesh, P("envs"))
+        rep = jax.tree.map(lambda _: replicated, state)
+        return rep.replace(
+            env_state=jax.tree.map(lambda _: split, state.env_state),
+            env_params=rep.env_params.replace(domain=jax.tree.map(lambda _: split, state.env_params.domain)),
+        )
+
+    def shard(self, state: TrainState) -> TrainState:
+        return jax.device_put(state, self.shardings(state))
+
+    # --- pieces --------------------------------------------------------------------------------
+
+    def _policy(self, params: Params, stats, obs):
+        return self.actor.apply(params.actor, normalizer.normalize(stats, obs))
+
+    def _values(self, params: Params, stats, critic_obs):
+        x = normalizer.normalize(stats, critic_obs)
+        return jnp.stack(
+            [self.critic.apply(params.critic_style, x), self.critic.apply(params.critic_task, x)]
+        )
+
+    def _rollout(self, state: TrainState, env_params: EnvParams):
+        def one_step(carry, _):
+            env_state, key = carry
+            key, k_act = jax.random.split(key)
+            mean = self._policy(state.params, state.actor_stats, env_state.obs)
+            action = mean + jnp.exp(state.params.log_std) * jax.random.normal(k_act, mean.shape)
+            log_prob = networks.gaussian_log_prob(mean, state.params.log_std, action)
+            nxt = self._step(env_params, env_state, action)
+            next_critic = jnp.where(nxt.truncated[:, None] > 0, nxt.terminal_critic_obs, nxt.critic_obs)
+            tr = Transition(
+                obs=env_state.obs,
+                critic_obs=env_state.critic_obs,
+                next_critic_obs=next_critic,
+                action=action,
+                log_prob=log_prob,
+                mean=mean,
+                reward=nxt.reward,
+                done=nxt.done,
+                truncated=nxt.truncated,
+                style=nxt.style,
+                task=nxt.task,
+                lin_vel_error=jnp.linalg.norm(env_state.command[:, :2] - nxt.base_velocity[:, :2], axis=-1),
+                yaw_rate_error=jnp.abs(env_state.command[:, 2] - nxt.base_velocity[:, 2]),
+                nonfinite=nxt.nonfinite,
+                gate=nxt.physics.gate,
+            )
+            return (nxt, key), tr
+
+        (env_state, key), traj = jax.lax.scan(
+            one_step, (state.env_state, state.key), None, length=self.config.ppo.steps_per_env
+        )
+        return env_state, key, traj
+
+    def _train_iteration(self, state: TrainState):
+        cfg = self.config.ppo
+        env_cfg = self.env.config
+        progress = Progress(iteration=state.iteration.astype(jnp.float32), control_steps=state.control_steps)
+        env_params = state.env_params.replace(progress=progress)
+        env_state, key, traj = self._rollout(state, env_params)
+
+        values = jax.vmap(lambda c: self._values(state.params, state.critic_stats, c))(traj.critic_obs)
+        next_values = jax.vmap(lambda c: self._values(state.params, state.critic_stats, c))(
+            traj.next_critic_obs
+        )
+        advantages, returns = [], []
+        for g in range(2):
+            adv, ret = ppo.gae(
+                traj.reward[..., g],
+                values[:, g],
+                next_values[:, g],
+                traj.done,
+                traj.truncated,
+                cfg.gamma,
+                cfg.lam,
+            )
+            advantages.append(adv)
+            returns.append(ret)
+        combined = ppo.combine_advantages(advantages, cfg.group_weights)
+
+        n = cfg.steps_per_env * self.num_envs
+        flat = ppo.Minibatch(
+            obs=normalizer.normalize(state.actor_stats, traj.obs).reshape(n, -1),
+            critic_obs=normalizer.normalize(state.critic_stats, traj.critic_obs).reshape(n, -1),
+            action=traj.action.reshape(n, -1),
+            log_prob=traj.log_prob.reshape(n),
+            mean=traj.mean.reshape(n, -1),
+            advantage=combined.reshape(n),
+            values=jnp.stack([values[:, g].reshape(n) for g in range(2)]),
+            returns=jnp.stack([r.reshape(n) for r in returns]),
+        )
+        key, k_update = jax.random.split(key)
+        params, opt_state, lr, loss_parts, kl = self._update(
+            state.params, state.opt_state, state.learning_rate, flat, state.params.log_std, k_update
+        )
+
+        new_state = state.replace(
+            params=params,
+            opt_state=opt_state,
+            actor_stats=normalizer.update_stats(state.actor_stats, traj.obs),
+            critic_stats=normalizer.update_stats(state.critic_stats, traj.critic_obs),
+            env_state=env_state,
+            key=key,
+            iteration=state.iteration + 1,
+            control_steps=state.control_steps + cfg.steps_per_env,
+            learning_rate=lr,
+        )
+        g = env_cfg.guidance
+        pr = env_cfg.physics_reward
+        metrics = IterationMetrics(
+            iteration=state.iteration + 1,
+            env_steps=jnp.asarray(n, dtype=jnp.float32),
+            style_reward=traj.reward[..., 0].mean(),
+            task_reward=traj.reward[..., 1].mean(),
+            style=jax.tree.map(jnp.mean, traj.style),
+            task=jax.tree.map(jnp.mean, traj.task),
+            episode_ends=traj.done.sum(),
+            terminations=(traj.done * (1 - traj.truncated)).sum(),
+            nonfinite=traj.nonfinite.sum(),
+            lin_vel_error=traj.lin_vel_error.mean(),
+            yaw_rate_error=traj.yaw_rate_error.mean(),
+            surrogate=loss_parts.surrogate,
+            value_loss=loss_parts.value,
+            entropy=loss_parts.entropy,
+            kl=kl,
+            learning_rate=lr,
+            action_std=jnp.exp(params.log_std).mean(),
+            curriculum_p=schedules.linear_progress(progress.iteration, env_cfg.command.curriculum_iterations),
+            d_t=schedules.exponential_decay(progress.control_steps, g.decay_base, g.decay_per),
+            alpha=schedules.half_cosine_decay(progress.iteration, 0.0, g.alpha_stop),
+            rho=schedules.half_cosine_ramp(progress.iteration, pr.rho_start, pr.rho_stop),
+            gate=traj.gate.mean(),
+        )
+        return new_state, metrics
+
+    def _update(self, params: Params, opt_state, lr, data: ppo.Minibatch, old_log_std, key):
+        """``epochs`` passes over ``minibatches`` shuffled minibatches; the learning rate adapts to the KL
+        of the current policy from the rollout policy, checked before every minibatch step."""
+        cfg = self.config.ppo
+        n = data.action.shape[0]
+        size = n // cfg.minibatches
+
+        def loss_fn(p: Params, mb: ppo.Minibatch):
+            mean = self.actor.apply(p.actor, mb.obs)
+            values = jnp.stack(
+                [
+                    self.critic.apply(p.critic_style, mb.critic_obs),
+                    self.critic.apply(p.critic_task, mb.critic_obs),
+                ]
+            )
+            return ppo.ppo_loss(mean, p.log_std, values, mb, cfg)
+
+        def minibatch_step(carry, mb: ppo.Minibatch):
+            p, o, rate = carry
+            # KL of the current policy from the rollout policy, before this step (rsl_rl's order).
+            mean_now = self.actor.apply(p.actor, mb.obs)
+            kl = ppo.gaussian_kl(mb.mean, old_log_std, mean_now, p.log_std)
+            rate = ppo.adapt_learning_rate(rate, kl, cfg)
+            (_, parts), grads = jax.value_and_grad(loss_fn, has_aux=True)(p, mb)
+            updates, o = self.optimizer.update(grads, o, p)
+            p = jax.tree.map(lambda w, u: w - rate * u, p, updates)
+            return (p, o, rate), (parts, kl)
+
+        def epoch(carry, k):
+            perm = jax.random.permutation(k, n)
+            shuffled = _shuffle(data, perm, cfg.minibatches, size)
+            return jax.lax.scan(minibatch_step, carry, shuffled)
+
+        (params, opt_state, lr), (parts, kl) = jax.lax.scan(
+            epoch, (params, opt_state, lr), jax.random.split(key, cfg.epochs)
+        )
+        mean_parts = jax.tree.map(jnp.mean, parts)
+        return params, opt_state, lr, mean_parts, kl.mean()
+
+
+def _shuffle(data: ppo.Minibatch, perm, minibatches: int, size: int) -> ppo.Minibatch:
+    """Permute the samples and split them into [minibatches, size, ...] (values/returns [M, 2, size])."""
+
+    def split_first(x):
+        return jnp.take(x, perm, axis=0).reshape(minibatches, size, *x.shape[1:])
+
+    def split_groups(x):
+        return jnp.take(x, perm, axis=1).reshape(2, minibatches, size).swapaxes(0, 1)
+
+    return data.replace(
+        obs=split_first(data.obs),
+        critic_obs=split_first(data.critic_obs),
+        action=split_first(data.action),
+        log_prob=split_first(data.log_prob),
+        mean=split_first(data.mean),
+        advantage=split_first(data.advantage),
+        values=split_groups(data.values),
+        returns=split_groups(data.returns),
+    )
