@@ -50,7 +50,21 @@ TERM_ABBREVIATIONS = {
 }
 
 
+_TRAINERS: dict[str, Trainer] = {}
+
+
 def build_trainer(cfg: configs.ExperimentConfig) -> Trainer:
+    """The trainer for ``cfg``; one per distinct env/learner/batch setting per process, so a resumed run
+    in the same process reuses the compiled iteration."""
+    key = json.dumps(
+        [configs.to_dict(cfg.env), configs.to_dict(cfg.learner), cfg.num_envs, cfg.bank_dir, cfg.motion_set]
+    )
+    if key not in _TRAINERS:
+        _TRAINERS[key] = _new_trainer(cfg)
+    return _TRAINERS[key]
+
+
+def _new_trainer(cfg: configs.ExperimentConfig) -> Trainer:
     bank_dir = Path(cfg.bank_dir)
     if not bank_dir.is_absolute():
         bank_dir = REPO_ROOT / bank_dir
@@ -94,11 +108,21 @@ def progress_line(m: dict, total: int, steps_per_s: float, eta_s: float) -> str:
     )
 
 
-class _StopFlag:
+class _StopOnSignal:
+    """SIGTERM / SIGINT set ``stop``: the loop saves a checkpoint and ends after the iteration."""
+
     def __init__(self):
         self.stop = False
+        self._previous = {}
+
+    def __enter__(self):
         for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, self._handle)
+            self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
 
     def _handle(self, signum, frame):
         del frame
@@ -120,7 +144,6 @@ def train(cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False) ->
     from tensorboardX import SummaryWriter
 
     writer = SummaryWriter(str(run_dir / "tb"))
-    stop = _StopFlag()
     last: dict[str, float] = {}
     times = []
     start = int(state.iteration)
@@ -130,7 +153,7 @@ def train(cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False) ->
         f"iterations {start} -> {cfg.iterations}, run dir {run_dir}",
         flush=True,
     )
-    with open(run_dir / "metrics.jsonl", "a") as log:
+    with open(run_dir / "metrics.jsonl", "a") as log, _StopOnSignal() as stop:
         for it in range(start, cfg.iterations):
             t0 = time.perf_counter()
             state, metrics = trainer.train_iteration(state)

@@ -1,0 +1,117 @@
+"""PPO pieces and the actors against hand-computed numbers."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from omnimimic_jax.learn import networks, normalizer, ppo
+
+
+def test_gae_with_a_time_out_and_a_termination():
+    # One env, 4 steps; gamma 0.5, lambda 0.5 (easy arithmetic).
+    r = jnp.array([[1.0], [1.0], [1.0], [1.0]])
+    v = jnp.array([[1.0], [2.0], [3.0], [4.0]])
+    # next values: V(s1), V(terminal of step 1, a time-out) = 10, (after termination: ignored), V(s4)=5
+    nv = jnp.array([[2.0], [10.0], [99.0], [5.0]])
+    done = jnp.array([[0.0], [1.0], [1.0], [0.0]])
+    trunc = jnp.array([[0.0], [1.0], [0.0], [0.0]])
+    adv, ret = ppo.gae(r, v, nv, done, trunc, gamma=0.5, lam=0.5)
+    # deltas: t0: 1 + 0.5*2 - 1 = 1; t1 (time-out, bootstrap 10): 1 + 5 - 2 = 4;
+    #         t2 (termination): 1 - 3 = -2; t3: 1 + 2.5 - 4 = -0.5
+    # A3 = -0.5; A2 = -2 (done cuts); A1 = 4 (done cuts); A0 = 1 + 0.25 * 4 = 2
+    np.testing.assert_allclose(np.asarray(adv[:, 0]), [2.0, 4.0, -2.0, -0.5])
+    np.testing.assert_allclose(np.asarray(ret[:, 0]), [3.0, 6.0, 1.0, 3.5])
+
+
+def test_advantage_normalization_and_weighting():
+    a = jnp.array([1.0, 2.0, 3.0, 4.0])
+    b = jnp.array([10.0, 10.0, 30.0, 30.0])
+    na = ppo.normalize_advantages(a)
+    np.testing.assert_allclose(float(na.mean()), 0.0, atol=1e-7)
+    np.testing.assert_allclose(float(na.std()), 1.0, rtol=1e-6)
+    combined = ppo.combine_advantages([a, b], (0.5, 0.5))
+    expected = 0.5 * (a - 2.5) / np.std([1, 2, 3, 4]) + 0.5 * (b - 20.0) / 10.0
+    np.testing.assert_allclose(np.asarray(combined), np.asarray(expected), rtol=1e-5)
+
+
+def test_ppo_loss_on_a_hand_built_batch():
+    cfg = ppo.PPOConfig()
+    log_std = jnp.zeros(12)
+    action = jnp.zeros((2, 12))
+    old_mean = jnp.zeros((2, 12))
+    old_lp = networks.gaussian_log_prob(old_mean, log_std, action)
+    batch = ppo.Minibatch(
+        obs=jnp.zeros((2, 49)),
+        critic_obs=jnp.zeros((2, 81)),
+        action=action,
+        log_prob=old_lp + jnp.log(1.5),
+        mean=old_mean,
+        advantage=jnp.array([1.0, -1.0]),
+        values=jnp.zeros((2, 2)),
+        returns=jnp.array([[1.0, 1.0], [0.5, 0.5]]),
+    )
+    # New policy = rollout policy but the stored log-prob was log 1.5 higher: ratio 1/1.5 = 0.667.
+    # Sample 0 (A=+1): min(0.667, clip 0.8) = 0.667; sample 1 (A=-1): min(-0.667, -0.8) = -0.8.
+    new_values = jnp.array([[0.5, 2.0], [0.5, 0.5]])
+    total, parts = ppo.ppo_loss(old_mean, log_std, new_values, batch, cfg)
+    assert float(parts.surrogate) == pytest.approx(-(2 / 3 - 0.8) / 2, rel=1e-5)
+    # Values: head 0: V=0.5 (old 0, clipped 0.2): max(0.25, 0.64)=0.64; V=2: max(1, 0.64)=1 -> 0.82;
+    # head 1: V=0.5, R=0.5: max(0, 0.09) = 0.09 twice -> 0.09; mean over heads 0.455.
+    assert float(parts.value) == pytest.approx(0.455, rel=1e-5)
+    entropy = 12 * 0.5 * np.log(2 * np.pi * np.e)
+    assert float(parts.entropy) == pytest.approx(entropy, rel=1e-6)
+    assert float(total) == pytest.approx(float(parts.surrogate) + 0.455 - 0.01 * entropy, rel=1e-5)
+
+
+def test_adaptive_learning_rate_and_kl():
+    cfg = ppo.PPOConfig()
+    assert float(ppo.adapt_learning_rate(1e-3, 0.05, cfg)) == pytest.approx(1e-3 / 1.5)
+    assert float(ppo.adapt_learning_rate(1e-3, 0.001, cfg)) == pytest.approx(1.5e-3)
+    assert float(ppo.adapt_learning_rate(1e-3, 0.01, cfg)) == pytest.approx(1e-3)
+    assert float(ppo.adapt_learning_rate(1e-5, 0.5, cfg)) == pytest.approx(1e-5)  # floor
+    kl = ppo.gaussian_kl(jnp.zeros((1, 12)), jnp.zeros(12), jnp.full((1, 12), 0.1), jnp.zeros(12))
+    assert float(kl) == pytest.approx(12 * 0.01 / 2, rel=1e-6)
+
+
+def test_parameter_counts_match_the_paper():
+    for kind in ("dense", "smp"):
+        actor = networks.make_actor(kind)
+        params = actor.init(jax.random.PRNGKey(0), jnp.zeros((1, 49)))
+        assert networks.count_params(params) == 191_372
+    # 49*512+512 + 512*256+256 + 256*128+128 + 128*12+12
+    assert 49 * 512 + 512 + 512 * 256 + 256 + 256 * 128 + 128 + 128 * 12 + 12 == 191_372
+
+
+def test_smp_gate_and_residual_bounds():
+    actor = networks.SMPActor()
+    obs = jax.random.normal(jax.random.PRNGKey(1), (6, 49)) * 3.0
+    params = actor.init(jax.random.PRNGKey(0), obs)
+    codes = jnp.eye(4)
+    w = actor.apply(params, codes, method=networks.SMPActor.gate_weights)
+    np.testing.assert_allclose(np.asarray(w.sum(-1)), 1.0, rtol=1e-6)
+    assert np.all(np.argmax(np.asarray(w), axis=-1) == np.arange(4))  # gait k starts on branch k
+    assert float(w[0, 0]) == pytest.approx(np.exp(2) / (np.exp(2) + 3), rel=1e-5)
+    # Push the residual branches hard: the mixture stays within gamma_r of the shared action.
+    big = {
+        "params": {
+            k: (jax.tree.map(lambda x: x * 50.0, v) if k.startswith("residuals") else v)
+            for k, v in params["params"].items()
+        }
+    }
+    r = actor.apply(big, obs[:, :45], method=networks.SMPActor.residual_outputs)
+    assert float(jnp.abs(r).max()) <= 1.0
+    full = actor.apply(big, obs)
+    shared = actor.apply(big, obs, method=lambda m, x: m.shared(x))
+    assert float(jnp.abs(full - shared).max()) <= 0.2 + 1e-6
+
+
+def test_running_normalizer():
+    stats = normalizer.init_stats(2)
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(3.0, 2.0, (500, 2)), rng.normal(3.0, 2.0, (700, 2))
+    stats = normalizer.update_stats(normalizer.update_stats(stats, jnp.asarray(a)), jnp.asarray(b))
+    both = np.concatenate([a, b])
+    np.testing.assert_allclose(np.asarray(stats.mean), both.mean(0), rtol=1e-4)
+    np.testing.assert_allclose(np.asarray(stats.var), both.var(0), rtol=1e-3)
+    assert float(normalizer.normalize(stats, jnp.full(2, 1e6)).max()) == normalizer.CLIP

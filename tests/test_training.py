@@ -1,0 +1,151 @@
+"""The training loop on the CPU: CLI smoke run, exact resume, config overrides, two devices."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from experiments import configs, train
+from omnimimic_jax.labels import io
+from omnimimic_jax.learn.checkpoint import RunCheckpoints
+
+
+@pytest.fixture(scope="module")
+def bank_dir(tmp_path_factory, default_bank, default_set, dynamics):
+    directory = tmp_path_factory.mktemp("bank")
+    for gait, arrays in default_bank.items():
+        meta = {
+            "schema_version": io.SCHEMA_VERSION,
+            "gait": gait,
+            "fps": 50.0,
+            "variant": "R3",
+            "seed_source": "inverse_dynamics",
+            "model_hash": dynamics.model_hash(),
+            "motion_set": "trot_pace_canter_pronk",
+            "motion_set_fingerprint": default_set.motion_set.fingerprint(),
+        }
+        io.write_bank(io.bank_path(directory, gait), arrays, meta)
+    return directory
+
+
+def _final_state(run_dir):
+    cfg = configs.from_dict(json.loads((run_dir / "config.json").read_text()))
+    trainer = train.build_trainer(cfg)
+    like = trainer.init(np.zeros(2, dtype=np.uint32))
+    state, saved_cfg = RunCheckpoints(run_dir / "checkpoints").restore(like)
+    assert saved_cfg["name"] == "trot_pace_canter_pronk"
+    return state
+
+
+def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
+    common = [
+        "trot_pace_canter_pronk",
+        "--num-envs",
+        "8",
+        "--bank",
+        str(bank_dir),
+        "--runs-dir",
+        str(tmp_path),
+    ]
+    # 4 iterations in one go ...
+    last = train.main([*common, "--iterations", "4", "--set", "checkpoint_every=2"])
+    out = capsys.readouterr().out
+    assert "it     4/4" in out and "steps/s" in out and "ETA" in out and "p 0.001" in out
+    assert np.isfinite(last["style_reward"]) and last["iteration"] == 4
+    (run_a,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    lines = (run_a / "metrics.jsonl").read_text().splitlines()
+    assert len(lines) == 4 and "task/lin_vel_tracking" in json.loads(lines[0])
+    assert (run_a / "config.json").is_file() and list((run_a / "tb").iterdir())
+    # ... equal 2 iterations plus a resume for 2.
+    train.main(
+        [
+            "trot_pace_canter_pronk",
+            "--num-envs",
+            "8",
+            "--bank",
+            str(bank_dir),
+            "--runs-dir",
+            str(tmp_path / "b"),
+            "--iterations",
+            "2",
+            "--set",
+            "checkpoint_every=2",
+        ]
+    )
+    (run_b,) = (tmp_path / "b" / "trot_pace_canter_pronk").iterdir()
+    train.main(["trot_pace_canter_pronk", "--resume", str(run_b), "--iterations", "4"])
+    assert "resumed" in capsys.readouterr().out
+    a, b = _final_state(run_a), _final_state(run_b)
+    assert int(a.iteration) == int(b.iteration) == 4
+    assert float(a.control_steps) == float(b.control_steps) == 4 * 24
+    for x, y in zip(jax_leaves(a.params), jax_leaves(b.params), strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(np.asarray(a.actor_stats.mean), np.asarray(b.actor_stats.mean))
+    np.testing.assert_array_equal(np.asarray(a.env_state.data.qpos), np.asarray(b.env_state.data.qpos))
+
+
+def jax_leaves(tree):
+    import jax
+
+    return [np.asarray(x) for x in jax.tree.leaves(tree)]
+
+
+def test_config_overrides_are_checked():
+    cfg = configs.apply_overrides(
+        configs.get("trot_pace_canter_pronk"),
+        [
+            "env.command.sampler=uniform",
+            "learner.ppo.learning_rate=5e-4",
+            "num_envs=16",
+            "env.command.c_max=1,1,1",
+        ],
+    )
+    assert (
+        cfg.env.command.sampler == "uniform" and cfg.learner.ppo.learning_rate == 5e-4 and cfg.num_envs == 16
+    )
+    assert cfg.env.command.c_max == (1.0, 1.0, 1.0)
+    with pytest.raises(SystemExit, match=r"unknown key; valid keys:(.|\n)*env\.command\.sampler"):
+        configs.apply_overrides(cfg, ["env.command.smapler=uniform"])
+    with pytest.raises(SystemExit, match="expected a value of type <class 'int'>"):
+        configs.apply_overrides(cfg, ["num_envs=lots"])
+    assert configs.from_dict(configs.to_dict(cfg)) == cfg
+    with pytest.raises(SystemExit, match="unknown experiment 'nope'"):
+        configs.get("nope")
+    defaults = configs.get("trot_pace_canter_pronk")
+    assert (defaults.num_envs, defaults.iterations) == (4096, 2400)
+    assert defaults.learner.actor == "smp" and defaults.env.command.sampler == "doce"
+
+
+def test_two_devices_shard_the_envs_and_match_one_device(bank_dir):
+    """Envs sharded over 2 (forced) CPU devices give the same iteration as 1 device."""
+    script = f"""
+import jax, numpy as np
+from experiments import configs, train
+from omnimimic_jax.learn.trainer import Trainer
+cfg = configs.get("trot_pace_canter_pronk")
+import dataclasses
+cfg = dataclasses.replace(cfg, num_envs=8, bank_dir={str(bank_dir)!r})
+two = train.build_trainer(cfg)
+assert len(two.devices) == 2, two.devices
+one = Trainer(two.env, cfg.learner, 8, devices=jax.devices()[:1])
+s2, m2 = two.train_iteration(two.init(jax.random.PRNGKey(0)))
+shards = {{d.id for d in s2.env_state.data.qpos.sharding.device_set}}
+assert len(s2.env_state.data.qpos.addressable_shards) == 2 and shards == {{0, 1}}
+s1, m1 = one.train_iteration(one.init(jax.random.PRNGKey(0)))
+# Same rollout (the env step is per env); the update differs only by float32 reassociation of the
+# cross-device means, which Adam's per-parameter scaling amplifies for tiny gradients: weights of
+# size ~0.3 agree to 3e-4 after 20 minibatch steps.
+np.testing.assert_allclose(float(m1.style_reward), float(m2.style_reward), rtol=1e-5)
+for a, b in zip(jax.tree.leaves(s1.params), jax.tree.leaves(s2.params)):
+    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=3e-4)
+print("OK", float(m1.style_reward), float(m2.style_reward))
+"""
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=1200
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "OK" in out.stdout
