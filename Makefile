@@ -34,7 +34,7 @@ labels:  ## physical label bank (DMA) on the CPU: motion_bank/labels/<gait>.npz
 train:  ## train a named experiment (see experiments/configs.py)
 	$(BIN)/python -m experiments.train $(EXPERIMENT)
 
-bench:  ## benchmarks that run on this machine (GPU figures: see benchmarks/RESULTS.md)
+bench:  ## CPU benchmarks (GPU ones: benchmarks/env_step.py, train_throughput.py; see RESULTS.md)
 	$(BIN)/python -m benchmarks.labels
 
 clean:

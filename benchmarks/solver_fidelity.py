@@ -86,9 +86,9 @@ def main(argv=None):
     g = rng.integers(0, 4, args.states)
     c = rng.integers(0, 4, args.states)
     f = rng.integers(0, 399, args.states)
-    qpos = np.asarray(bank.qpos, dtype=np.float64)[g, c, f]
-    qvel = np.asarray(bank.qvel, dtype=np.float64)[g, c, f]
-    q_ref = np.asarray(bank.qpos, dtype=np.float64)[g, c, np.minimum(f + 1, 399)][:, 7:]
+    qpos = np.asarray(bank.frames.qpos, dtype=np.float64)[g, c, f]
+    qvel = np.asarray(bank.frames.qvel, dtype=np.float64)[g, c, f]
+    q_ref = np.asarray(bank.frames.qpos, dtype=np.float64)[g, c, np.minimum(f + 1, 399)][:, 7:]
 
     m_c = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
     m_c.opt.iterations, m_c.opt.ls_iterations = 100, 50

@@ -121,18 +121,18 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
         jobs.append((gait, clip, seeds, args.variant))
 
     results: dict[str, dict] = {}
-    meta_common = {
-        "schema_version": label_io.SCHEMA_VERSION,
-        "fps": loaded.motion_set.fps,
-        "variant": args.variant,
-        "seed_source": args.seeds,
-        "model_hash": dyn.model_hash(),
-        "motion_set": args.set,
-        "motion_set_fingerprint": loaded.motion_set.fingerprint(),
-    }
 
     def finish(gait: str, arrays: dict) -> None:
-        path = label_io.write_bank(label_io.bank_path(args.out, gait), arrays, {**meta_common, "gait": gait})
+        meta = label_io.bank_metadata(
+            gait,
+            args.set,
+            loaded.motion_set.fingerprint(),
+            dyn.model_hash(),
+            loaded.motion_set.fps,
+            args.variant,
+            args.seeds,
+        )
+        path = label_io.write_bank(label_io.bank_path(args.out, gait), arrays, meta)
         results[gait] = arrays
         print(
             f"[{len(results)}/{len(jobs)}] {gait}: {arrays['valid'].size} frames, "

@@ -59,16 +59,9 @@ def trot_env(default_bank, default_set, dynamics, tmp_path_factory):
     from omnimimic_jax.labels import io
 
     directory = tmp_path_factory.mktemp("trot_bank")
-    meta = {
-        "schema_version": io.SCHEMA_VERSION,
-        "gait": "trot",
-        "fps": 50.0,
-        "variant": "R3",
-        "seed_source": "inverse_dynamics",
-        "model_hash": dynamics.model_hash(),
-        "motion_set": "trot_pace_canter_pronk",
-        "motion_set_fingerprint": default_set.motion_set.fingerprint(),
-    }
+    meta = io.bank_metadata(
+        "trot", "trot_pace_canter_pronk", default_set.motion_set.fingerprint(), dynamics.model_hash()
+    )
     io.write_bank(io.bank_path(directory, "trot"), default_bank["trot"], meta)
     bank = io.load_device_bank(
         ("trot",), directory, dynamics.model_hash(), default_set.motion_set.fingerprint()

@@ -93,16 +93,7 @@ def test_derived_events(default_bank, dynamics):
 
 
 def _meta(dynamics, set_fingerprint, gait="trot"):
-    return {
-        "schema_version": io.SCHEMA_VERSION,
-        "gait": gait,
-        "fps": 50.0,
-        "variant": "R3",
-        "seed_source": "inverse_dynamics",
-        "model_hash": dynamics.model_hash(),
-        "motion_set": "trot_pace_canter_pronk",
-        "motion_set_fingerprint": set_fingerprint,
-    }
+    return io.bank_metadata(gait, "trot_pace_canter_pronk", set_fingerprint, dynamics.model_hash())
 
 
 def test_files_round_trip_and_refuse_other_inputs(tmp_path, default_bank, default_set, dynamics):
@@ -135,9 +126,11 @@ def test_files_round_trip_and_refuse_other_inputs(tmp_path, default_bank, defaul
         io.read_bank(tmp_path / "bad.npz")
 
     device = io.load_device_bank(GAITS, tmp_path, dynamics.model_hash(), fp)
-    assert device.foot_force.shape == (4, 4, 411, 4, 3) and device.foot_force.dtype == np.float32
+    assert (
+        device.frames.foot_force.shape == (4, 4, 411, 4, 3) and device.frames.foot_force.dtype == np.float32
+    )
     np.testing.assert_array_equal(np.asarray(device.num_frames), [400, 400, 411, 400])
-    assert not np.asarray(device.valid)[0, :, 400:].any()  # trot padded past its 400 frames
+    assert not np.asarray(device.frames.valid)[0, :, 400:].any()  # trot padded past its 400 frames
 
     lookup = jax.jit(io.lookup)
     frame = lookup(device, 2, 1, 123)  # canter, reversed, frame 123

@@ -17,16 +17,9 @@ from omnimimic_jax.learn.checkpoint import RunCheckpoints
 def bank_dir(tmp_path_factory, default_bank, default_set, dynamics):
     directory = tmp_path_factory.mktemp("bank")
     for gait, arrays in default_bank.items():
-        meta = {
-            "schema_version": io.SCHEMA_VERSION,
-            "gait": gait,
-            "fps": 50.0,
-            "variant": "R3",
-            "seed_source": "inverse_dynamics",
-            "model_hash": dynamics.model_hash(),
-            "motion_set": "trot_pace_canter_pronk",
-            "motion_set_fingerprint": default_set.motion_set.fingerprint(),
-        }
+        meta = io.bank_metadata(
+            gait, "trot_pace_canter_pronk", default_set.motion_set.fingerprint(), dynamics.model_hash()
+        )
         io.write_bank(io.bank_path(directory, gait), arrays, meta)
     return directory
 

@@ -56,8 +56,9 @@ def build_reference_tables(
     total_mass: float = 15.017,
 ) -> ReferenceTables:
     """Derive every table from a device :class:`LabelBank` (see the module docstring)."""
+    fr = bank.frames
     a = {
-        k: np.asarray(getattr(bank, k), dtype=np.float64)
+        k: np.asarray(getattr(fr, k), dtype=np.float64)
         for k in (
             "qpos",
             "qvel",
@@ -71,11 +72,11 @@ def build_reference_tables(
             "phase",
         )
     }
-    contact = np.asarray(bank.contact).astype(bool)
-    change = np.asarray(bank.contact_change).astype(np.float64)
-    valid = np.asarray(bank.valid).astype(bool)
-    td_valid = np.asarray(bank.touchdown_valid).astype(bool)
-    source = np.asarray(bank.source_frame).astype(np.int64)
+    contact = np.asarray(fr.contact).astype(bool)
+    change = np.asarray(fr.contact_change).astype(np.float64)
+    valid = np.asarray(fr.valid).astype(bool)
+    td_valid = np.asarray(fr.touchdown_valid).astype(bool)
+    source = np.asarray(fr.source_frame).astype(np.int64)
     n_frames = np.asarray(bank.num_frames)
     g_count = valid.shape[0]
 

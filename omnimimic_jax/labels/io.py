@@ -12,6 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
@@ -134,12 +135,9 @@ def read_bank(
 
 
 @struct.dataclass
-class LabelBank:
-    """Device-ready labels of several gaits: arrays ``[gait, condition, frame, ...]`` (float32).
-
-    Clips are padded to the longest one; ``num_frames[g]`` gives each gait's length and padded frames
-    are invalid. Look up with :func:`lookup`.
-    """
+class FrameLabels:
+    """Per-frame label arrays. In a :class:`LabelBank` every field is stacked ``[gait, condition, frame,
+    ...]`` (float32 for the float fields); :func:`lookup` returns one frame's values."""
 
     qpos: jnp.ndarray
     qvel: jnp.ndarray
@@ -157,15 +155,21 @@ class LabelBank:
     command: jnp.ndarray
     phase: jnp.ndarray
     source_frame: jnp.ndarray
+
+
+DEVICE_FIELDS = tuple(FrameLabels.__dataclass_fields__)
+
+
+@struct.dataclass
+class LabelBank:
+    """Device-ready labels of several gaits. Clips are padded to the longest one; ``num_frames[g]``
+    gives each gait's length and padded frames are invalid. Look up with :func:`lookup`."""
+
+    frames: FrameLabels  # stacked [G, 4, N_max, ...]
     num_frames: jnp.ndarray  # [G] int32
     gaits: tuple[str, ...] = struct.field(pytree_node=False, default=())
     fps: float = struct.field(pytree_node=False, default=50.0)
     variant: str = struct.field(pytree_node=False, default="R3")
-
-
-DEVICE_FIELDS = tuple(
-    f for f in LabelBank.__dataclass_fields__ if f not in ("num_frames", "gaits", "fps", "variant")
-)
 
 
 def load_device_bank(
@@ -197,9 +201,8 @@ def load_device_bank(
             arr = arr.astype(np.float32)
         return jnp.asarray(arr)
 
-    fields = {key: stacked(key) for key in DEVICE_FIELDS}
     return LabelBank(
-        **fields,
+        frames=FrameLabels(**{key: stacked(key) for key in DEVICE_FIELDS}),
         num_frames=jnp.asarray(lengths, dtype=jnp.int32),
         gaits=tuple(gaits),
         fps=float(banks[0]["fps"]),
@@ -207,29 +210,29 @@ def load_device_bank(
     )
 
 
-@struct.dataclass
-class FrameLabels:
-    """Labels of one (gait, condition, frame); shapes as in :class:`LabelBank` without the leading axes."""
-
-    qpos: jnp.ndarray
-    qvel: jnp.ndarray
-    qacc: jnp.ndarray
-    tau: jnp.ndarray
-    foot_force: jnp.ndarray
-    foot_point: jnp.ndarray
-    contact: jnp.ndarray
-    contact_change: jnp.ndarray
-    valid: jnp.ndarray
-    confidence: jnp.ndarray
-    load_share: jnp.ndarray
-    touchdown_impulse: jnp.ndarray
-    touchdown_valid: jnp.ndarray
-    command: jnp.ndarray
-    phase: jnp.ndarray
-    source_frame: jnp.ndarray
-
-
 def lookup(bank: LabelBank, gait: jnp.ndarray, condition: jnp.ndarray, frame: jnp.ndarray) -> FrameLabels:
     """Integer lookup (jittable, one env): ``frame`` is clipped to the gait's last frame."""
     frame = jnp.clip(frame, 0, bank.num_frames[gait] - 1)
-    return FrameLabels(**{k: getattr(bank, k)[gait, condition, frame] for k in DEVICE_FIELDS})
+    return jax.tree.map(lambda x: x[gait, condition, frame], bank.frames)
+
+
+def bank_metadata(
+    gait: str,
+    motion_set: str,
+    motion_set_fingerprint: str,
+    model_hash: str,
+    fps: float = 50.0,
+    variant: str = "R3",
+    seed_source: str = "inverse_dynamics",
+) -> dict[str, object]:
+    """The metadata every bank file carries (see the module docstring)."""
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "gait": gait,
+        "fps": fps,
+        "variant": variant,
+        "seed_source": seed_source,
+        "model_hash": model_hash,
+        "motion_set": motion_set,
+        "motion_set_fingerprint": motion_set_fingerprint,
+    }
