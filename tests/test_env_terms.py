@@ -155,3 +155,25 @@ def test_schedules():
     assert schedules.half_cosine_ramp(2100.0, 700.0, 2000.0) == 1.0
     assert schedules.exponential_decay(100.0 * 200.0) == pytest.approx(0.998**200, rel=1e-5)
     assert schedules.linear_progress(3000.0, 2000.0) == 1.0
+
+
+def test_domain_randomization_ranges_and_nominal():
+    from omnimimic_jax.env import config, randomize
+
+    cfg = config.DomainRandomizationConfig()
+    d = jax.vmap(lambda k: randomize.sample_domain(k, cfg))(jax.random.split(jax.random.PRNGKey(0), 4000))
+    f = np.asarray(d.friction)
+    assert f.min() >= 0.3 and f.max() <= 1.25 and f.mean() == pytest.approx(0.775, abs=0.02)
+    m = np.asarray(d.added_mass)
+    assert m.min() >= -1.0 and m.max() <= 2.0 and m.mean() == pytest.approx(0.5, abs=0.05)
+    assert np.abs(np.asarray(d.com_offset)).max(axis=0) == pytest.approx([0.05, 0.03, 0.03], abs=1e-3)
+    assert np.asarray(d.kp_factor).min() >= 0.9 and np.asarray(d.kd_factor).max() <= 1.1
+    assert np.abs(np.asarray(d.motor_offset)).max() <= 0.035
+    off = randomize.sample_domain(jax.random.PRNGKey(1), config.DomainRandomizationConfig(enabled=False))
+    assert (
+        float(off.friction) == 1.0
+        and float(off.added_mass) == 0.0
+        and float(jnp.abs(off.motor_offset).max()) == 0
+    )
+    ev = config.evaluation_config(config.EnvConfig())
+    assert not ev.guidance.enabled and not ev.domain.enabled and ev.noise.level == 0.0

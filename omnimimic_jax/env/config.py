@@ -17,6 +17,11 @@ class SolverConfig:
 
 @dataclasses.dataclass(frozen=True)
 class EpisodeConfig:
+    """Episode starts and ends. The full method starts from the reference state at a sampled frame
+    ("reference"): every gait, condition and cycle stage (and its physical labels) is visited from the
+    first iteration, and the balanced sampling of conditions within cycle-progress bins is only
+    possible that way; "standing" (APEX's default, a perturbed default pose) is kept for baselines."""
+
     start: str = "reference"  # "reference" (reference-state init at a sampled frame) or "standing"
     max_steps: int = 1000  # control steps (20 s); also a time-out at the reference clip's last frame
     phase_bins: int = 8  # cycle-progress bins within which the four conditions are balanced

@@ -222,7 +222,13 @@ class Go2Env:
     # --- one control step ----------------------------------------------------------------------
 
     def foot_forces(self, model: mjx.Model, data: mjx.Data) -> jnp.ndarray:
-        """World-frame contact forces on the four feet [4, 3] (N) from the last physics step."""
+        """World-frame contact forces on the four feet [4, 3] (N) from the last physics step.
+
+        MJX keeps one contact slot per foot-floor pair; with the pyramidal cone each contact's
+        constraint forces ``efc_force`` are the pyramid-edge forces, decoded to (normal, tangent1,
+        tangent2) in the contact frame (``mjx support.contact_force``) and rotated to the world with
+        the contact frame. A slot without contact has ``efc_address < 0`` and gives zero. Tested
+        against ``mujoco.mj_contactForce`` on the same state (``tests/test_env.py``)."""
         forces = [
             mjx_support.contact_force(model, data, int(slot), to_world_frame=True)[:3]
             for slot in self.contact_slot
