@@ -12,6 +12,20 @@ from omnimimic_jax.motion import clip as clip_lib
 ARRAY_FIELDS = [f.name for f in dataclasses.fields(clip_lib.Clip) if f.metadata.get("pytree_node", True)]
 
 
+# Fields that clip_from_qpos derives from positions (phase and source_frame are bookkeeping).
+DERIVED_FIELDS = [
+    "qpos",
+    "qvel",
+    "qacc",
+    "base_lin_vel",
+    "base_ang_vel",
+    "foot_pos_world",
+    "foot_pos_heading",
+    "contact",
+    "command",
+]
+
+
 def _assert_same(a, b, atol=1e-12, fields=ARRAY_FIELDS):
     for name in fields:
         np.testing.assert_allclose(
@@ -51,17 +65,7 @@ def test_reversal_matches_differencing_the_reversed_positions(trot, dynamics):
         rev,
         fresh,
         atol=1e-9,
-        fields=[
-            "qpos",
-            "qvel",
-            "qacc",
-            "base_lin_vel",
-            "base_ang_vel",
-            "foot_pos_world",
-            "foot_pos_heading",
-            "contact",
-            "command",
-        ],
+        fields=DERIVED_FIELDS,
     )
     # Re-anchored: the reversed clip starts where the forward clip starts.
     np.testing.assert_allclose(rev.qpos[0, :2], trot.qpos[0, :2], atol=1e-12)
@@ -81,17 +85,7 @@ def test_reflection_matches_kinematics_of_the_reflected_state(trot, dynamics):
         refl,
         fresh,
         atol=1e-9,
-        fields=[
-            "qpos",
-            "qvel",
-            "qacc",
-            "base_lin_vel",
-            "base_ang_vel",
-            "foot_pos_world",
-            "foot_pos_heading",
-            "contact",
-            "command",
-        ],
+        fields=DERIVED_FIELDS,
     )
     np.testing.assert_allclose(
         refl.foot_pos_world[:, 0], trot.foot_pos_world[:, 1] * reflection.LINEAR_SIGN, atol=1e-12
