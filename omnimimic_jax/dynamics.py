@@ -95,13 +95,6 @@ class Go2Dynamics:
 
     # --- dynamics ---------------------------------------------------------------------------------
 
-    def mass_matrix(self, qpos: np.ndarray) -> np.ndarray:
-        """Joint-space inertia ``M(q)`` [18, 18] in MuJoCo coordinates (armature included)."""
-        q = frames.qpos_mj_to_pin(qpos)
-        m_pin = pin.crba(self.model, self.data, q)
-        m_pin = np.triu(m_pin) + np.triu(m_pin, 1).T
-        return frames.mass_matrix_pin_to_mj(qpos, m_pin)
-
     def mass_and_bias(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(M, h)`` with ``h = C(q, v) v + g(q)`` [18] (MuJoCo's ``qfrc_bias``)."""
         q = frames.qpos_mj_to_pin(qpos)

@@ -34,17 +34,20 @@ def _final_state(run_dir):
 
 
 def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
-    common = [
-        "trot_pace_canter_pronk",
-        "--num-envs",
-        "8",
-        "--bank",
-        str(bank_dir),
-        "--runs-dir",
-        str(tmp_path),
-    ]
+    def args(runs_dir, *extra):
+        return [
+            "trot_pace_canter_pronk",
+            "--num-envs",
+            "8",
+            "--bank",
+            str(bank_dir),
+            "--runs-dir",
+            str(runs_dir),
+            *extra,
+        ]
+
     # 4 iterations in one go ...
-    last = train.main([*common, "--iterations", "4", "--set", "checkpoint_every=2"])
+    last = train.main(args(tmp_path, "--iterations", "4", "--set", "checkpoint_every=2"))
     out = capsys.readouterr().out
     assert "it     4/4" in out and "steps/s" in out and "ETA" in out and "p 0.001" in out
     assert np.isfinite(last["style_reward"]) and last["iteration"] == 4
@@ -53,21 +56,7 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     assert len(lines) == 4 and "task/lin_vel_tracking" in json.loads(lines[0])
     assert (run_a / "config.json").is_file() and list((run_a / "tb").iterdir())
     # ... equal 2 iterations plus a resume for 2.
-    train.main(
-        [
-            "trot_pace_canter_pronk",
-            "--num-envs",
-            "8",
-            "--bank",
-            str(bank_dir),
-            "--runs-dir",
-            str(tmp_path / "b"),
-            "--iterations",
-            "2",
-            "--set",
-            "checkpoint_every=2",
-        ]
-    )
+    train.main(args(tmp_path / "b", "--iterations", "2", "--set", "checkpoint_every=2"))
     (run_b,) = (tmp_path / "b" / "trot_pace_canter_pronk").iterdir()
     train.main(["trot_pace_canter_pronk", "--resume", str(run_b), "--iterations", "4"])
     assert "resumed" in capsys.readouterr().out

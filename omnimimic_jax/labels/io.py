@@ -18,9 +18,10 @@ import numpy as np
 from flax import struct
 
 from omnimimic_jax.motion.clip import CONDITIONS
+from omnimimic_jax.motion.sources import REPO_ROOT
 
 SCHEMA_VERSION = 1
-DEFAULT_DIR = Path(__file__).resolve().parents[2] / "motion_bank" / "labels"
+DEFAULT_DIR = REPO_ROOT / "motion_bank" / "labels"
 
 # name -> shape after the leading [condition, frame] axes (None: a per-clip array without them).
 ARRAY_SCHEMA = {
