@@ -78,7 +78,7 @@ def make_brax_env(go2_env):
     return Go2BraxAdapter()
 
 
-def measure(num_envs: int, iterations: int, bank: str | None) -> dict:
+def measure(num_envs: int, iterations: int, bank: str | None, overrides=()) -> dict:
     from brax.training.agents.ppo import networks as ppo_networks
     from brax.training.agents.ppo import train as ppo
 
@@ -86,7 +86,7 @@ def measure(num_envs: int, iterations: int, bank: str | None) -> dict:
     from experiments.train import build_trainer
 
     shimmed = install_device_put_replicated_shim()
-    cfg = configs.get("trot_pace_canter_pronk")
+    cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), list(overrides))
     cfg = dataclasses.replace(cfg, num_envs=num_envs, **({"bank_dir": bank} if bank else {}))
     env = make_brax_env(build_trainer(cfg).env)
     unroll, minibatches, epochs = 24, 4, 5

@@ -15,14 +15,13 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import time
 
 import jax
 import jax.numpy as jnp
 from mujoco import mjx
 
-from omnimimic_jax import robot
+from omnimimic_jax import provenance, robot
 from omnimimic_jax.env import batch, config, go2, reference
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.labels import io
@@ -107,14 +106,12 @@ def main(argv=None):
     parser.add_argument("--envs", type=int, nargs="+", default=[1024, 4096, 8192, 16384])
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--bank", default=str(io.DEFAULT_DIR))
-    parser.add_argument("--iterations", type=int, default=1)
-    parser.add_argument("--ls-iterations", type=int, default=4)
+    parser.add_argument("--iterations", type=int, default=config.SolverConfig.iterations)
+    parser.add_argument("--ls-iterations", type=int, default=config.SolverConfig.ls_iterations)
     parser.add_argument("--unroll", type=int, default=1)
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
+    commit = provenance.commit()
     device = jax.devices()[0]
     print(
         f"device {device.device_kind} ({jax.default_backend()}), jax {jax.__version__}, commit {commit}, "

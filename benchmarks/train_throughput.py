@@ -1,11 +1,15 @@
 """End-to-end training throughput of our PPO loop: env steps per second of ``train_iteration``
 (collection and update together), with per-phase times (rollout, advantage, update).
 
-    python -m benchmarks.train_throughput [--envs 4096 8192] [--iterations 5] [--bank DIR] [--out FILE]
+    python -m benchmarks.train_throughput [--envs 4096 8192] [--iterations 5] [--brax-iterations 30]
+                                          [--bank DIR] [--out FILE] [--set key=value ...]
 
-Each size: one compile call, then ``--iterations`` timed iterations of the full method's config.
-Per-phase times come from the same computations jitted separately on the same state.
-Brax's own PPO trainer on a thin adapter over this env is not measured here yet (see RESULTS.md).
+Each size: one compile call, then ``--iterations`` timed iterations of the full method's config (``--set``
+overrides it as in ``experiments.train``). Per-phase times come from the same computations jitted
+separately on the same state. Then, in the same process and at the same batch, networks and unroll,
+Brax's own PPO trainer on a thin Brax ``Env`` adapter over this env (:mod:`benchmarks.brax_ppo`; it
+installs a ``jax.device_put_replicated`` shim, which Brax 0.14.2 needs on JAX >= 0.10);
+``--brax-iterations 0`` skips it.
 """
 
 from __future__ import annotations
@@ -13,15 +17,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import subprocess
 import time
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from benchmarks import brax_ppo
 from experiments import configs
 from experiments.train import build_trainer
+from omnimimic_jax import provenance
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.learn import ppo
 
@@ -35,8 +40,8 @@ def time_call(fn, *args, repeats=3):
     return (time.perf_counter() - t0) / repeats
 
 
-def measure(num_envs: int, iterations: int, bank: str | None) -> dict:
-    cfg = configs.get("trot_pace_canter_pronk")
+def measure(num_envs: int, iterations: int, bank: str | None, overrides=()) -> dict:
+    cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), list(overrides))
     cfg = dataclasses.replace(cfg, num_envs=num_envs, **({"bank_dir": bank} if bank else {}))
     trainer = build_trainer(cfg)
     state = trainer.init(jax.random.PRNGKey(0))
@@ -104,15 +109,19 @@ def main(argv=None):
     parser.add_argument("--envs", type=int, nargs="+", default=[4096, 8192])
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--bank", default=None)
+    parser.add_argument("--brax-iterations", type=int, default=30)
     parser.add_argument("--out", default=None)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args(argv)
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
-    print(f"device {jax.devices()[0].device_kind}, jax {jax.__version__}, commit {commit}", flush=True)
+    commit = provenance.commit()
+    print(
+        f"device {jax.devices()[0].device_kind}, jax {jax.__version__}, commit {commit}, "
+        f"overrides {args.set}",
+        flush=True,
+    )
     rows = []
     for n in args.envs:
-        r = measure(n, args.iterations, args.bank)
+        r = measure(n, args.iterations, args.bank, args.set)
         rows.append(r)
         print(
             f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
@@ -121,9 +130,27 @@ def main(argv=None):
             f"2400 iterations: {r['budget_2400_iterations_min']:.1f} min | compile {r['compile_s']:.0f} s",
             flush=True,
         )
-    if args.out:
-        with open(args.out, "w") as fh:
-            json.dump({"device": jax.devices()[0].device_kind, "commit": commit, "rows": rows}, fh, indent=1)
+        if args.brax_iterations > 0:
+            b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set)
+            r.update(b)
+            r["ours_over_brax"] = r["env_steps_per_s"] / b["brax_env_steps_per_s"]
+            print(
+                f"{n:6d} envs: Brax PPO {b['brax_env_steps_per_s']:11,.0f} env steps/s on the same env "
+                f"(shim {b['shim']}) | ours / Brax {r['ours_over_brax']:.2f}",
+                flush=True,
+            )
+        if args.out:  # after every size, so a cut-off run keeps what it measured
+            with open(args.out, "w") as fh:
+                json.dump(
+                    {
+                        "device": jax.devices()[0].device_kind,
+                        "commit": commit,
+                        "overrides": args.set,
+                        "rows": rows,
+                    },
+                    fh,
+                    indent=1,
+                )
     return rows
 
 

@@ -5,9 +5,13 @@
 
 A new run writes ``runs/NAME/<YYYY-mm-dd_HH-MM-SS>/``: ``config.json``, ``metrics.jsonl`` (one line per
 iteration), TensorBoard events under ``tb/`` and Orbax checkpoints under ``checkpoints/`` (every
-``checkpoint_every`` iterations, on SIGTERM/SIGINT, and at the end). ``--resume RUN_DIR`` restores the
-latest checkpoint of that run (parameters, optimizer, normalizers, RNG, env states, schedule counters)
-and continues it exactly; ``--iterations`` then sets the new total.
+``checkpoint_every`` iterations, on SIGTERM/SIGINT, at ``--time-limit`` and at the end), the latest
+checkpoint's actor as a self-describing export under ``policy/`` (see :mod:`omnimimic_jax.export`), and
+``sessions.jsonl`` (commit, device and iterations of every invocation). ``--resume RUN_DIR`` restores
+the latest checkpoint of that run (parameters, optimizer, normalizers, RNG, env states, schedule
+counters) and continues it exactly; ``--iterations`` then sets the new total. ``--time-limit SECONDS``
+stops (with a checkpoint) before the next iteration would end past the limit: a run longer than one
+GPU command is chained as ``--time-limit 560`` then ``--resume RUN_DIR --time-limit 560`` ...
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import jax
 import numpy as np
 
 from experiments import configs
-from omnimimic_jax import robot
+from omnimimic_jax import export, provenance, robot
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
 from omnimimic_jax.labels import io as label_io
@@ -130,8 +134,20 @@ class _StopOnSignal:
         self.stop = True
 
 
-def train(cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False) -> dict[str, float]:
-    """Run (or continue) ``cfg`` in ``run_dir``; returns the last iteration's metrics."""
+def export_policy(state, cfg: configs.ExperimentConfig, out_dir: Path) -> Path:
+    """Write the actor of ``state`` (with its observation normalizer) as an export into ``out_dir``."""
+    params, stats = jax.device_get((state.params, state.actor_stats))
+    description = export.policy_description(configs.to_dict(cfg), int(state.iteration))
+    return export.write_export(out_dir, params.actor, stats.mean, stats.var, params.log_std, description)
+
+
+def train(
+    cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False, time_limit: float | None = None
+) -> dict[str, float]:
+    """Run (or continue) ``cfg`` in ``run_dir``; returns the last iteration's metrics. With
+    ``time_limit`` (s, counted from the call), stop with a checkpoint before the next iteration would end
+    past it."""
+    started = time.perf_counter()
     run_dir.mkdir(parents=True, exist_ok=True)
     config_dict = configs.to_dict(cfg)
     (run_dir / "config.json").write_text(json.dumps(config_dict, indent=1))
@@ -153,6 +169,15 @@ def train(cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False) ->
         f"iterations {start} -> {cfg.iterations}, run dir {run_dir}",
         flush=True,
     )
+    session = {
+        "commit": provenance.commit(),
+        "device": f"{len(trainer.devices)} x {jax.devices()[0].device_kind}",
+        "start_iteration": start,
+        "target_iterations": cfg.iterations,
+        "started": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
+    with open(run_dir / "sessions.jsonl", "a") as fh:
+        fh.write(json.dumps(session) + "\n")
     with open(run_dir / "metrics.jsonl", "a") as log, _StopOnSignal() as stop:
         for it in range(start, cfg.iterations):
             t0 = time.perf_counter()
@@ -174,8 +199,15 @@ def train(cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False) ->
             for key, value in last.items():
                 writer.add_scalar(key, value, it + 1)
             finished = it + 1 == cfg.iterations
-            checkpoints.save(it + 1, state, config_dict, force=finished or stop.stop)
-            if stop.stop:
+            out_of_time = time_limit is not None and (
+                time.perf_counter() - started + 1.5 * max(times[-3:]) > time_limit
+            )
+            if out_of_time and not finished:
+                print(f"time limit {time_limit:.0f} s: checkpoint at {it + 1}, stopping", flush=True)
+            if checkpoints.save(it + 1, state, config_dict, force=finished or stop.stop or out_of_time):
+                checkpoints.wait()
+                export_policy(state, cfg, run_dir / "policy")
+            if stop.stop or out_of_time:
                 break
     checkpoints.close()
     writer.close()
@@ -192,6 +224,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--bank", help="label-bank directory (default: the config's bank_dir)")
     parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "runs")
+    parser.add_argument("--time-limit", type=float, help="seconds: checkpoint and stop before this")
     args = parser.parse_args(argv)
 
     if args.resume is not None:
@@ -213,7 +246,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         "bank_dir": args.bank,
     }
     cfg = dataclasses.replace(cfg, **{k: v for k, v in updates.items() if v is not None})
-    return train(cfg, run_dir, resume=args.resume is not None)
+    return train(cfg, run_dir, resume=args.resume is not None, time_limit=args.time_limit)
 
 
 if __name__ == "__main__":

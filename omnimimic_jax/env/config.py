@@ -10,7 +10,9 @@ from omnimimic_jax import robot
 
 @dataclasses.dataclass(frozen=True)
 class SolverConfig:
-    iterations: int = 1  # MJX Newton iterations per physics step
+    # Two Newton iterations: one leaves foot forces ~20 N RMSE from converged MuJoCo C, two ~3 N
+    # (benchmarks/RESULTS.md, solver fidelity); the physics reward and force feedback compare them.
+    iterations: int = 2  # MJX Newton iterations per physics step
     ls_iterations: int = 4  # MJX line-search iterations
     substep_unroll: int = 1  # unroll of the substep scan
 

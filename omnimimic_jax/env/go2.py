@@ -16,6 +16,8 @@ One control step (50 Hz):
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -46,6 +48,26 @@ JOINT_VEL_OBS_SCALE = 0.05
 LIN_VEL_OBS_SCALE = 2.0
 BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visual geom)
 CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
+
+
+class ObsTerm(NamedTuple):
+    name: str
+    size: int
+    scale: tuple[float, ...] | float  # the raw quantity is multiplied by this
+    meaning: str
+
+
+# The actor observation, in order (what an export's policy.json describes; tests check it against
+# ``Go2Env._observe``).
+ACTOR_OBS_TERMS = (
+    ObsTerm("base_ang_vel", 3, ANG_VEL_OBS_SCALE, "base angular velocity, base frame, rad/s"),
+    ObsTerm("projected_gravity", 3, 1.0, "unit gravity direction in the base frame"),
+    ObsTerm("joint_pos", 12, 1.0, "q - default_joint_pos, rad, joint order"),
+    ObsTerm("joint_vel", 12, JOINT_VEL_OBS_SCALE, "joint velocities, rad/s, joint order"),
+    ObsTerm("last_action", 12, 1.0, "the previous policy output a (unscaled)"),
+    ObsTerm("command", 3, COMMAND_OBS_SCALE, "commanded vx, vy (m/s, base frame), wz (rad/s)"),
+    ObsTerm("gait_one_hot", 4, 1.0, "one-hot gait code, order of 'gaits'"),
+)
 
 
 class Go2Env:
@@ -121,7 +143,7 @@ class Go2Env:
     # --- reset ---------------------------------------------------------------------------------
 
     def reset(self, params: EnvParams, key) -> EnvState:
-        k_ref, k_noise, k_cmd, k_state = jax.random.split(key, 4)
+        k_ref, k_noise, k_cmd, k_state, k_obs = jax.random.split(key, 5)
         ref = self._sample_reference(k_ref)
         ep = self.config.episode
         if ep.start == "reference":
@@ -176,7 +198,7 @@ class Go2Env:
             nonfinite=jnp.zeros(()),
             key=k_state,
         )
-        obs, critic = self._observe(state, k_noise)
+        obs, critic = self._observe(state, k_obs)
         return state.replace(obs=obs, critic_obs=critic, terminal_critic_obs=critic)
 
     # --- observations --------------------------------------------------------------------------

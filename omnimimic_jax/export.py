@@ -1,0 +1,200 @@
+"""Self-describing policy export: ``policy.npz`` (actor weights, observation normalizer, action std) and
+``policy.json`` (everything needed to run the actor without this code).
+
+``policy.json`` gives the observation layout (each term's name, size, scale, order and frame), gait codes,
+command ranges, joint names and order, default pose, action scale, Kp / Kd, control and physics dt,
+effort limits, the network structure and the training commit. The actor's input is
+
+    o_norm = clip((o - obs_mean) / sqrt(obs_var + 1e-8), -5, 5)
+
+with ``o`` the 49-dim observation built as the layout says, and its output a [12] is turned into joint
+targets q* = q_default + action_scale * a and torques Kp (q* - q) - Kd qdot, clipped to the effort limits.
+
+Both files are written atomically (temporary file, then rename), the JSON last, so a directory with a
+``policy.json`` always holds a complete export. :func:`read_export` refuses a missing or corrupt one with
+a message naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from omnimimic_jax import provenance, robot
+
+FORMAT = "omnimimic-policy"
+VERSION = 1
+POLICY_NPZ = "policy.npz"
+POLICY_JSON = "policy.json"
+NORMALIZER_EPS = 1e-8
+NORMALIZER_CLIP = 5.0
+
+
+class ExportError(ValueError):
+    """A policy export that cannot be used; the message names the file and the field."""
+
+
+def flatten_params(tree, prefix: str = "") -> dict[str, np.ndarray]:
+    """Nested Flax params -> {"a/b/kernel": array} (keys sorted by the caller's iteration order)."""
+    out = {}
+    for name, value in tree.items():
+        key = f"{prefix}{name}"
+        if isinstance(value, dict) or hasattr(value, "items"):
+            out.update(flatten_params(value, key + "/"))
+        else:
+            out[key] = np.asarray(value, dtype=np.float32)
+    return out
+
+
+def unflatten_params(flat: dict[str, np.ndarray]) -> dict:
+    tree: dict = {}
+    for key, value in flat.items():
+        node = tree
+        *parents, leaf = key.split("/")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return tree
+
+
+def _atomic_write(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def network_description(actor: str, gamma_r: float) -> dict:
+    from omnimimic_jax.learn import networks
+
+    common = {"activation": "elu", "output": "linear", "output_size": networks.ACTION_SIZE}
+    if actor == "dense":
+        return {"kind": "dense", "widths": list(networks.DENSE_WIDTHS), **common}
+    return {
+        "kind": "smp",
+        "equation": "a = a_sh(o, z) + gamma_r * sum_k softmax(W z + b)_k * tanh(r_k(o))",
+        "shared_widths": list(networks.SMP_SHARED_WIDTHS),
+        "shared_input": "the whole observation (o, z)",
+        "branch_widths": list(networks.SMP_BRANCH_WIDTHS),
+        "branch_input": "the observation without the gait code (first 45 entries)",
+        "branches": networks.SMP_BRANCHES,
+        "gamma_r": gamma_r,
+        "param_prefixes": {
+            "shared": "params/shared",
+            "branches": [f"params/residuals_{k}" for k in range(networks.SMP_BRANCHES)],
+            "gate": "params/gate",
+        },
+        **common,
+    }
+
+
+def policy_description(experiment: dict, iteration: int, commit: str | None = None) -> dict:
+    """The ``policy.json`` contents for an experiment config (as :func:`experiments.configs.to_dict`)."""
+    from omnimimic_jax.env import go2
+
+    env, learner = experiment["env"], experiment["learner"]
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "experiment": experiment["name"],
+        "iteration": int(iteration),
+        "commit": commit or provenance.commit(),
+        "observation": {
+            "size": go2.ACTOR_OBS_SIZE,
+            "terms": [t._asdict() for t in go2.ACTOR_OBS_TERMS],
+            "normalization": f"clip((o - obs_mean) / sqrt(obs_var + {NORMALIZER_EPS}), "
+            f"-{NORMALIZER_CLIP}, {NORMALIZER_CLIP})",
+        },
+        "gaits": list(env["gaits"]),
+        "command": {
+            "axes": ["vx (m/s, base frame)", "vy (m/s, base frame)", "wz (rad/s)"],
+            "max_abs": list(env["command"]["c_max"]),
+        },
+        "joints": list(robot.JOINT_NAMES),
+        "default_joint_pos": robot.DEFAULT_JOINT_POS.tolist(),
+        "action_scale": env["action_scale"],
+        "kp": env["kp"],
+        "kd": env["kd"],
+        "effort_limit": robot.EFFORT_LIMIT.tolist(),
+        "control_dt": robot.PHYSICS_DT * env["substeps"],
+        "physics_dt": robot.PHYSICS_DT,
+        "pd_law": "tau = clip(kp * (default_joint_pos + action_scale * a - q) - kd * qdot, -effort, effort)",
+        "network": network_description(learner["actor"], learner["gamma_r"]),
+        "arrays": {
+            "obs_mean": [go2.ACTOR_OBS_SIZE],
+            "obs_var": [go2.ACTOR_OBS_SIZE],
+            "log_std": [robot.NUM_JOINTS],
+            "actor/...": "Flax parameters, '/'-joined paths",
+        },
+    }
+
+
+def write_export(out_dir: Path | str, actor_params, obs_mean, obs_var, log_std, description: dict) -> Path:
+    """Write ``policy.npz`` then ``policy.json`` into ``out_dir`` atomically; returns ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    arrays = {f"actor/{k}": v for k, v in flatten_params(actor_params).items()}
+    arrays.update(
+        obs_mean=np.asarray(obs_mean, np.float32),
+        obs_var=np.asarray(obs_var, np.float32),
+        log_std=np.asarray(log_std, np.float32),
+    )
+    _atomic_write(out_dir / POLICY_NPZ, lambda fh: np.savez(fh, **arrays))
+    text = json.dumps(description, indent=1).encode()
+    _atomic_write(out_dir / POLICY_JSON, lambda fh: fh.write(text))
+    return out_dir
+
+
+REQUIRED_FIELDS = ("format", "version", "observation", "gaits", "joints", "default_joint_pos", "network")
+
+
+def read_export(directory: Path | str) -> tuple[dict, dict[str, np.ndarray]]:
+    """(description, arrays) of an export; raises :class:`ExportError` naming what is wrong."""
+    directory = Path(directory)
+    json_path, npz_path = directory / POLICY_JSON, directory / POLICY_NPZ
+    for path in (json_path, npz_path):
+        if not path.is_file():
+            raise ExportError(f"{path}: missing (an export holds {POLICY_JSON} and {POLICY_NPZ})")
+    try:
+        desc = json.loads(json_path.read_text())
+    except json.JSONDecodeError as e:
+        raise ExportError(f"{json_path}: not valid JSON ({e})") from e
+    for field in REQUIRED_FIELDS:
+        if field not in desc:
+            raise ExportError(f"{json_path}: field '{field}' is missing")
+    if desc["format"] != FORMAT:
+        raise ExportError(f"{json_path}: field 'format' is '{desc['format']}', expected '{FORMAT}'")
+    if desc["version"] != VERSION:
+        raise ExportError(f"{json_path}: field 'version' is {desc['version']}, this code reads {VERSION}")
+    try:
+        with np.load(npz_path) as data:
+            arrays = {k: data[k] for k in data.files}
+    except Exception as e:  # zipfile / pickle errors of a truncated file
+        raise ExportError(f"{npz_path}: cannot be read ({e})") from e
+    size = desc["observation"]["size"]
+    expected = {"obs_mean": (size,), "obs_var": (size,), "log_std": (len(desc["joints"]),)}
+    for name, shape in expected.items():
+        if name not in arrays:
+            raise ExportError(f"{npz_path}: array '{name}' is missing")
+        if arrays[name].shape != shape:
+            raise ExportError(f"{npz_path}: array '{name}' has shape {arrays[name].shape}, expected {shape}")
+    if not any(k.startswith("actor/") for k in arrays):
+        raise ExportError(f"{npz_path}: no actor parameters ('actor/...' arrays)")
+    if sum(t["size"] for t in desc["observation"]["terms"]) != size:
+        raise ExportError(f"{json_path}: field 'observation.terms' sizes do not add up to {size}")
+    return desc, arrays
+
+
+def actor_params(arrays: dict[str, np.ndarray]) -> dict:
+    """The nested Flax parameter tree of the actor from an export's arrays."""
+    return unflatten_params({k[len("actor/") :]: v for k, v in arrays.items() if k.startswith("actor/")})
