@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from experiments import configs, train
+from omnimimic_jax import export
 from omnimimic_jax.labels import io
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
 
@@ -67,6 +68,24 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
         np.testing.assert_array_equal(x, y)
     np.testing.assert_array_equal(np.asarray(a.actor_stats.mean), np.asarray(b.actor_stats.mean))
     np.testing.assert_array_equal(np.asarray(a.env_state.data.qpos), np.asarray(b.env_state.data.qpos))
+    # The latest checkpoint's actor is kept as an export; every invocation is logged with its commit.
+    desc, arrays = export.read_export(run_b / "policy")
+    assert desc["iteration"] == 4 and desc["network"]["kind"] == "smp"
+    exported = export.actor_params(arrays)
+    for x, y in zip(jax_leaves(exported), jax_leaves(b.params.actor), strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(arrays["obs_mean"], np.asarray(b.actor_stats.mean, dtype=np.float32))
+    sessions = [json.loads(x) for x in (run_b / "sessions.jsonl").read_text().splitlines()]
+    assert [x["start_iteration"] for x in sessions] == [0, 2] and all(x["commit"] for x in sessions)
+
+
+def test_time_limit_stops_with_a_checkpoint(tmp_path, bank_dir, capsys):
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
+    last = train.main(["trot_pace_canter_pronk", *common, "--iterations", "50", "--time-limit", "0.01"])
+    assert last["iteration"] == 1 and "time limit" in capsys.readouterr().out
+    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    assert RunCheckpoints(run / "checkpoints").latest_step() == 1
+    assert export.read_export(run / "policy")[0]["iteration"] == 1
 
 
 def jax_leaves(tree):
