@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from omnimimic_jax import provenance, robot
+from omnimimic_jax import observation, provenance, robot
 
 FORMAT = "omnimimic-policy"
 VERSION = 1
@@ -79,7 +79,8 @@ def network_description(actor: str, gamma_r: float) -> dict:
 
     common = {"activation": "elu", "output": "linear", "output_size": networks.ACTION_SIZE}
     if actor == "dense":
-        return {"kind": "dense", "widths": list(networks.DENSE_WIDTHS), **common}
+        widths = list(networks.DENSE_WIDTHS)
+        return {"kind": "dense", "widths": widths, "param_prefix": "params/MLP_0", **common}
     return {
         "kind": "smp",
         "equation": "a = a_sh(o, z) + gamma_r * sum_k softmax(W z + b)_k * tanh(r_k(o))",
@@ -100,8 +101,6 @@ def network_description(actor: str, gamma_r: float) -> dict:
 
 def policy_description(experiment: dict, iteration: int, commit: str | None = None) -> dict:
     """The ``policy.json`` contents for an experiment config (as :func:`experiments.configs.to_dict`)."""
-    from omnimimic_jax.env import go2
-
     env, learner = experiment["env"], experiment["learner"]
     return {
         "format": FORMAT,
@@ -110,8 +109,8 @@ def policy_description(experiment: dict, iteration: int, commit: str | None = No
         "iteration": int(iteration),
         "commit": commit or provenance.commit(),
         "observation": {
-            "size": go2.ACTOR_OBS_SIZE,
-            "terms": [t._asdict() for t in go2.ACTOR_OBS_TERMS],
+            "size": observation.ACTOR_OBS_SIZE,
+            "terms": [t._asdict() for t in observation.ACTOR_OBS_TERMS],
             "normalization": f"clip((o - obs_mean) / sqrt(obs_var + {NORMALIZER_EPS}), "
             f"-{NORMALIZER_CLIP}, {NORMALIZER_CLIP})",
         },
@@ -131,8 +130,8 @@ def policy_description(experiment: dict, iteration: int, commit: str | None = No
         "pd_law": "tau = clip(kp * (default_joint_pos + action_scale * a - q) - kd * qdot, -effort, effort)",
         "network": network_description(learner["actor"], learner["gamma_r"]),
         "arrays": {
-            "obs_mean": [go2.ACTOR_OBS_SIZE],
-            "obs_var": [go2.ACTOR_OBS_SIZE],
+            "obs_mean": [observation.ACTOR_OBS_SIZE],
+            "obs_var": [observation.ACTOR_OBS_SIZE],
             "log_std": [robot.NUM_JOINTS],
             "actor/...": "Flax parameters, '/'-joined paths",
         },

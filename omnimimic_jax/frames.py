@@ -15,13 +15,14 @@ Conventions (each is tested in ``tests/test_frames.py``):
 
 The orientation helpers (quaternion products, yaw, heading frame, rotation matrices) accept NumPy or
 JAX arrays and return the same kind, so the CPU label code and the jitted environment share one
-implementation; the MuJoCo <-> Pinocchio conversions are NumPy only (label generation).
+implementation; the MuJoCo <-> Pinocchio conversions are NumPy only (label generation). The module does
+not import JAX itself, so NumPy-only code (the deployment actor) can use it without JAX installed.
 """
 
 from __future__ import annotations
 
-import jax
-import jax.numpy as jnp
+import sys
+
 import numpy as np
 
 FREE_JOINT_NQ = 7
@@ -29,8 +30,12 @@ FREE_JOINT_NV = 6
 
 
 def _xp(x):
-    """The array namespace of ``x``: jax.numpy for JAX arrays (also under tracing), else NumPy."""
-    return jnp if isinstance(x, jax.Array) else np
+    """The array namespace of ``x``: jax.numpy for JAX arrays (also under tracing), else NumPy. A JAX
+    array can only exist once JAX is imported, so JAX is looked up, not imported."""
+    jax = sys.modules.get("jax")
+    if jax is not None and isinstance(x, jax.Array):
+        return jax.numpy
+    return np
 
 
 def xyzw_to_wxyz(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -48,15 +53,15 @@ def wxyz_to_xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
 def quat_to_matrix(quat_wxyz):
     """Rotation matrices ``[..., 3, 3]`` (body to world) of unit quaternions ``[..., 4]`` (w, x, y, z)."""
     xp = _xp(quat_wxyz)
-    q = quat_wxyz if xp is jnp else np.asarray(quat_wxyz, dtype=np.float64)
+    q = quat_wxyz if xp is not np else np.asarray(quat_wxyz, dtype=np.float64)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     entries = (
         (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
         (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
         (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
     )
-    if xp is jnp:
-        return jnp.stack([jnp.stack(row, axis=-1) for row in entries], axis=-2)
+    if xp is not np:
+        return xp.stack([xp.stack(row, axis=-1) for row in entries], axis=-2)
     out = np.empty((*q.shape[:-1], 3, 3))
     for i, row in enumerate(entries):
         for j, value in enumerate(row):

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from experiments import configs
-from omnimimic_jax import export, frames, robot
-from omnimimic_jax.env import go2
+from omnimimic_jax import export, frames, observation, robot
 
 
 def _write(tmp_path, actor="smp"):
@@ -38,6 +37,7 @@ def test_dense_network_is_described(tmp_path):
     assert export.read_export(tmp_path)[0]["network"] == {
         "kind": "dense",
         "widths": [512, 256, 128],
+        "param_prefix": "params/MLP_0",
         "activation": "elu",
         "output": "linear",
         "output_size": 12,
@@ -84,7 +84,7 @@ def test_observation_layout_matches_the_env(trot_env):
     reset = trot_env["reset"]
     state = reset(trot_env["params"], jax.random.split(jax.random.PRNGKey(3), 4))
     state = trot_env["step"](trot_env["params"], state, 0.3 * jnp.ones((4, 12)))
-    assert sum(t.size for t in go2.ACTOR_OBS_TERMS) == go2.ACTOR_OBS_SIZE
+    assert sum(t.size for t in observation.ACTOR_OBS_TERMS) == observation.ACTOR_OBS_SIZE
     for i in range(4):
         qpos, qvel = np.asarray(state.data.qpos[i]), np.asarray(state.data.qvel[i])
         raw = {
@@ -96,5 +96,5 @@ def test_observation_layout_matches_the_env(trot_env):
             "command": np.asarray(state.command[i]),
             "gait_one_hot": np.eye(4)[0],  # the trot env's only gait
         }
-        built = np.concatenate([raw[t.name] * np.asarray(t.scale) for t in go2.ACTOR_OBS_TERMS])
+        built = np.concatenate([raw[t.name] * np.asarray(t.scale) for t in observation.ACTOR_OBS_TERMS])
         np.testing.assert_allclose(built, np.asarray(state.critic_obs[i, :49]), atol=1e-5)

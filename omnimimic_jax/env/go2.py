@@ -16,8 +16,6 @@ One control step (50 Hz):
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -39,35 +37,12 @@ from omnimimic_jax.env.state import (
     TaskTerms,
 )
 from omnimimic_jax.motion.sources import GAITS
+from omnimimic_jax.observation import ACTOR_OBS_SIZE, ACTOR_OBS_TERMS, actor_terms
 
-ACTOR_OBS_SIZE = 49
 CRITIC_OBS_SIZE = 81
-COMMAND_OBS_SCALE = (2.0, 2.0, 0.25)  # APEX's command scaling
-ANG_VEL_OBS_SCALE = 0.25
-JOINT_VEL_OBS_SCALE = 0.05
 LIN_VEL_OBS_SCALE = 2.0
 BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visual geom)
 CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
-
-
-class ObsTerm(NamedTuple):
-    name: str
-    size: int
-    scale: tuple[float, ...] | float  # the raw quantity is multiplied by this
-    meaning: str
-
-
-# The actor observation, in order (what an export's policy.json describes; tests check it against
-# ``Go2Env._observe``).
-ACTOR_OBS_TERMS = (
-    ObsTerm("base_ang_vel", 3, ANG_VEL_OBS_SCALE, "base angular velocity, base frame, rad/s"),
-    ObsTerm("projected_gravity", 3, 1.0, "unit gravity direction in the base frame"),
-    ObsTerm("joint_pos", 12, 1.0, "q - default_joint_pos, rad, joint order"),
-    ObsTerm("joint_vel", 12, JOINT_VEL_OBS_SCALE, "joint velocities, rad/s, joint order"),
-    ObsTerm("last_action", 12, 1.0, "the previous policy output a (unscaled)"),
-    ObsTerm("command", 3, COMMAND_OBS_SCALE, "commanded vx, vy (m/s, base frame), wz (rad/s)"),
-    ObsTerm("gait_one_hot", 4, 1.0, "one-hot gait code, order of 'gaits'"),
-)
 
 
 class Go2Env:
@@ -207,22 +182,19 @@ class Go2Env:
         """Actor [49] (noisy) and critic [81] (noise-free, privileged) observations."""
         qpos, qvel = state.data.qpos, state.data.qvel
         quat = qpos[3:7]
-        gravity = frames.projected_gravity(quat)
-        ang_vel = qvel[3:6]
-        joint_pos = qpos[7:] - self.default_pose
-        joint_vel = qvel[6:]
-        gait_code = self.tables.gait_code[state.ref.gait]
-        one_hot = jax.nn.one_hot(gait_code, len(GAITS))
-        command = state.command * jnp.asarray(COMMAND_OBS_SCALE)
-        clean = [ang_vel * ANG_VEL_OBS_SCALE, gravity, joint_pos, joint_vel * JOINT_VEL_OBS_SCALE]
+        one_hot = jax.nn.one_hot(self.tables.gait_code[state.ref.gait], len(GAITS))
+        terms = actor_terms(
+            qvel[3:6], quat, qpos[7:] - self.default_pose, qvel[6:], state.last_action, state.command, one_hot
+        )
+        clean, tail = terms[:4], terms[4:]  # noise on the sensed terms only
         n = self.config.noise
-        scales = [n.ang_vel * ANG_VEL_OBS_SCALE, n.gravity, n.joint_pos, n.joint_vel * JOINT_VEL_OBS_SCALE]
+        noise = [n.ang_vel, n.gravity, n.joint_pos, n.joint_vel]  # raw units: scaled like their term
+        scales = [s * jnp.asarray(t.scale) for s, t in zip(noise, ACTOR_OBS_TERMS[:4], strict=True)]
         keys = jax.random.split(key, 4)
         noisy = [
             x + n.level * s * jax.random.uniform(k, x.shape, minval=-1.0, maxval=1.0)
             for x, s, k in zip(clean, scales, keys, strict=True)
         ]
-        tail = [state.last_action, command, one_hot]
         actor = jnp.concatenate([*noisy, *tail])
         rot = frames.quat_to_matrix(quat)
         lin_vel_body = rot.T @ qvel[:3]

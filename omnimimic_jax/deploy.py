@@ -1,0 +1,109 @@
+"""Run an exported policy with NumPy alone (no JAX): observation, normalization, actor, PD law.
+
+    policy = NumpyPolicy.load("assets/policies/trot_pace_canter_pronk")
+    obs = policy.observation(ang_vel_body, quat_wxyz, joint_pos, joint_vel, last_action, command, "trot")
+    action = policy.act(obs)                  # a [12]
+    q_target = policy.joint_targets(action)   # q_default + action_scale * a
+    tau = policy.pd_torque(q_target, joint_pos, joint_vel)
+
+``joint_pos`` here is the absolute joint angle q (rad, joint order of the export); the observation
+subtracts the default pose. The observation is built by :func:`omnimimic_jax.observation.actor_terms`,
+the function the training environment uses.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from omnimimic_jax import export, observation
+
+
+def _elu(x):
+    return np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))
+
+
+def _mlp(layers: dict, x: np.ndarray) -> np.ndarray:
+    """Flax ``MLP``: Dense_0 .. Dense_{L-1}, ELU between, linear output."""
+    names = sorted(layers, key=lambda n: int(n.split("_")[1]))
+    for i, name in enumerate(names):
+        x = x @ layers[name]["kernel"] + layers[name]["bias"]
+        if i < len(names) - 1:
+            x = _elu(x)
+    return x
+
+
+def _softmax(x):
+    e = np.exp(x - x.max(axis=-1, keepdims=True))
+    return e / e.sum(axis=-1, keepdims=True)
+
+
+class NumpyPolicy:
+    def __init__(self, description: dict, arrays: dict[str, np.ndarray], source: str = "<memory>"):
+        self.description = description
+        self.source = source
+        self.params = export.actor_params(arrays)["params"]
+        self.obs_mean = arrays["obs_mean"].astype(np.float64)
+        self.obs_std = np.sqrt(arrays["obs_var"].astype(np.float64) + export.NORMALIZER_EPS)
+        self.network = description["network"]
+        self.gaits = list(description["gaits"])
+        self.default_joint_pos = np.asarray(description["default_joint_pos"])
+        self.action_scale = float(description["action_scale"])
+        self.kp, self.kd = float(description["kp"]), float(description["kd"])
+        self.effort_limit = np.asarray(description["effort_limit"])
+        self.control_dt = float(description["control_dt"])
+        kind = self.network["kind"]
+        if kind not in ("smp", "dense"):
+            raise export.ExportError(f"{source}: field 'network.kind' is '{kind}', expected 'smp' or 'dense'")
+        needed = ["shared", "gate"] + [f"residuals_{k}" for k in range(self.network.get("branches", 0))]
+        missing = [n for n in (needed if kind == "smp" else ["MLP_0"]) if n not in self.params]
+        if missing:
+            raise export.ExportError(f"{source}: actor parameters {missing} missing for a '{kind}' network")
+
+    @classmethod
+    def load(cls, directory: Path | str) -> NumpyPolicy:
+        description, arrays = export.read_export(directory)
+        return cls(description, arrays, str(directory))
+
+    def gait_one_hot(self, gait: str) -> np.ndarray:
+        if gait not in self.gaits:
+            raise ValueError(f"gait '{gait}': this policy knows {self.gaits}")
+        return np.eye(len(self.gaits))[self.gaits.index(gait)]
+
+    def observation(self, ang_vel_body, quat_wxyz, joint_pos, joint_vel, last_action, command, gait):
+        """The raw [49] observation (before normalization) from sensor quantities; see the module doc."""
+        terms = observation.actor_terms(
+            np.asarray(ang_vel_body, np.float64),
+            np.asarray(quat_wxyz, np.float64),
+            np.asarray(joint_pos, np.float64) - self.default_joint_pos,
+            np.asarray(joint_vel, np.float64),
+            np.asarray(last_action, np.float64),
+            np.asarray(command, np.float64),
+            self.gait_one_hot(gait),
+        )
+        return np.concatenate(terms)
+
+    def normalize(self, obs):
+        clip = export.NORMALIZER_CLIP
+        return np.clip((np.asarray(obs, np.float64) - self.obs_mean) / self.obs_std, -clip, clip)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic action (the Gaussian's mean) [..., 12] for raw observations [..., 49]."""
+        x = self.normalize(obs)
+        p = self.params
+        if self.network["kind"] == "dense":
+            return _mlp(p["MLP_0"], x)
+        z = x[..., -len(self.gaits) :]
+        o = x[..., : -len(self.gaits)]
+        a_shared = _mlp(p["shared"], x)
+        w = _softmax(z @ p["gate"]["kernel"] + p["gate"]["bias"])
+        r = np.stack([np.tanh(_mlp(p[f"residuals_{k}"], o)) for k in range(self.network["branches"])], -2)
+        return a_shared + self.network["gamma_r"] * np.einsum("...k,...kj->...j", w, r)
+
+    def joint_targets(self, action):
+        return self.default_joint_pos + self.action_scale * np.asarray(action)
+
+    def pd_torque(self, q_target, joint_pos, joint_vel):
+        tau = self.kp * (q_target - np.asarray(joint_pos)) - self.kd * np.asarray(joint_vel)
+        return np.clip(tau, -self.effort_limit, self.effort_limit)

@@ -1,0 +1,54 @@
+"""The actor observation: its layout (names, sizes, scales, frames) and the one function that builds it
+from raw quantities. The MJX environment and the NumPy deployment actor both call
+:func:`actor_terms`, so training and deployment cannot disagree; it accepts NumPy or JAX arrays and
+imports no JAX itself.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from omnimimic_jax import frames
+
+COMMAND_OBS_SCALE = (2.0, 2.0, 0.25)  # APEX's command scaling
+ANG_VEL_OBS_SCALE = 0.25
+JOINT_VEL_OBS_SCALE = 0.05
+
+
+class ObsTerm(NamedTuple):
+    name: str
+    size: int
+    scale: tuple[float, ...] | float  # the raw quantity is multiplied by this
+    meaning: str
+
+
+# The actor observation, in order (an export's policy.json describes it with these entries).
+ACTOR_OBS_TERMS = (
+    ObsTerm("base_ang_vel", 3, ANG_VEL_OBS_SCALE, "base angular velocity, base frame, rad/s"),
+    ObsTerm("projected_gravity", 3, 1.0, "unit gravity direction in the base frame"),
+    ObsTerm("joint_pos", 12, 1.0, "q - default_joint_pos, rad, joint order"),
+    ObsTerm("joint_vel", 12, JOINT_VEL_OBS_SCALE, "joint velocities, rad/s, joint order"),
+    ObsTerm("last_action", 12, 1.0, "the previous policy output a (unscaled)"),
+    ObsTerm("command", 3, COMMAND_OBS_SCALE, "commanded vx, vy (m/s, base frame), wz (rad/s)"),
+    ObsTerm("gait_one_hot", 4, 1.0, "one-hot gait code, order of 'gaits'"),
+)
+ACTOR_OBS_SIZE = sum(t.size for t in ACTOR_OBS_TERMS)  # 49
+
+
+def actor_terms(ang_vel_body, quat_wxyz, joint_pos_rel, joint_vel, last_action, command, gait_one_hot):
+    """The scaled terms of :data:`ACTOR_OBS_TERMS`, in order (concatenate them for the [49] observation).
+
+    ang_vel_body [3] rad/s (MuJoCo free-joint ``qvel[3:6]``), quat_wxyz [4] base orientation,
+    joint_pos_rel [12] q - q_default (rad), joint_vel [12] rad/s, last_action [12], command [3]
+    (vx, vy in m/s, base frame; wz rad/s), gait_one_hot [4].
+    """
+    xp = frames._xp(quat_wxyz)
+    return [
+        ang_vel_body * ANG_VEL_OBS_SCALE,
+        frames.projected_gravity(quat_wxyz),
+        joint_pos_rel,
+        joint_vel * JOINT_VEL_OBS_SCALE,
+        last_action,
+        command * xp.asarray(COMMAND_OBS_SCALE),
+        gait_one_hot,
+    ]
