@@ -68,19 +68,26 @@ def build_trainer(cfg: configs.ExperimentConfig) -> Trainer:
     return _TRAINERS[key]
 
 
-def _new_trainer(cfg: configs.ExperimentConfig) -> Trainer:
+def build_env(cfg: configs.ExperimentConfig, env_config=None) -> Go2Env:
+    """The experiment's environment on its label bank; ``env_config`` replaces ``cfg.env`` (e.g. its
+    :func:`~omnimimic_jax.env.config.evaluation_config`)."""
     bank_dir = Path(cfg.bank_dir)
     if not bank_dir.is_absolute():
         bank_dir = REPO_ROOT / bank_dir
+    env_config = env_config or cfg.env
     fingerprint = load_motion_set(cfg.motion_set).fingerprint()
-    bank = label_io.load_device_bank(cfg.env.gaits, bank_dir, robot.model_hash(), fingerprint)
+    bank = label_io.load_device_bank(env_config.gaits, bank_dir, robot.model_hash(), fingerprint)
     tables = build_reference_tables(
         bank,
-        phase_bins=cfg.env.episode.phase_bins,
-        touchdown_frames=cfg.env.guidance.touchdown_frames,
-        change_gait=cfg.env.physics_reward.change_gait,
+        phase_bins=env_config.episode.phase_bins,
+        touchdown_frames=env_config.guidance.touchdown_frames,
+        change_gait=env_config.physics_reward.change_gait,
     )
-    return Trainer(Go2Env(cfg.env, tables), cfg.learner, cfg.num_envs)
+    return Go2Env(env_config, tables)
+
+
+def _new_trainer(cfg: configs.ExperimentConfig) -> Trainer:
+    return Trainer(build_env(cfg), cfg.learner, cfg.num_envs)
 
 
 def flatten_metrics(metrics, prefix: str = "") -> dict[str, float]:

@@ -18,6 +18,11 @@ def batched_reset(env: Go2Env):
     return jax.vmap(env.reset, in_axes=(PARAM_AXES, 0))
 
 
+def batched_reset_to(env: Go2Env):
+    """``reset_to(params, keys [B], refs [B], commands [B, 3]) -> EnvState [B]``."""
+    return jax.vmap(env.reset_to, in_axes=(PARAM_AXES, 0, 0, 0))
+
+
 def batched_step(env: Go2Env):
     """``step(params, states [B], actions [B, 12]) -> EnvState [B]``."""
     return jax.vmap(env.step, in_axes=(PARAM_AXES, 0, 0))

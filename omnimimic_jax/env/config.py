@@ -28,6 +28,7 @@ class EpisodeConfig:
     max_steps: int = 1000  # control steps (20 s); also a time-out at the reference clip's last frame
     phase_bins: int = 8  # cycle-progress bins within which the four conditions are balanced
     joint_noise: float = 0.05  # rad, uniform, on reference-state init
+    standing_noise: float = 1.0  # scale of APEX's standing perturbation (0: exact default pose at rest)
     base_height_min: float = 0.005  # m: lowest base-box corner below this = base contact (terminates)
     hip_height_min: float = 0.05  # m: hip body below this = hip contact (terminates)
     tilt_cos_max: float = -0.5  # terminate when projected gravity z exceeds this (tilt beyond 60 deg)
@@ -136,11 +137,17 @@ class EnvConfig:
         return robot.PHYSICS_DT * self.substeps
 
 
+EVALUATION_RESAMPLE_STEPS = 1_000_000  # control steps: an evaluation command is never redrawn
+
+
 def evaluation_config(config: EnvConfig) -> EnvConfig:
-    """The same environment with guidance, domain randomization and observation noise off."""
+    """The same environment with guidance, domain randomization (pushes included), observation noise and
+    start perturbations off, and commands fixed for the episode (set them with ``Go2Env.reset_to``)."""
     return dataclasses.replace(
         config,
         guidance=dataclasses.replace(config.guidance, enabled=False),
         domain=dataclasses.replace(config.domain, enabled=False),
         noise=dataclasses.replace(config.noise, level=0.0),
+        episode=dataclasses.replace(config.episode, joint_noise=0.0, standing_noise=0.0),
+        command=dataclasses.replace(config.command, resample_steps=EVALUATION_RESAMPLE_STEPS),
     )

@@ -118,8 +118,15 @@ class Go2Env:
     # --- reset ---------------------------------------------------------------------------------
 
     def reset(self, params: EnvParams, key) -> EnvState:
-        k_ref, k_noise, k_cmd, k_state, k_obs = jax.random.split(key, 5)
-        ref = self._sample_reference(k_ref)
+        """A fresh episode at a sampled reference (gait, condition, frame) with a drawn command."""
+        k_ref, k_rest = jax.random.split(key)
+        return self.reset_to(params, k_rest, self._sample_reference(k_ref))
+
+    def reset_to(self, params: EnvParams, key, ref: Reference, command=None) -> EnvState:
+        """A fresh episode at the given reference; ``command`` [3] (vx, vy m/s base frame, wz rad/s)
+        fixes the first command (default: drawn by the sampler). For evaluation, with
+        ``command.resample_steps`` beyond the episode the command then stays fixed."""
+        k_noise, k_cmd, k_state, k_obs = jax.random.split(key, 4)
         ep = self.config.episode
         if ep.start == "reference":
             qpos = self._table("qpos", ref)
@@ -128,15 +135,19 @@ class Go2Env:
             qpos = qpos.at[7:].add(noise)
         elif ep.start == "standing":
             k1, k2 = jax.random.split(k_noise)
-            joints = self.default_pose * jax.random.uniform(k1, (12,), minval=0.5, maxval=1.5)
+            # APEX: joints at default x U(0.5, 1.5), base velocity U(-0.5, 0.5); scaled by standing_noise.
+            u_joint = jax.random.uniform(k1, (12,), minval=-0.5, maxval=0.5)
+            u_base = jax.random.uniform(k2, (6,), minval=-0.5, maxval=0.5)
+            joints = self.default_pose * (1.0 + ep.standing_noise * u_joint)
             qpos = jnp.concatenate([jnp.array([0.0, 0.0, self.standing_height, 1.0, 0.0, 0.0, 0.0]), joints])
-            qvel = jnp.concatenate([jax.random.uniform(k2, (6,), minval=-0.5, maxval=0.5), jnp.zeros(12)])
+            qvel = jnp.concatenate([ep.standing_noise * u_base, jnp.zeros(12)])
         else:
             raise ValueError(f"episode.start = '{ep.start}': expected 'reference' or 'standing'")
         data = self._data0.replace(
             qpos=qpos, qvel=qvel, ctrl=jnp.zeros(12), qacc_warmstart=jnp.zeros(robot.NV), time=jnp.zeros(())
         )
-        command = self._draw_command(k_cmd, ref, params.progress)
+        if command is None:
+            command = self._draw_command(k_cmd, ref, params.progress)
         zeros4, zeros43 = jnp.zeros(4), jnp.zeros((4, 3))
         state = EnvState(
             data=data,

@@ -1,0 +1,262 @@
+"""Learning evidence of a training run: curves, per-gait contact patterns and a command-tracking check.
+
+    python -m experiments.learning_report RUN_DIR [--out DIR] [--bank DIR]
+
+RUN_DIR is a run directory of ``experiments.train`` (or a committed artifact with the same files):
+``config.json``, ``metrics.jsonl`` (or ``metrics.jsonl.gz``) and ``policy/`` (the export). Writes into
+``--out`` (default RUN_DIR):
+
+* ``curves.png``: style and task reward per step, every named term, velocity-tracking errors, the
+  schedules (p, d_t, alpha, rho), episode ends, action std and learning rate, per iteration;
+* ``contact_patterns.png`` and the ``contact`` part of ``learning_report.json``: each gait from its
+  reference's first frame with its reference command for 3 s, foot contacts (f_z > 1 N) beside the
+  reference schedule, the agreement, and the in-phase correlation of the diagonal, lateral and
+  fore-aft foot pairs, which tell trot, pace, canter and pronk apart;
+* ``command_tracking``: trot from standing for the 8 sign combinations of (+-1 m/s, +-1 m/s,
+  +-1 rad/s), mean base-frame velocity over 1-6 s (before any fall; a fall is reported).
+
+Rollouts are deterministic (the actor's mean), with guidance, domain randomization and noise off; they
+run on whatever JAX device is present (a CPU is enough: 8 envs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import gzip
+import itertools
+import json
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from experiments import configs
+from experiments.train import build_env
+from omnimimic_jax import export
+from omnimimic_jax.env.config import evaluation_config
+from omnimimic_jax.env.state import Reference
+from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
+
+FEET = ("FL", "FR", "RL", "RR")
+FOOT_PAIRS = {"diagonal FL-RR": (0, 3), "lateral FL-FR": (0, 1), "fore-aft FL-RL": (0, 2)}
+CONTACT_FORCE_N = 1.0
+TRACKING_STEPS = 300  # 6 s
+TRACKING_WINDOW = (50, 300)  # control steps: 1-6 s
+CONTACT_STEPS = 150  # 3 s
+
+
+def read_metrics(run_dir: Path) -> list[dict]:
+    """Per-iteration metrics, one row per iteration (a resumed run's rows replace the rows of the
+    iterations it repeated)."""
+    path = run_dir / "metrics.jsonl"
+    opener = open
+    if not path.is_file():
+        path, opener = run_dir / "metrics.jsonl.gz", gzip.open
+    if not path.is_file():
+        raise SystemExit(f"{run_dir}: no metrics.jsonl(.gz); is it a run directory of experiments.train?")
+    rows: dict[int, dict] = {}
+    with opener(path, "rt") as fh:
+        for line in fh:
+            row = json.loads(line)
+            rows[int(row["iteration"])] = row
+    return [rows[i] for i in sorted(rows)]
+
+
+def plot_curves(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    it = np.array([r["iteration"] for r in rows])
+
+    def series(key):
+        return np.array([r[key] for r in rows])
+
+    fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
+    ax = axes[0, 0]
+    ax.plot(it, series("style_reward"), label="style group")
+    ax.plot(it, series("task_reward"), label="task group")
+    ax.set_title("reward per control step")
+    ax = axes[0, 1]
+    for k in sorted(k for k in rows[0] if k.startswith("style/")):
+        ax.plot(it, series(k), label=k.split("/")[1])
+    ax.set_title("style terms (per step, scaled)")
+    ax = axes[0, 2]
+    for k in sorted(k for k in rows[0] if k.startswith("task/")):
+        ax.plot(it, series(k), label=k.split("/")[1], lw=1)
+    ax.set_yscale("symlog", linthresh=1e-4)
+    ax.set_title("task terms (per step, scaled)")
+    ax = axes[1, 0]
+    ax.plot(it, series("lin_vel_error"), label="|c_xy - v_xy| (m/s)")
+    ax.plot(it, series("yaw_rate_error"), label="|c_wz - w_z| (rad/s)")
+    ax.set_title("velocity-tracking error (training commands)")
+    ax = axes[1, 1]
+    for k in ("curriculum_p", "d_t", "alpha", "rho", "gate"):
+        ax.plot(it, series(k), label=k)
+    ax.set_title("schedules")
+    ax = axes[1, 2]
+    ax.plot(it, series("action_std"), label="action std")
+    ax.plot(it, series("learning_rate") * 1e3, label="learning rate x 1e3")
+    ax.plot(it, series("episode_ends") / series("env_steps") * 100, label="episode ends per 100 steps")
+    ax.plot(it, series("terminations") / series("env_steps") * 100, label="failures per 100 steps")
+    ax.set_title("optimisation and episodes")
+    for ax in axes.flat:
+        ax.set_xlabel("iteration")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def contact_patterns(env, actor) -> tuple[dict, dict]:
+    """Per gait: policy and reference contacts [T, 4], agreement and pair correlations."""
+    gaits = env.config.gaits
+    n = len(gaits)
+    refs = Reference(
+        gait=jnp.arange(n, dtype=jnp.int32), condition=jnp.zeros(n, jnp.int32), frame=jnp.zeros(n, jnp.int32)
+    )
+    commands = env.tables.command[jnp.arange(n), 0, 0]
+    rec = rollout(env, actor, refs, commands, CONTACT_STEPS)
+    contact = np.asarray(rec.foot_force_z) > CONTACT_FORCE_N
+    ref_contact = np.asarray(rec.ref_contact) > 0.5
+    ends = first_done(rec.done)
+    summary, traces = {}, {}
+    for g, gait in enumerate(gaits):
+        t_end = int(ends[g])
+        c, r = contact[:t_end, g], ref_contact[:t_end, g]
+
+        def corr(x, i, j):
+            a, b = x[:, i].astype(float), x[:, j].astype(float)
+            if a.std() == 0 or b.std() == 0:
+                return float("nan")
+            return float(np.corrcoef(a, b)[0, 1])
+
+        summary[gait] = {
+            "steps_before_end": t_end,
+            "agreement": float((c == r).mean()) if t_end else float("nan"),
+            "duty_factor": c.mean(axis=0).round(3).tolist() if t_end else [],
+            "reference_duty_factor": r.mean(axis=0).round(3).tolist() if t_end else [],
+            "pair_correlation": {k: round(corr(c, *p), 3) for k, p in FOOT_PAIRS.items()},
+            "reference_pair_correlation": {k: round(corr(r, *p), 3) for k, p in FOOT_PAIRS.items()},
+            "command": np.asarray(commands[g]).round(3).tolist(),
+            "mean_velocity": np.asarray(rec.base_velocity[:t_end, g]).mean(axis=0).round(3).tolist(),
+        }
+        traces[gait] = (c, r)
+    return summary, traces
+
+
+def plot_contacts(traces: dict, summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(traces), 1, figsize=(12, 2.1 * len(traces)), sharex=True)
+    for ax, (gait, (c, r)) in zip(np.atleast_1d(axes), traces.items(), strict=True):
+        t = np.arange(len(c)) * 0.02
+        for k in range(4):
+            y = 3 - k
+            ax.fill_between(t, y - 0.4, y + 0.4, where=r[:, k], color="tab:orange", alpha=0.35, step="post")
+            ax.fill_between(t, y - 0.2, y + 0.2, where=c[:, k], color="k", step="post")
+        ax.set_yticks(range(4), FEET[::-1])
+        s = summary[gait]
+        ax.set_title(
+            f"{gait}: policy contacts (black) over the reference schedule (orange), agreement "
+            f"{100 * s['agreement']:.0f} %",
+            fontsize=9,
+        )
+    np.atleast_1d(axes)[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def command_tracking(env, actor, gait: str = "trot") -> list[dict]:
+    """The gait from standing for the 8 sign combinations of (+-1, +-1, +-1)."""
+    combos = np.array(list(itertools.product((1.0, -1.0), repeat=3)))
+    n = len(combos)
+    g = env.config.gaits.index(gait)
+    refs = Reference(
+        gait=jnp.full(n, g, jnp.int32), condition=jnp.zeros(n, jnp.int32), frame=jnp.zeros(n, jnp.int32)
+    )
+    rec = rollout(env, actor, refs, jnp.asarray(combos), TRACKING_STEPS)
+    ends = first_done(rec.done)
+    lo, hi = TRACKING_WINDOW
+    out = []
+    for b in range(n):
+        stop = min(hi, int(ends[b]))
+        vel = np.asarray(rec.base_velocity[lo:stop, b]) if stop > lo else np.full((1, 3), np.nan)
+        mean = vel.mean(axis=0)
+        out.append(
+            {
+                "command": combos[b].tolist(),
+                "mean_velocity": mean.round(3).tolist(),
+                "abs_error": np.abs(mean - combos[b]).round(3).tolist(),
+                "fell_at_step": int(ends[b]) if ends[b] < TRACKING_STEPS else None,
+            }
+        )
+    return out
+
+
+def final_training_summary(rows: list[dict], last: int = 100) -> dict:
+    tail = rows[-last:]
+    keys = ["style_reward", "task_reward", "lin_vel_error", "yaw_rate_error", "action_std"]
+    keys += sorted(k for k in rows[0] if k.startswith(("style/", "task/")))
+    return {"iterations": int(rows[-1]["iteration"]), "last": len(tail)} | {
+        k: float(np.mean([r[k] for r in tail])) for k in keys
+    }
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--out", type=Path)
+    parser.add_argument("--bank", help="label-bank directory (default: the run config's)")
+    args = parser.parse_args(argv)
+    out = args.out or args.run_dir
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = configs.from_dict(json.loads((args.run_dir / "config.json").read_text()))
+    if args.bank:
+        cfg = dataclasses.replace(cfg, bank_dir=args.bank)
+    rows = read_metrics(args.run_dir)
+    plot_curves(rows, out / "curves.png")
+    description, arrays = export.read_export(args.run_dir / "policy")
+    actor = export_actor(description, arrays)
+
+    ref_env = build_env(cfg, evaluation_config(cfg.env))
+    contact, traces = contact_patterns(ref_env, actor)
+    plot_contacts(traces, contact, out / "contact_patterns.png")
+    stand_cfg = evaluation_config(cfg.env)
+    stand_cfg = dataclasses.replace(stand_cfg, episode=dataclasses.replace(stand_cfg.episode, start="standing"))
+    tracking = command_tracking(build_env(cfg, stand_cfg), actor)
+    report = {
+        "run": str(args.run_dir),
+        "policy_iteration": description["iteration"],
+        "policy_commit": description["commit"],
+        "training": final_training_summary(rows),
+        "contact": contact,
+        "command_tracking": tracking,
+    }
+    (out / "learning_report.json").write_text(json.dumps(report, indent=1))
+    print(f"training, mean of the last {report['training']['last']} iterations:")
+    for k in ("style_reward", "task_reward", "lin_vel_error", "yaw_rate_error"):
+        print(f"  {k:16s} {report['training'][k]:.4f}")
+    print("contact patterns (policy | reference), in-phase correlation of foot pairs:")
+    for gait, s in contact.items():
+        pairs = " ".join(
+            f"{k.split()[0]} {s['pair_correlation'][k]:+.2f}|{s['reference_pair_correlation'][k]:+.2f}"
+            for k in FOOT_PAIRS
+        )
+        print(f"  {gait:7s} agreement {100 * s['agreement']:5.1f} % | {pairs} | steps {s['steps_before_end']}")
+    print("trot from standing, mean base-frame velocity over 1-6 s:")
+    for row in tracking:
+        fell = f" fell at step {row['fell_at_step']}" if row["fell_at_step"] is not None else ""
+        print(f"  command {row['command']} -> {row['mean_velocity']}  |error| {row['abs_error']}{fell}")
+    return report
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,92 @@
+"""Deterministic rollouts of an exported actor in the MJX environment (one jitted ``lax.scan``).
+
+The environment should be built with :func:`omnimimic_jax.env.config.evaluation_config` (guidance,
+domain randomization, noise and start perturbations off; commands fixed per episode). Each env starts
+with :meth:`Go2Env.reset_to` at a given reference (gait, condition, frame) and command.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from omnimimic_jax import export
+from omnimimic_jax.env import batch
+from omnimimic_jax.env.go2 import Go2Env
+from omnimimic_jax.env.randomize import nominal_domain
+from omnimimic_jax.env.state import EnvParams, Progress, Reference
+from omnimimic_jax.learn import networks, normalizer
+
+
+@struct.dataclass
+class RolloutRecord:
+    """Time-major [T, B, ...] records of a rollout; step t holds the state after the t-th action."""
+
+    base_velocity: jnp.ndarray  # [T, B, 3]: vx, vy (m/s, base frame), wz (rad/s)
+    command: jnp.ndarray  # [T, B, 3] the command in force during step t
+    foot_force_z: jnp.ndarray  # [T, B, 4] vertical contact force per foot (N)
+    ref_contact: jnp.ndarray  # [T, B, 4] the reference's contact schedule at the frame of step t
+    frame: jnp.ndarray  # [T, B] reference frame of step t
+    done: jnp.ndarray  # [T, B] 1 where the episode ended at step t (the env then auto-resets)
+    terminated: jnp.ndarray  # [T, B] 1 for a failure (not a time-out)
+
+
+def export_actor(description: dict, arrays) -> Callable:
+    """``obs [B, 49] -> action [B, 12]``: the exported actor's deterministic (mean) action, in JAX."""
+    net = description["network"]
+    actor = networks.make_actor(net["kind"], net.get("gamma_r", 0.2))
+    params = jax.tree.map(jnp.asarray, export.actor_params(arrays))
+    stats = normalizer.RunningStats(
+        mean=jnp.asarray(arrays["obs_mean"]), var=jnp.asarray(arrays["obs_var"]), count=jnp.asarray(1.0)
+    )
+    return lambda obs: actor.apply(params, normalizer.normalize(stats, obs))
+
+
+def evaluation_params(num_envs: int, iteration: float = 1e9) -> EnvParams:
+    """Nominal domain for every env; progress far past every schedule's end."""
+    domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (num_envs, *x.shape)), nominal_domain())
+    return EnvParams(domain=domain, progress=Progress(jnp.asarray(iteration), jnp.asarray(1e9)))
+
+
+def rollout(
+    env: Go2Env, actor: Callable, refs: Reference, commands: jnp.ndarray, steps: int, seed: int = 0
+) -> RolloutRecord:
+    """Run ``steps`` control steps from ``reset_to(refs[b], commands[b])`` for every env b."""
+    num_envs = commands.shape[0]
+    params = evaluation_params(num_envs)
+    reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
+    contact_table = env.tables.contact
+
+    @jax.jit
+    def run(refs, commands):
+        keys = jax.random.split(jax.random.PRNGKey(seed), num_envs)
+        state0 = reset_to(params, keys, refs, commands)
+
+        def one(state, _):
+            nxt = step(params, state, actor(state.obs))
+            ref = state.ref
+            record = RolloutRecord(
+                base_velocity=nxt.base_velocity,
+                command=state.command,
+                foot_force_z=nxt.foot_force[..., 2],
+                ref_contact=contact_table[ref.gait, ref.condition, ref.frame],
+                frame=ref.frame,
+                done=nxt.done,
+                terminated=nxt.terminated,
+            )
+            return nxt, record
+
+        return jax.lax.scan(one, state0, None, length=steps)[1]
+
+    return run(refs, jnp.asarray(commands, jnp.float32))
+
+
+def first_done(done: jnp.ndarray):
+    """Index of each env's first episode end [B] (T where it never ended), from ``done`` [T, B]."""
+    import numpy as np
+
+    done = np.asarray(done) > 0
+    return np.where(done.any(axis=0), done.argmax(axis=0), done.shape[0])
