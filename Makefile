@@ -7,7 +7,7 @@ VARIANT ?= R3
 SEEDS ?= inverse_dynamics
 EXPERIMENT ?= trot_pace_canter_pronk
 
-.PHONY: install test lint format labels train bench inspect clean
+.PHONY: install test lint format labels train demo bench inspect clean
 
 install:  ## virtual environment in .venv with the package and its dev tools (CPU JAX)
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,12 @@ labels:  ## physical label bank (DMA) on the CPU: motion_bank/labels/<gait>.npz
 
 train:  ## train a named experiment (see experiments/configs.py)
 	$(BIN)/python -m experiments.train $(EXPERIMENT)
+
+POLICY ?= assets/policies/trot_pace_canter_pronk
+GAIT ?= trot
+COMMAND ?= 1 0 0
+demo:  ## play the shipped four-gait policy in native MuJoCo (viewer with a display, else headless)
+	$(BIN)/python -m experiments.play $(POLICY) --gait $(GAIT) --command $(COMMAND)
 
 bench:  ## CPU benchmarks (GPU ones: benchmarks/env_step.py, train_throughput.py; see RESULTS.md)
 	$(BIN)/python -m benchmarks.labels

@@ -1,9 +1,10 @@
 """Learning evidence of a training run: curves, per-gait contact patterns and a command-tracking check.
 
-    python -m experiments.learning_report RUN_DIR [--out DIR] [--bank DIR]
+    python -m experiments.learning_report RUN_DIR [--policy DIR] [--out DIR] [--bank DIR]
 
 RUN_DIR is a run directory of ``experiments.train`` (or a committed artifact with the same files):
-``config.json``, ``metrics.jsonl`` (or ``metrics.jsonl.gz``) and ``policy/`` (the export). Writes into
+``config.json``, ``metrics.jsonl`` (or ``metrics.jsonl.gz``) and ``policy/`` (the export; ``--policy``
+names another export directory). Writes into
 ``--out`` (default RUN_DIR):
 
 * ``curves.png``: style and task reward per step, every named term, velocity-tracking errors, the
@@ -213,6 +214,7 @@ def final_training_summary(rows: list[dict], last: int = 100) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--policy", type=Path, help="export directory (default: RUN_DIR/policy)")
     parser.add_argument("--out", type=Path)
     parser.add_argument("--bank", help="label-bank directory (default: the run config's)")
     args = parser.parse_args(argv)
@@ -223,15 +225,13 @@ def main(argv: list[str] | None = None) -> dict:
         cfg = dataclasses.replace(cfg, bank_dir=args.bank)
     rows = read_metrics(args.run_dir)
     plot_curves(rows, out / "curves.png")
-    description, arrays = export.read_export(args.run_dir / "policy")
+    description, arrays = export.read_export(args.policy or args.run_dir / "policy")
     actor = export_actor(description, arrays)
 
     ref_env = build_env(cfg, evaluation_config(cfg.env))
     contact, traces = contact_patterns(ref_env, actor)
     plot_contacts(traces, contact, out / "contact_patterns.png")
-    stand_cfg = evaluation_config(cfg.env)
-    stand_cfg = dataclasses.replace(stand_cfg, episode=dataclasses.replace(stand_cfg.episode, start="standing"))
-    tracking = command_tracking(build_env(cfg, stand_cfg), actor)
+    tracking = command_tracking(build_env(cfg, evaluation_config(cfg.env, start="standing")), actor)
     report = {
         "run": str(args.run_dir),
         "policy_iteration": description["iteration"],
@@ -250,7 +250,8 @@ def main(argv: list[str] | None = None) -> dict:
             f"{k.split()[0]} {s['pair_correlation'][k]:+.2f}|{s['reference_pair_correlation'][k]:+.2f}"
             for k in FOOT_PAIRS
         )
-        print(f"  {gait:7s} agreement {100 * s['agreement']:5.1f} % | {pairs} | steps {s['steps_before_end']}")
+        agreement = f"agreement {100 * s['agreement']:5.1f} %"
+        print(f"  {gait:7s} {agreement} | {pairs} | steps {s['steps_before_end']}")
     print("trot from standing, mean base-frame velocity over 1-6 s:")
     for row in tracking:
         fell = f" fell at step {row['fell_at_step']}" if row["fell_at_step"] is not None else ""

@@ -59,3 +59,29 @@ def test_standing_start_without_noise_is_the_default_pose(trot_env):
     np.testing.assert_allclose(np.asarray(s.data.qpos[7:]), np.asarray(env.default_pose), atol=1e-7)
     np.testing.assert_array_equal(np.asarray(s.data.qvel), 0.0)
     np.testing.assert_allclose(np.asarray(s.command), [1.0, 0.0, 0.0])
+
+
+def test_evaluation_loops_the_clip_instead_of_timing_out(trot_env):
+    env = go2.Go2Env(config.evaluation_config(trot_env["config"]), trot_env["tables"])
+    last = int(trot_env["tables"].num_frames[0]) - 1
+    zeros = jnp.zeros(2, jnp.int32)
+    refs = Reference(gait=zeros, condition=zeros, frame=zeros + last - 2)
+    actor = networks.make_actor("dense")
+    params = actor.init(jax.random.PRNGKey(0), jnp.zeros((1, 49)))
+    rec = rollout(env, lambda obs: actor.apply(params, obs), refs, jnp.zeros((2, 3)), steps=6)
+    np.testing.assert_array_equal(np.asarray(rec.frame[:, 0]), [last - 2, last - 1, last, 0, 1, 2])
+    assert float(np.asarray(rec.done).sum()) == 0.0
+
+
+def test_training_times_out_at_the_clip_end(trot_env):
+    env, params = trot_env["env"], trot_env["params"]
+    last = int(trot_env["tables"].num_frames[0]) - 1
+    zeros = jnp.zeros(4, jnp.int32)
+    refs = Reference(gait=zeros, condition=zeros, frame=zeros + last - 1)
+    reset_to = jax.jit(batch.batched_reset_to(env))
+    state = reset_to(params, jax.random.split(jax.random.PRNGKey(0), 4), refs, jnp.zeros((4, 3)))
+    state = trot_env["step"](params, state, jnp.zeros((4, 12)))  # to the last frame
+    assert float(state.truncated.sum()) == 0.0 and np.all(np.asarray(state.ref.frame) == last)
+    state = trot_env["step"](params, state, jnp.zeros((4, 12)))  # past it: time-out, not failure
+    np.testing.assert_array_equal(np.asarray(state.truncated), 1.0)
+    np.testing.assert_array_equal(np.asarray(state.terminated), 0.0)

@@ -25,7 +25,8 @@ class EpisodeConfig:
     possible that way; "standing" (APEX's default, a perturbed default pose) is kept for baselines."""
 
     start: str = "reference"  # "reference" (reference-state init at a sampled frame) or "standing"
-    max_steps: int = 1000  # control steps (20 s); also a time-out at the reference clip's last frame
+    max_steps: int = 1000  # control steps (20 s)
+    clip_end_timeout: bool = True  # time-out at the reference clip's last frame; False: the frame wraps
     phase_bins: int = 8  # cycle-progress bins within which the four conditions are balanced
     joint_noise: float = 0.05  # rad, uniform, on reference-state init
     standing_noise: float = 1.0  # scale of APEX's standing perturbation (0: exact default pose at rest)
@@ -140,14 +141,23 @@ class EnvConfig:
 EVALUATION_RESAMPLE_STEPS = 1_000_000  # control steps: an evaluation command is never redrawn
 
 
-def evaluation_config(config: EnvConfig) -> EnvConfig:
+def evaluation_config(config: EnvConfig, start: str | None = None) -> EnvConfig:
     """The same environment with guidance, domain randomization (pushes included), observation noise and
-    start perturbations off, and commands fixed for the episode (set them with ``Go2Env.reset_to``)."""
+    start perturbations off, commands fixed for the episode (set them with ``Go2Env.reset_to``) and no
+    time-outs (episodes end only by failure; the reference frame wraps at the clip's end). ``start``
+    ("reference" or "standing") replaces the episode start."""
     return dataclasses.replace(
         config,
         guidance=dataclasses.replace(config.guidance, enabled=False),
         domain=dataclasses.replace(config.domain, enabled=False),
         noise=dataclasses.replace(config.noise, level=0.0),
-        episode=dataclasses.replace(config.episode, joint_noise=0.0, standing_noise=0.0),
+        episode=dataclasses.replace(
+            config.episode,
+            joint_noise=0.0,
+            standing_noise=0.0,
+            clip_end_timeout=False,  # the actor sees no phase: long evaluation rollouts loop the clip
+            max_steps=EVALUATION_RESAMPLE_STEPS,
+            start=start or config.episode.start,
+        ),
         command=dataclasses.replace(config.command, resample_steps=EVALUATION_RESAMPLE_STEPS),
     )

@@ -383,14 +383,19 @@ class Go2Env:
             | (gravity_z > ep.tilt_cos_max)
         )
         next_frame = ref.frame + 1
-        truncated = (
-            (next_frame >= t.num_frames[ref.gait]) | (state.episode_step + 1 >= ep.max_steps)
-        ) & ~terminated
+        clip_end = next_frame >= t.num_frames[ref.gait]
+        timeout = state.episode_step + 1 >= ep.max_steps
+        if ep.clip_end_timeout:
+            timeout = timeout | clip_end
+            next_frame = jnp.minimum(next_frame, t.num_frames[ref.gait] - 1)
+        else:
+            next_frame = jnp.where(clip_end, 0, next_frame)
+        truncated = timeout & ~terminated
         terminated = terminated | ~finite
         done = terminated | truncated
 
         # Advance the reference, redraw commands, push.
-        next_ref = ref.replace(frame=jnp.minimum(next_frame, t.num_frames[ref.gait] - 1))
+        next_ref = ref.replace(frame=next_frame)
         resample = state.resample_in <= 1
         command = jnp.where(resample, self._draw_command(k_cmd, next_ref, progress), state.command)
         resample_in = jnp.where(resample, cfg.command.resample_steps, state.resample_in - 1)

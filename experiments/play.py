@@ -1,0 +1,164 @@
+"""Play an exported policy in native MuJoCo (CPU, the C engine) at 50 Hz with the training PD law.
+
+    python -m experiments.play POLICY_DIR [--gait trot] [--command VX VY WZ] [--seconds 10]
+                               [--video out.gif|out.mp4] [--headless]
+
+* With a display (``$DISPLAY``) and no ``--video``/``--headless``: MuJoCo's interactive viewer, in real
+  time. Keys: Up/Down vx -+0.25 m/s, Left/Right vy +-0.25 m/s, PageUp/PageDown wz +-0.25 rad/s,
+  Home next gait, End zero command (the current command and gait are printed on every change).
+* ``--video``: headless rendering (``MUJOCO_GL=egl`` unless set) with a camera tracking the base; a
+  ``.gif`` is written with Pillow, an ``.mp4`` with ``ffmpeg`` when it is installed.
+* Otherwise (no display): the loop runs headless and prints the measured control-loop rate and the
+  mean base-frame velocity, so ``make demo`` works on a machine without a screen.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+FPS = 25  # video frames per second (every second control step)
+KEY_UP, KEY_DOWN, KEY_LEFT, KEY_RIGHT = 265, 264, 263, 262
+KEY_PAGE_UP, KEY_PAGE_DOWN, KEY_HOME, KEY_END = 266, 267, 268, 269
+STEP = 0.25  # command change per key press
+
+
+def _parse(argv):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policy_dir", type=Path)
+    parser.add_argument("--gait", default="trot")
+    parser.add_argument("--command", type=float, nargs=3, default=[1.0, 0.0, 0.0], metavar=("VX", "VY", "WZ"))
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--video", type=Path)
+    parser.add_argument("--headless", action="store_true")
+    return parser.parse_args(argv)
+
+
+def run_headless(sim, command, gait, steps: int) -> dict:
+    import numpy as np
+
+    velocities = []
+    t0 = time.perf_counter()
+    for t in range(steps):
+        sim.control_step(command, gait)
+        velocities.append(sim.base_velocity())
+        if sim.fallen():
+            print(f"fell at {t * sim.policy.control_dt:.2f} s")
+            break
+    elapsed = time.perf_counter() - t0
+    rate = len(velocities) / elapsed
+    window = np.array(velocities[min(50, len(velocities) - 1) :])
+    return {
+        "control_hz": rate,
+        "realtime_factor": rate * sim.policy.control_dt,
+        "mean_velocity": window.mean(0),
+    }
+
+
+def record_video(sim, command, gait, steps: int, path: Path) -> None:
+    import mujoco
+    from PIL import Image
+
+    renderer = mujoco.Renderer(sim.model, 360, 480)
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = sim.model.body("base").id
+    camera.distance, camera.elevation, camera.azimuth = 1.6, -20.0, 135.0
+    frames = []
+    per_frame = max(1, round(1.0 / (FPS * sim.policy.control_dt)))
+    for t in range(steps):
+        sim.control_step(command, gait)
+        if t % per_frame == 0:
+            renderer.update_scene(sim.data, camera)
+            frames.append(Image.fromarray(renderer.render()))
+    renderer.close()
+    if path.suffix == ".gif":
+        frames[0].save(path, save_all=True, append_images=frames[1:], duration=1000 // FPS, loop=0)
+    elif path.suffix == ".mp4":
+        if shutil.which("ffmpeg") is None:
+            raise SystemExit(f"{path}: writing .mp4 needs ffmpeg on PATH; use a .gif path instead")
+        with tempfile.TemporaryDirectory() as tmp:
+            for i, frame in enumerate(frames):
+                frame.save(f"{tmp}/{i:05d}.png")
+            cmd = ["ffmpeg", "-y", "-loglevel", "error", "-framerate", str(FPS), "-i", f"{tmp}/%05d.png"]
+            subprocess.run([*cmd, "-pix_fmt", "yuv420p", str(path)], check=True)
+    else:
+        raise SystemExit(f"{path}: expected a .gif or .mp4 video path")
+    print(f"wrote {path} ({len(frames)} frames at {FPS} fps)")
+
+
+def run_viewer(sim, command, gait) -> None:
+    import mujoco.viewer
+
+    state = {"command": list(command), "gait": gait}
+    changes = {
+        KEY_UP: (0, STEP),
+        KEY_DOWN: (0, -STEP),
+        KEY_LEFT: (1, STEP),
+        KEY_RIGHT: (1, -STEP),
+        KEY_PAGE_UP: (2, STEP),
+        KEY_PAGE_DOWN: (2, -STEP),
+    }
+    gaits = sim.policy.gaits
+
+    def on_key(key):
+        if key in changes:
+            axis, delta = changes[key]
+            state["command"][axis] = round(state["command"][axis] + delta, 3)
+        elif key == KEY_HOME:
+            state["gait"] = gaits[(gaits.index(state["gait"]) + 1) % len(gaits)]
+        elif key == KEY_END:
+            state["command"] = [0.0, 0.0, 0.0]
+        else:
+            return
+        print(f"gait {state['gait']}, command {state['command']}", flush=True)
+
+    with mujoco.viewer.launch_passive(sim.model, sim.data, key_callback=on_key) as viewer:
+        while viewer.is_running():
+            start = time.perf_counter()
+            sim.control_step(state["command"], state["gait"])
+            if sim.fallen():
+                sim.reset()
+            viewer.sync()
+            time.sleep(max(0.0, sim.policy.control_dt - (time.perf_counter() - start)))
+
+
+def main(argv: list[str] | None = None) -> dict | None:
+    args = _parse(argv)
+    headless = args.headless or args.video is not None or not os.environ.get("DISPLAY")
+    if args.video is not None:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    from omnimimic_jax.deploy import NumpyPolicy
+    from omnimimic_jax.native import NativeSim
+
+    policy = NumpyPolicy.load(args.policy_dir)
+    policy.gait_one_hot(args.gait)  # refuses an unknown gait before anything runs
+    sim = NativeSim(policy)
+    steps = round(args.seconds / policy.control_dt)
+    iteration = policy.description["iteration"]
+    print(f"{args.policy_dir} (iteration {iteration}): {args.gait}, command {args.command}")
+    if args.video is not None:
+        record_video(sim, args.command, args.gait, steps, args.video)
+        return None
+    if not headless:
+        run_viewer(sim, args.command, args.gait)
+        return None
+    result = run_headless(sim, args.command, args.gait, steps)
+    v = result["mean_velocity"]
+    print(
+        f"headless (no display): control loop {result['control_hz']:,.0f} Hz "
+        f"({result['realtime_factor']:.1f}x real time); mean base-frame velocity after 1 s: "
+        f"vx {v[0]:+.2f} m/s, vy {v[1]:+.2f} m/s, wz {v[2]:+.2f} rad/s"
+    )
+    return result
+
+
+if __name__ == "__main__":
+    main()
+    sys.exit(0)

@@ -1,0 +1,125 @@
+"""Sim-to-sim report: the command-grid RMSE of an exported policy in MJX and in native MuJoCo, per gait.
+
+    python -m experiments.sim2sim POLICY_DIR [--subset 2,4,6] [--steps 1602] [--out FILE.json]
+
+Commands: the Grid-9^3 values (nine per axis, vx, vy in [-2, 2] m/s, wz in [-1.5, 1.5] rad/s) at the
+indices ``--subset`` of each axis (default 2,4,6: vx, vy in {-1, 0, 1} m/s, wz in {-0.75, 0, 0.75} rad/s,
+27 commands per gait; ``--subset 0,1,2,3,4,5,6,7,8`` is the whole grid). Each command: one rollout from
+standing, the first 50 steps not scored, the terminal velocity held after a fall; the score is the
+three-component RMSE. MJX runs our evaluation environment (its 2-iteration solver), native MuJoCo the
+same MJCF with a converged solver (:mod:`omnimimic_jax.native`). The experiment config is read from
+``POLICY_DIR/config.json`` or the directory above it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from experiments import configs
+from experiments.train import build_env
+from omnimimic_jax import export
+from omnimimic_jax.deploy import NumpyPolicy
+from omnimimic_jax.env.config import evaluation_config
+from omnimimic_jax.env.state import Reference
+from omnimimic_jax.evaluation import grid
+from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
+from omnimimic_jax.native import NativeSim
+
+
+def find_config(policy_dir: Path) -> configs.ExperimentConfig:
+    for path in (policy_dir / "config.json", policy_dir.parent / "config.json"):
+        if path.is_file():
+            return configs.from_dict(json.loads(path.read_text()))
+    raise SystemExit(f"{policy_dir}: no config.json here or one level up (the run's experiment config)")
+
+
+def subset_commands(indices: list[int]) -> np.ndarray:
+    axes = [np.linspace(-c, c, 9)[indices] for c in grid.C_MAX]
+    return np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T
+
+
+def mjx_velocities(cfg, policy_dir: Path, gait: str, commands: np.ndarray, steps: int):
+    env = build_env(cfg, evaluation_config(cfg.env, start="standing"))
+    actor = export_actor(*export.read_export(policy_dir))
+    n = len(commands)
+    g = env.config.gaits.index(gait)
+    zeros = jnp.zeros(n, jnp.int32)
+    rec = rollout(env, actor, Reference(gait=zeros + g, condition=zeros, frame=zeros), commands, steps)
+    return np.asarray(rec.base_velocity), first_done(rec.done)
+
+
+def native_velocities(policy: NumpyPolicy, gait: str, commands: np.ndarray, steps: int):
+    sim = NativeSim(policy)
+    velocity = np.zeros((steps, len(commands), 3))
+    end = np.full(len(commands), steps)
+    for b, command in enumerate(commands):
+        sim.reset()
+        for t in range(steps):
+            sim.control_step(command, gait)
+            velocity[t, b] = sim.base_velocity()
+            if sim.fallen():
+                end[b] = t + 1  # the falling step is recorded, as the env records its last step
+                break
+    return velocity, end
+
+
+def score(velocity, end, commands) -> dict:
+    sq = grid.squared_errors(velocity, commands, end)
+    return {
+        "rmse": grid.three_component_rmse(sq),
+        "rmse_per_axis": np.sqrt(sq.mean(axis=(0, 1))).round(4).tolist(),
+        "falls": int((end < velocity.shape[0]).sum()),
+    }
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policy_dir", type=Path)
+    parser.add_argument("--subset", default="2,4,6", help="indices (0-8) of each axis's nine grid values")
+    parser.add_argument("--steps", type=int, default=grid.GRID_STEPS)
+    parser.add_argument("--gaits", nargs="+")
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args(argv)
+    cfg = find_config(args.policy_dir)
+    policy = NumpyPolicy.load(args.policy_dir)
+    commands = subset_commands([int(i) for i in args.subset.split(",")])
+    result = {
+        "policy": str(args.policy_dir),
+        "policy_iteration": policy.description["iteration"],
+        "policy_commit": policy.description["commit"],
+        "commands": commands.tolist(),
+        "steps": args.steps,
+        "gaits": {},
+    }
+    print(f"{len(commands)} commands x {args.steps} steps per gait (subset {args.subset} of Grid-9^3)")
+    for gait in args.gaits or policy.gaits:
+        t0 = time.perf_counter()
+        mjx_score = score(*mjx_velocities(cfg, args.policy_dir, gait, commands, args.steps), commands)
+        t1 = time.perf_counter()
+        native_score = score(*native_velocities(policy, gait, commands, args.steps), commands)
+        t2 = time.perf_counter()
+        result["gaits"][gait] = {"mjx": mjx_score, "native": native_score}
+        m, n = mjx_score, native_score
+        print(
+            f"{gait:7s} MJX RMSE {m['rmse']:.4f} {m['rmse_per_axis']} falls {m['falls']} | "
+            f"native MuJoCo RMSE {n['rmse']:.4f} {n['rmse_per_axis']} falls {n['falls']} | "
+            f"{t1 - t0:.0f} s + {t2 - t1:.0f} s",
+            flush=True,
+        )
+    for engine in ("mjx", "native"):
+        result[f"{engine}_mean_rmse"] = float(np.mean([g[engine]["rmse"] for g in result["gaits"].values()]))
+    means = f"MJX {result['mjx_mean_rmse']:.4f}, native MuJoCo {result['native_mean_rmse']:.4f}"
+    print(f"mean over gaits: {means}")
+    if args.out:
+        args.out.write_text(json.dumps(result, indent=1))
+    return result
+
+
+if __name__ == "__main__":
+    main()

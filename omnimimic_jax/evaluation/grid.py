@@ -1,0 +1,39 @@
+"""Command-grid protocol (paper Sec. IV-A): commands on a Cartesian grid, one long rollout each,
+velocity-tracking RMSE after a warm-up, with the terminal velocity held after an early termination."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+C_MAX = (2.0, 2.0, 1.5)  # m/s, m/s, rad/s
+GRID_STEPS = 1602  # control steps per rollout
+DISCARD_STEPS = 50  # the first 50 steps are not scored
+
+
+def grid_commands(values_per_axis=(9, 9, 9), c_max=C_MAX) -> np.ndarray:
+    """All commands of the grid [prod(values), 3]: ``linspace(-c, c, n)`` per axis, vx slowest."""
+    axes = [np.linspace(-c, c, n) for n, c in zip(values_per_axis, c_max, strict=True)]
+    return np.array(list(itertools.product(*axes)))
+
+
+def hold_after_end(velocity: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """``velocity`` [T, B, 3] with each env's last live velocity held from its end index ``end`` [B]
+    on (``end`` = T: never ended; ``end`` = 0: zero velocity throughout)."""
+    t = np.arange(velocity.shape[0])[:, None]
+    last = np.clip(end - 1, 0, velocity.shape[0] - 1)
+    held = velocity[last, np.arange(velocity.shape[1])]  # [B, 3]
+    out = np.where((t < end)[..., None], velocity, held[None])
+    return np.where((end == 0)[None, :, None], 0.0, out)
+
+
+def squared_errors(velocity: np.ndarray, commands: np.ndarray, end: np.ndarray, discard=DISCARD_STEPS):
+    """Squared tracking errors [T - discard, B, 3] of the scored window."""
+    v = hold_after_end(velocity, end)[discard:]
+    return (v - commands[None]) ** 2
+
+
+def three_component_rmse(sq_errors: np.ndarray) -> float:
+    """Root of the mean over time, commands and the three components (vx, vy, wz pooled unnormalized)."""
+    return float(np.sqrt(np.mean(sq_errors)))

@@ -1,0 +1,92 @@
+"""Sim-to-sim: an exported policy in native MuJoCo (the C engine on the CPU, not MJX), NumPy only.
+
+The loop is the training environment's, without anything that exists only in training: the actor
+runs at 50 Hz on the observation of :mod:`omnimimic_jax.observation`; each control step applies the PD
+law ``tau = clip(Kp (q_default + 0.25 a - q) - Kd qdot, +-effort)`` for 4 physics steps of 5 ms. The
+physics is the same MJCF (``assets/go2/scene.xml``), but solved by MuJoCo C with converged settings
+(Newton, 100 iterations, 50 line-search iterations) instead of MJX's two iterations, which is the
+point of the comparison.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from omnimimic_jax import frames, robot
+from omnimimic_jax.deploy import NumpyPolicy
+
+CONVERGED_ITERATIONS = 100
+CONVERGED_LS_ITERATIONS = 50
+TILT_COS_MAX = -0.5  # as the env: projected gravity z above this (tilt beyond 60 deg) is a fall
+BASE_HEIGHT_MIN = 0.12  # m: base origin below this is a fall (the env checks base/hip contact)
+
+
+@dataclasses.dataclass
+class NativeSim:
+    """One robot in native MuJoCo driven by ``policy``; mutable by nature (MjData), kept in one place."""
+
+    policy: NumpyPolicy
+    iterations: int = CONVERGED_ITERATIONS
+    ls_iterations: int = CONVERGED_LS_ITERATIONS
+
+    def __post_init__(self):
+        self.model = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
+        self.model.opt.iterations = self.iterations
+        self.model.opt.ls_iterations = self.ls_iterations
+        self.data = mujoco.MjData(self.model)
+        if not np.isclose(self.model.opt.timestep, self.policy.control_dt / robot.SUBSTEPS):
+            raise ValueError(
+                f"{robot.SCENE_XML}: timestep {self.model.opt.timestep} s, but the policy "
+                f"{self.policy.source} runs at {self.policy.control_dt} s per {robot.SUBSTEPS} substeps"
+            )
+        self.reset()
+
+    def reset(self) -> None:
+        """Default pose at rest, feet just touching the floor (the env's "standing" start), zero last
+        action."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
+        self.data.qpos[7:] = self.policy.default_joint_pos
+        mujoco.mj_kinematics(self.model, self.data)
+        feet = [self.model.site(name).id for name in robot.FOOT_SITES]
+        self.data.qpos[2] -= self.data.site_xpos[feet, 2].min() - robot.FOOT_RADIUS
+        mujoco.mj_forward(self.model, self.data)
+        self.last_action = np.zeros(robot.NUM_JOINTS)
+
+    def observation(self, command, gait: str) -> np.ndarray:
+        d = self.data
+        return self.policy.observation(
+            d.qvel[3:6], d.qpos[3:7], d.qpos[7:], d.qvel[6:], self.last_action, command, gait
+        )
+
+    def control_step(self, command, gait: str) -> np.ndarray:
+        """One 50 Hz step: observe, act, 4 physics steps of the PD law; returns the action."""
+        action = self.policy.act(self.observation(command, gait))
+        q_target = self.policy.joint_targets(action)
+        for _ in range(robot.SUBSTEPS):
+            self.data.ctrl[:] = self.policy.pd_torque(q_target, self.data.qpos[7:], self.data.qvel[6:])
+            mujoco.mj_step(self.model, self.data)
+        self.last_action = action
+        return action
+
+    def base_velocity(self) -> np.ndarray:
+        """(vx, vy) in the base frame (m/s) and the yaw rate wz (rad/s): what commands specify."""
+        rot = frames.quat_to_matrix(self.data.qpos[3:7])
+        v = rot.T @ self.data.qvel[:3]
+        return np.array([v[0], v[1], self.data.qvel[5]])
+
+    def fallen(self) -> bool:
+        gravity_z = frames.projected_gravity(self.data.qpos[3:7])[2]
+        return bool(gravity_z > TILT_COS_MAX or self.data.qpos[2] < BASE_HEIGHT_MIN)
+
+    def foot_contacts(self) -> np.ndarray:
+        """[4] booleans: foot sphere touching the floor (FL, FR, RL, RR)."""
+        touching = np.zeros(robot.NUM_FEET, dtype=bool)
+        foot_geoms = [self.model.geom(f"{leg}_foot").id for leg in robot.LEGS]
+        for c in self.data.contact[: self.data.ncon]:
+            for k, g in enumerate(foot_geoms):
+                if g in (c.geom1, c.geom2):
+                    touching[k] = True
+        return touching
