@@ -78,6 +78,26 @@ def score(velocity, end, commands) -> dict:
     }
 
 
+def markdown(result: dict) -> str:
+    """The report as a markdown table: per gait, three-component RMSE and per-axis RMSE, both engines."""
+    lines = [
+        f"Sim-to-sim, {result['policy']} (iteration {result['policy_iteration']}, "
+        f"commit {result['policy_commit']}): {len(result['commands'])} commands of Grid-9^3 per gait, "
+        f"{result['steps']} control steps each from standing, first {grid.DISCARD_STEPS} not scored.",
+        "",
+        "| gait | MJX RMSE | MJX vx / vy / wz | MJX falls "
+        "| native RMSE | native vx / vy / wz | native falls |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for gait, g in result["gaits"].items():
+        m, n = g["mjx"], g["native"]
+        axes = lambda x: " / ".join(f"{v:.3f}" for v in x["rmse_per_axis"])  # noqa: E731
+        mjx_cells = f"{m['rmse']:.4f} | {axes(m)} | {m['falls']}"
+        lines.append(f"| {gait} | {mjx_cells} | {n['rmse']:.4f} | {axes(n)} | {n['falls']} |")
+    lines.append(f"| mean | {result['mjx_mean_rmse']:.4f} | | | {result['native_mean_rmse']:.4f} | | |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policy_dir", type=Path)
@@ -118,6 +138,7 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"mean over gaits: {means}")
     if args.out:
         args.out.write_text(json.dumps(result, indent=1))
+        args.out.with_suffix(".md").write_text(markdown(result))
     return result
 
 

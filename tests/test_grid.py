@@ -40,3 +40,22 @@ def test_rmse_pools_time_commands_and_components():
     sq = grid.squared_errors(v, commands, np.array([3, 2]), discard=0)
     assert sq.shape == (3, 2, 3)
     assert np.isclose(grid.three_component_rmse(sq), np.sqrt((3 * 1 + 3 * 8) / 18))
+
+
+def test_sim2sim_markdown_table():
+    from experiments.sim2sim import markdown
+
+    cell = {"rmse": 0.5, "rmse_per_axis": [0.1, 0.2, 0.3], "falls": 1}
+    result = {
+        "policy": "p",
+        "policy_iteration": 7,
+        "policy_commit": "abc",
+        "commands": [[0, 0, 0]] * 27,
+        "steps": 1602,
+        "gaits": {"trot": {"mjx": cell, "native": cell | {"rmse": 0.6}}},
+        "mjx_mean_rmse": 0.5,
+        "native_mean_rmse": 0.6,
+    }
+    text = markdown(result)
+    assert "| trot | 0.5000 | 0.100 / 0.200 / 0.300 | 1 | 0.6000 |" in text
+    assert "27 commands" in text and "| mean | 0.5000 | | | 0.6000 |" in text

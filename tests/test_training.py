@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from experiments import configs, train
+from experiments import export as export_cli
 from omnimimic_jax import export
 from omnimimic_jax.labels import io
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
@@ -75,6 +76,12 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     for x, y in zip(jax_leaves(exported), jax_leaves(b.params.actor), strict=True):
         np.testing.assert_array_equal(x, y)
     np.testing.assert_array_equal(arrays["obs_mean"], np.asarray(b.actor_stats.mean, dtype=np.float32))
+    # experiments.export re-exports a kept checkpoint: the same arrays.
+    export_cli.main([str(run_b), str(tmp_path / "exported"), "--step", "4"])
+    desc2, arrays2 = export.read_export(tmp_path / "exported")
+    assert desc2["iteration"] == 4 and sorted(arrays2) == sorted(arrays)
+    for k in arrays:
+        np.testing.assert_array_equal(arrays2[k], arrays[k])
     sessions = [json.loads(x) for x in (run_b / "sessions.jsonl").read_text().splitlines()]
     assert [x["start_iteration"] for x in sessions] == [0, 2] and all(x["commit"] for x in sessions)
 
@@ -125,6 +132,7 @@ def test_two_devices_shard_the_envs_and_match_one_device(bank_dir):
     script = f"""
 import jax, numpy as np
 from experiments import configs, train
+from experiments import export as export_cli
 from omnimimic_jax.learn.trainer import Trainer
 cfg = configs.get("trot_pace_canter_pronk")
 import dataclasses
