@@ -51,7 +51,10 @@ def mjx_velocities(cfg, policy_dir: Path, gait: str, commands: np.ndarray, steps
     g = env.config.gaits.index(gait)
     zeros = jnp.zeros(n, jnp.int32)
     rec = rollout(env, actor, Reference(gait=zeros + g, condition=zeros, frame=zeros), commands, steps)
-    return np.asarray(rec.base_velocity), first_done(rec.done)
+    end = first_done(rec.done)
+    # The done step's velocity is the ended episode's terminal velocity (the env keeps it): score it,
+    # as the native loop scores its falling step.
+    return np.asarray(rec.base_velocity), np.minimum(end + 1, steps)
 
 
 def native_velocities(policy: NumpyPolicy, gait: str, commands: np.ndarray, steps: int):

@@ -38,6 +38,7 @@ class EpisodeConfig:
 @dataclasses.dataclass(frozen=True)
 class CommandConfig:
     sampler: str = "doce"  # "doce" (Eq. 5) or "uniform" (baselines)
+    follow_reference: bool = False  # evaluation: the command is the reference's at every frame
     c_max: tuple[float, float, float] = (2.0, 2.0, 1.5)  # m/s, m/s, rad/s
     resample_steps: int = 100  # control steps between command draws
     curriculum_iterations: float = 2000.0  # I_c: p = min(i / I_c, 1)

@@ -146,7 +146,9 @@ class Go2Env:
         data = self._data0.replace(
             qpos=qpos, qvel=qvel, ctrl=jnp.zeros(12), qacc_warmstart=jnp.zeros(robot.NV), time=jnp.zeros(())
         )
-        if command is None:
+        if self.config.command.follow_reference:
+            command = self._table("command", ref)
+        elif command is None:
             command = self._draw_command(k_cmd, ref, params.progress)
         zeros4, zeros43 = jnp.zeros(4), jnp.zeros((4, 3))
         state = EnvState(
@@ -398,6 +400,8 @@ class Go2Env:
         next_ref = ref.replace(frame=next_frame)
         resample = state.resample_in <= 1
         command = jnp.where(resample, self._draw_command(k_cmd, next_ref, progress), state.command)
+        if cfg.command.follow_reference:
+            command = self._table("command", next_ref)
         resample_in = jnp.where(resample, cfg.command.resample_steps, state.resample_in - 1)
         dr = cfg.domain
         if dr.enabled and dr.push_interval > 0:

@@ -17,7 +17,7 @@ from omnimimic_jax import export
 from omnimimic_jax.env import batch
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.randomize import nominal_domain
-from omnimimic_jax.env.state import EnvParams, Progress, Reference
+from omnimimic_jax.env.state import EnvParams, EnvState, Progress, Reference
 from omnimimic_jax.learn import networks, normalizer
 
 
@@ -51,14 +51,34 @@ def evaluation_params(num_envs: int, iteration: float = 1e9) -> EnvParams:
     return EnvParams(domain=domain, progress=Progress(jnp.asarray(iteration), jnp.asarray(1e9)))
 
 
+def basic_record(env: Go2Env, state: EnvState, nxt: EnvState) -> RolloutRecord:
+    """What one step leaves in a :class:`RolloutRecord` (batched states before and after the step)."""
+    ref = state.ref
+    return RolloutRecord(
+        base_velocity=nxt.base_velocity,
+        command=state.command,
+        foot_force_z=nxt.foot_force[..., 2],
+        ref_contact=env.tables.contact[ref.gait, ref.condition, ref.frame],
+        frame=ref.frame,
+        done=nxt.done,
+        terminated=nxt.terminated,
+    )
+
+
 def rollout(
-    env: Go2Env, actor: Callable, refs: Reference, commands: jnp.ndarray, steps: int, seed: int = 0
-) -> RolloutRecord:
-    """Run ``steps`` control steps from ``reset_to(refs[b], commands[b])`` for every env b."""
+    env: Go2Env,
+    actor: Callable,
+    refs: Reference,
+    commands: jnp.ndarray,
+    steps: int,
+    seed: int = 0,
+    record: Callable = basic_record,
+):
+    """Run ``steps`` control steps from ``reset_to(refs[b], commands[b])`` for every env b; returns
+    ``record(env, state, next_state)`` stacked over time (default: a :class:`RolloutRecord`)."""
     num_envs = commands.shape[0]
     params = evaluation_params(num_envs)
     reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
-    contact_table = env.tables.contact
 
     @jax.jit
     def run(refs, commands):
@@ -67,17 +87,7 @@ def rollout(
 
         def one(state, _):
             nxt = step(params, state, actor(state.obs))
-            ref = state.ref
-            record = RolloutRecord(
-                base_velocity=nxt.base_velocity,
-                command=state.command,
-                foot_force_z=nxt.foot_force[..., 2],
-                ref_contact=contact_table[ref.gait, ref.condition, ref.frame],
-                frame=ref.frame,
-                done=nxt.done,
-                terminated=nxt.terminated,
-            )
-            return nxt, record
+            return nxt, record(env, state, nxt)
 
         return jax.lax.scan(one, state0, None, length=steps)[1]
 

@@ -1,0 +1,50 @@
+"""Evaluation metrics of the paper (Sec. IV-A), as NumPy functions on recorded squared errors.
+
+Conventions:
+* Errors count only while an episode is alive: steps before its first termination (``alive_mask``).
+* RMSEs pool every counted sample (and every component of a vector quantity) before the root.
+* Gait scores average the directions (forward, backward) equally; all-gait scores average the gaits
+  equally (``mean_directions_then_gaits``). Per-axis agreement pools squared errors equally across
+  gaits before the root (``pooled_agreement``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def alive_mask(done: np.ndarray) -> np.ndarray:
+    """[T, B] float: 1 for the steps strictly before each env's first ``done``, 0 from it on.
+
+    At a done step the env has already auto-reset: its state (pose, forces) is the next episode's, so the
+    done step itself is not scored (only its velocity and reward are kept from the ended episode).
+    """
+    done = np.asarray(done) > 0
+    return (np.cumsum(done, axis=0) == 0).astype(np.float64)
+
+
+def masked_rmse(sq_errors: np.ndarray, mask: np.ndarray) -> float:
+    """sqrt(sum(sq * mask) / sum(mask)), ``mask`` broadcast over the trailing component axes of
+    ``sq_errors`` (each component is a sample); NaN with no sample."""
+    sq = np.asarray(sq_errors, dtype=np.float64)
+    mask = np.asarray(mask, dtype=np.float64)
+    m = np.broadcast_to(mask.reshape(mask.shape + (1,) * (sq.ndim - mask.ndim)), sq.shape)
+    count = m.sum()
+    return float(np.sqrt((sq * m).sum() / count)) if count > 0 else float("nan")
+
+
+def mean_directions_then_gaits(values: dict[str, dict[str, float]]) -> float:
+    """``values[gait][direction]``: the mean over directions within each gait, then over gaits."""
+    return float(np.mean([np.mean(list(by_direction.values())) for by_direction in values.values()]))
+
+
+def axis_agreement(rmse: np.ndarray, c_max: np.ndarray) -> np.ndarray:
+    """Per-axis agreement (%) = 100 clip(1 - RMSE_axis / max|command_axis|, 0, 1)."""
+    return 100.0 * np.clip(1.0 - np.asarray(rmse) / np.asarray(c_max), 0.0, 1.0)
+
+
+def pooled_agreement(mse_per_gait: dict[str, np.ndarray], c_max: np.ndarray) -> np.ndarray:
+    """All-gait per-axis agreement: each gait's per-axis mean squared error [3] weighted equally, then
+    the root, then :func:`axis_agreement`."""
+    pooled = np.mean(np.stack(list(mse_per_gait.values())), axis=0)
+    return axis_agreement(np.sqrt(pooled), c_max)

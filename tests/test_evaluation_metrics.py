@@ -1,0 +1,85 @@
+"""Evaluation metrics against hand-computed values, and the reference-aligned record on the env."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from omnimimic_jax.env import batch, go2
+from omnimimic_jax.env.state import Reference
+from omnimimic_jax.evaluation import metrics
+from omnimimic_jax.evaluation.reference_tracking import (
+    TrackingRecord,
+    reference_tracking_config,
+    scores,
+    start_frames,
+    tracking_record,
+)
+from omnimimic_jax.evaluation.rollout import evaluation_params
+
+
+def test_alive_mask_ends_at_the_first_done():
+    done = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0], [1, 0, 0]])
+    np.testing.assert_array_equal(metrics.alive_mask(done), [[1, 1, 0], [0, 1, 0], [0, 0, 0], [0, 0, 0]])
+
+
+def test_masked_rmse_pools_components():
+    sq = np.array([[[1.0, 3.0]], [[5.0, 7.0]]])  # [T=2, B=1, 2 components]
+    assert np.isclose(metrics.masked_rmse(sq, np.array([[1.0], [0.0]])), np.sqrt(2.0))
+    assert np.isclose(metrics.masked_rmse(sq, np.ones((2, 1))), 2.0)
+    assert np.isnan(metrics.masked_rmse(sq, np.zeros((2, 1))))
+
+
+def test_directions_then_gaits():
+    values = {"trot": {"forward": 1.0, "backward": 3.0}, "pace": {"forward": 6.0, "backward": 2.0}}
+    assert metrics.mean_directions_then_gaits(values) == 3.0  # (2 + 4) / 2, not (1 + 3 + 6 + 2) / 4 by luck
+    values["pace"]["sideways"] = 7.0  # a gait's directions are averaged first: (2 + 5) / 2
+    assert metrics.mean_directions_then_gaits(values) == 3.5
+
+
+def test_axis_agreement_and_pooling_over_gaits():
+    c_max = np.array([2.0, 2.0, 1.5])
+    np.testing.assert_allclose(metrics.axis_agreement([0.2, 2.5, 0.75], c_max), [90.0, 0.0, 50.0])
+    mse = {"trot": np.array([0.04, 1.0, 0.0]), "pace": np.array([0.12, 0.0, 0.5625 * 2])}
+    # pooled MSE (0.08, 0.5, 0.5625) -> RMSE (0.2828, 0.7071, 0.75)
+    expected = 100 * (1 - np.sqrt([0.08, 0.5, 0.5625]) / c_max)
+    np.testing.assert_allclose(metrics.pooled_agreement(mse, c_max), expected)
+
+
+def test_scores_count_only_steps_before_termination():
+    t, b = 3, 1
+    q = np.stack([np.full((b, 12), 0.01), np.full((b, 12), 0.04), np.full((b, 12), 9.0)])
+    support = np.zeros((t, b, 4))
+    support[0, 0, :2] = 1.0
+    td_window = np.zeros((t, b, 4))
+    td_window[1, 0, 3] = 1.0
+    rec = TrackingRecord(
+        q=q,
+        h=np.array([[0.0], [0.0004], [1.0]]),
+        x_ee=np.full((t, b, 4), 0.0009),
+        cmd=np.zeros((t, b, 3)),
+        force=np.full((t, b, 4), 25.0),
+        load=np.full((t, b, 4), 0.01),
+        support=support,
+        td=np.full((t, b, 4), 0.25),
+        td_window=td_window,
+        done=np.array([[0.0], [0.0], [1.0]]),
+    )
+    s = scores(rec)
+    assert np.isclose(s["q"], np.sqrt(0.025)) and np.isclose(s["h"], np.sqrt(0.0002))
+    assert np.isclose(s["x_ee"], 0.03) and np.isclose(s["force"], 5.0) and np.isclose(s["td"], 0.5)
+    assert np.isclose(s["alive_fraction"], 2 / 3)
+    assert np.isclose(scores(rec, steps=1)["q"], 0.1)
+    np.testing.assert_array_equal(start_frames(400, 4), [0, 100, 200, 300])
+
+
+def test_tracking_record_is_zero_on_the_reference_state(trot_env):
+    env = go2.Go2Env(reference_tracking_config(trot_env["config"]), trot_env["tables"])
+    zeros = jnp.zeros(2, jnp.int32)
+    refs = Reference(gait=zeros, condition=zeros + jnp.array([0, 1]), frame=zeros + jnp.array([30, 200]))
+    keys = jax.random.split(jax.random.PRNGKey(0), 2)
+    state = batch.batched_reset_to(env)(evaluation_params(2), keys, refs, None)
+    ref_cmd = np.asarray(trot_env["tables"].command)[0, [0, 1], [30, 200]]
+    np.testing.assert_allclose(np.asarray(state.command), ref_cmd)  # the reference's own command
+    r = tracking_record(env, state, state)
+    np.testing.assert_allclose(np.asarray(r.q), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(r.h), 0.0, atol=1e-12)
