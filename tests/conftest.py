@@ -74,3 +74,17 @@ def trot_env(default_bank, default_set, dynamics, tmp_path_factory):
     reset = jax.jit(batch.batched_reset(env))
     step = jax.jit(batch.batched_step(env))
     return {"env": env, "params": params, "reset": reset, "step": step, "tables": tables, "config": cfg}
+
+
+@pytest.fixture(scope="session")
+def bank_dir(tmp_path_factory, default_bank, default_set, dynamics):
+    """The four-gait bank written to disk like ``make labels`` does."""
+    from omnimimic_jax.labels import io
+
+    directory = tmp_path_factory.mktemp("bank")
+    for gait, arrays in default_bank.items():
+        meta = io.bank_metadata(
+            gait, "trot_pace_canter_pronk", default_set.motion_set.fingerprint(), dynamics.model_hash()
+        )
+        io.write_bank(io.bank_path(directory, gait), arrays, meta)
+    return directory

@@ -39,10 +39,19 @@ def test_directions_then_gaits():
 def test_axis_agreement_and_pooling_over_gaits():
     c_max = np.array([2.0, 2.0, 1.5])
     np.testing.assert_allclose(metrics.axis_agreement([0.2, 2.5, 0.75], c_max), [90.0, 0.0, 50.0])
-    mse = {"trot": np.array([0.04, 1.0, 0.0]), "pace": np.array([0.12, 0.0, 0.5625 * 2])}
-    # pooled MSE (0.08, 0.5, 0.5625) -> RMSE (0.2828, 0.7071, 0.75)
-    expected = 100 * (1 - np.sqrt([0.08, 0.5, 0.5625]) / c_max)
-    np.testing.assert_allclose(metrics.pooled_agreement(mse, c_max), expected)
+    # Two gaits x two commands: per-command axis MSEs.
+    mse = np.array(
+        [
+            [[0.04, 1.0, 0.0], [0.16, 0.0, 0.25]],  # trot
+            [[0.12, 0.0, 1.125], [0.16, 4.0, 0.25]],  # pace
+        ]
+    )
+    per_gait, all_gaits = metrics.grid_agreement(mse, c_max)
+    # trot: axis RMSE per command (0.2, 1, 0), (0.4, 0, 0.5) -> mean (0.3, 0.5, 0.25)
+    np.testing.assert_allclose(per_gait[0], 100 * (1 - np.array([0.3, 0.5, 0.25]) / c_max))
+    # all gaits: pooled per command (0.08, 0.5, 0.5625), (0.16, 2, 0.25) -> roots averaged over commands
+    pooled = (np.sqrt([0.08, 0.5, 0.5625]) + np.sqrt([0.16, 2.0, 0.25])) / 2
+    np.testing.assert_allclose(all_gaits, 100 * np.clip(1 - pooled / c_max, 0, 1))
 
 
 def test_scores_count_only_steps_before_termination():

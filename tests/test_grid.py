@@ -29,7 +29,7 @@ def test_terminal_velocity_is_held_after_an_end():
     np.testing.assert_array_equal(held[:, 2], 0.0)  # ended before the first step
 
 
-def test_rmse_pools_time_commands_and_components():
+def test_rmse_per_command_then_averaged():
     # Two commands, three steps, no discard: errors (1, 0, 0) everywhere for the first, (0, 2, 2) for
     # the second until it ends after step 1, then held -> squared errors mean = (1 + 8) / 6.
     commands = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
@@ -39,7 +39,9 @@ def test_rmse_pools_time_commands_and_components():
     v[2, 1] = [9.0, 9.0, 9.0]  # after the end: ignored (held)
     sq = grid.squared_errors(v, commands, np.array([3, 2]), discard=0)
     assert sq.shape == (3, 2, 3)
-    assert np.isclose(grid.three_component_rmse(sq), np.sqrt((3 * 1 + 3 * 8) / 18))
+    # per command: sqrt(3 / 9) and sqrt(3 * 8 / 9) (vx, vy, wz pooled), then the mean over commands
+    assert np.isclose(grid.three_component_rmse(sq), (np.sqrt(1 / 3) + np.sqrt(8 / 3)) / 2)
+    np.testing.assert_allclose(grid.per_command_axis_mse(sq), [[1, 0, 0], [0, 4, 4]])
 
 
 def test_sim2sim_markdown_table():

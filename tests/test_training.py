@@ -11,19 +11,7 @@ import pytest
 from experiments import configs, train
 from experiments import export as export_cli
 from omnimimic_jax import export
-from omnimimic_jax.labels import io
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
-
-
-@pytest.fixture(scope="module")
-def bank_dir(tmp_path_factory, default_bank, default_set, dynamics):
-    directory = tmp_path_factory.mktemp("bank")
-    for gait, arrays in default_bank.items():
-        meta = io.bank_metadata(
-            gait, "trot_pace_canter_pronk", default_set.motion_set.fingerprint(), dynamics.model_hash()
-        )
-        io.write_bank(io.bank_path(directory, gait), arrays, meta)
-    return directory
 
 
 def _final_state(run_dir):

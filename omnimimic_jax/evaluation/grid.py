@@ -35,5 +35,11 @@ def squared_errors(velocity: np.ndarray, commands: np.ndarray, end: np.ndarray, 
 
 
 def three_component_rmse(sq_errors: np.ndarray) -> float:
-    """Root of the mean over time, commands and the three components (vx, vy, wz pooled unnormalized)."""
-    return float(np.sqrt(np.mean(sq_errors)))
+    """The Grid-9^3 score: each command's RMSE over its scored steps and the three components (vx, vy,
+    wz pooled without normalization), averaged over the commands. ``sq_errors`` [T, B, 3]."""
+    return float(np.mean(np.sqrt(np.mean(sq_errors, axis=(0, 2)))))
+
+
+def per_command_axis_mse(sq_errors: np.ndarray) -> np.ndarray:
+    """[B, 3]: each command's mean squared error per axis over its scored steps."""
+    return np.mean(sq_errors, axis=0)

@@ -4,8 +4,8 @@ Conventions:
 * Errors count only while an episode is alive: steps before its first termination (``alive_mask``).
 * RMSEs pool every counted sample (and every component of a vector quantity) before the root.
 * Gait scores average the directions (forward, backward) equally; all-gait scores average the gaits
-  equally (``mean_directions_then_gaits``). Per-axis agreement pools squared errors equally across
-  gaits before the root (``pooled_agreement``).
+  equally (``mean_directions_then_gaits``). Per-axis grid agreement pools each command's squared errors
+  equally across gaits before the root, then averages over commands (``grid_agreement``).
 """
 
 from __future__ import annotations
@@ -43,8 +43,11 @@ def axis_agreement(rmse: np.ndarray, c_max: np.ndarray) -> np.ndarray:
     return 100.0 * np.clip(1.0 - np.asarray(rmse) / np.asarray(c_max), 0.0, 1.0)
 
 
-def pooled_agreement(mse_per_gait: dict[str, np.ndarray], c_max: np.ndarray) -> np.ndarray:
-    """All-gait per-axis agreement: each gait's per-axis mean squared error [3] weighted equally, then
-    the root, then :func:`axis_agreement`."""
-    pooled = np.mean(np.stack(list(mse_per_gait.values())), axis=0)
-    return axis_agreement(np.sqrt(pooled), c_max)
+def grid_agreement(mse: np.ndarray, c_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-axis agreement (%) on a command grid from per-command, per-axis mean squared errors
+    ``mse`` [G, C, 3] (gaits, commands, axes). Per gait: the axis RMSE of each command averaged over
+    commands [G, 3]; all gaits: each command's squared errors pooled equally across gaits, the root,
+    then averaged over commands [3] (paper Sec. IV-A)."""
+    per_gait = np.mean(np.sqrt(mse), axis=1)
+    all_gaits = np.mean(np.sqrt(np.mean(mse, axis=0)), axis=0)
+    return axis_agreement(per_gait, c_max), axis_agreement(all_gaits, c_max)

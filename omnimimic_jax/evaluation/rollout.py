@@ -65,6 +65,31 @@ def basic_record(env: Go2Env, state: EnvState, nxt: EnvState) -> RolloutRecord:
     )
 
 
+_RUNNERS: dict = {}
+
+
+def _runner(env: Go2Env, actor: Callable, record: Callable, steps: int, seed: int):
+    """One jitted rollout per (env, actor, record, steps, seed), kept so chunked evaluations compile once
+    (the cache holds env and actor, so their ids stay unique)."""
+    key = (id(env), id(actor), record, steps, seed)
+    if key not in _RUNNERS:
+        reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
+
+        @jax.jit
+        def run(params, refs, commands):
+            keys = jax.random.split(jax.random.PRNGKey(seed), commands.shape[0])
+            state0 = reset_to(params, keys, refs, commands)
+
+            def one(state, _):
+                nxt = step(params, state, actor(state.obs))
+                return nxt, record(env, state, nxt)
+
+            return jax.lax.scan(one, state0, None, length=steps)[1]
+
+        _RUNNERS[key] = (run, env, actor)
+    return _RUNNERS[key][0]
+
+
 def rollout(
     env: Go2Env,
     actor: Callable,
@@ -76,22 +101,9 @@ def rollout(
 ):
     """Run ``steps`` control steps from ``reset_to(refs[b], commands[b])`` for every env b; returns
     ``record(env, state, next_state)`` stacked over time (default: a :class:`RolloutRecord`)."""
-    num_envs = commands.shape[0]
-    params = evaluation_params(num_envs)
-    reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
-
-    @jax.jit
-    def run(refs, commands):
-        keys = jax.random.split(jax.random.PRNGKey(seed), num_envs)
-        state0 = reset_to(params, keys, refs, commands)
-
-        def one(state, _):
-            nxt = step(params, state, actor(state.obs))
-            return nxt, record(env, state, nxt)
-
-        return jax.lax.scan(one, state0, None, length=steps)[1]
-
-    return run(refs, jnp.asarray(commands, jnp.float32))
+    commands = jnp.asarray(commands, jnp.float32)
+    run = _runner(env, actor, record, steps, seed)
+    return run(evaluation_params(commands.shape[0]), refs, commands)
 
 
 def first_done(done: jnp.ndarray):

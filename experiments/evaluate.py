@@ -1,0 +1,228 @@
+"""Evaluate a trained policy with the paper's protocol (Sec. IV-A): actor only, deterministic, guidance,
+domain randomization and noise off.
+
+    python -m experiments.evaluate RUN_DIR_OR_EXPORT [--protocols reference grid9 fine qualitative]
+                                   [--out DIR] [--chunk 16384] [--trajectories 128]
+
+RUN_DIR_OR_EXPORT: a run directory of ``experiments.train`` (its ``policy/`` export is used) or an export
+directory; the experiment config is read beside the export or one level up. Protocols:
+
+* ``reference``: reference-aligned forward and backward tracking (q, h, x_ee, Cmd) and physical
+  agreement (Force, Load, TD), see :mod:`omnimimic_jax.evaluation.reference_tracking`;
+* ``grid9``: Grid-9^3, 729 commands x every gait, 1,602 control steps from standing each;
+* ``fine``: the 41 x 41 x 31 grid (52,111 commands per gait), per-axis agreement per gait and over all
+  gaits; run in chunks of ``--chunk`` rollouts, each saved under ``OUT/chunks/``, so an interrupted run
+  continues where it stopped when started again with the same ``--out``;
+* ``qualitative``: trot from standing for the 8 sign combinations of (+-1, +-1, +-1), mean velocity
+  over 1-6 s.
+
+Writes ``OUT/results.json`` and ``OUT/table.md`` (Table II's layout, the paper's numbers beside ours).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from experiments.learning_report import command_tracking
+from experiments.sim2sim import find_config
+from experiments.train import build_env
+from omnimimic_jax import export, provenance
+from omnimimic_jax.env.config import evaluation_config
+from omnimimic_jax.env.state import Reference
+from omnimimic_jax.evaluation import grid, metrics
+from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
+from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
+
+PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
+FINE_VALUES = (41, 41, 31)
+# Table II of the paper (Mean rows; per gait in PAPER_PER_GAIT): q, h, x_ee, Cmd, Grid-9^3.
+PAPER_COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")
+_AMP, _APEX, _OURS = "AMP", "APEX", "OmniMimic"
+PAPER_PER_GAIT = {
+    "trot": {
+        _AMP: (0.2530, 0.0257, 0.0625, 0.4175, 1.0323),
+        _APEX: (0.2637, 0.0229, 0.0634, 0.2021, 0.7711),
+        _OURS: (0.2681, 0.0270, 0.0624, 0.2140, 0.1928),
+    },
+    "pace": {
+        _AMP: (0.2624, 0.0274, 0.0629, 0.3674, 0.9804),
+        _APEX: (0.2091, 0.0221, 0.0497, 0.2494, 0.8210),
+        _OURS: (0.2041, 0.0243, 0.0457, 0.2549, 0.2009),
+    },
+    "canter": {
+        _AMP: (0.3793, 0.0260, 0.0979, 0.4371, 1.1748),
+        _APEX: (0.4214, 0.0425, 0.0930, 0.3588, 0.7061),
+        _OURS: (0.4017, 0.0473, 0.0833, 0.2647, 0.2844),
+    },
+    "pronk": {
+        _AMP: (0.2534, 0.0774, 0.0558, 0.2533, 1.0079),
+        _APEX: (0.2423, 0.0702, 0.0567, 0.1664, 0.8273),
+        _OURS: (0.1769, 0.0443, 0.0374, 0.1729, 0.4738),
+    },
+    "mean": {
+        _AMP: (0.2870, 0.0391, 0.0698, 0.3688, 1.0488),
+        _APEX: (0.2841, 0.0394, 0.0657, 0.2442, 0.7814),
+        _OURS: (0.2627, 0.0357, 0.0572, 0.2266, 0.2880),
+    },
+}
+
+
+def velocity_record(env, state, nxt):
+    return nxt.base_velocity, nxt.done
+
+
+def grid_axis_mse(env, actor, gait_index: np.ndarray, commands: np.ndarray, steps: int) -> np.ndarray:
+    """Per-command, per-axis mean squared tracking error [B, 3] of one batch of grid rollouts."""
+    zeros = jnp.zeros(len(commands), jnp.int32)
+    refs = Reference(gait=jnp.asarray(gait_index, jnp.int32), condition=zeros, frame=zeros)
+    velocity, done = rollout(env, actor, refs, jnp.asarray(commands), steps, record=velocity_record)
+    end = np.minimum(first_done(done) + 1, steps)  # the done step's velocity is the terminal one
+    sq = grid.squared_errors(np.asarray(velocity), commands, end)
+    return grid.per_command_axis_mse(sq)
+
+
+def run_grid(env, actor, values, steps: int, chunk: int, chunk_dir: Path | None, name: str) -> np.ndarray:
+    """Per-axis MSE [G, C, 3] over every gait x grid command, in chunks (saved and reused if
+    ``chunk_dir``)."""
+    commands = grid.grid_commands(values)
+    gaits = len(env.config.gaits)
+    all_gait = np.repeat(np.arange(gaits), len(commands))
+    all_cmd = np.tile(commands, (gaits, 1))
+    out = np.zeros((len(all_cmd), 3))
+    for k, lo in enumerate(range(0, len(all_cmd), chunk)):
+        hi = min(lo + chunk, len(all_cmd))
+        path = chunk_dir / f"{name}_{k:04d}_{lo}_{hi}.npy" if chunk_dir else None
+        if path is not None and path.is_file():
+            out[lo:hi] = np.load(path)
+            continue
+        t0 = time.perf_counter()
+        gi, cm = all_gait[lo:hi], all_cmd[lo:hi]
+        if hi - lo < chunk and lo > 0:  # pad the last chunk to the compiled batch size
+            pad = chunk - (hi - lo)
+            gi, cm = np.concatenate([gi, gi[:pad]]), np.concatenate([cm, cm[:pad]])
+        out[lo:hi] = grid_axis_mse(env, actor, gi, cm, steps)[: hi - lo]
+        if path is not None:
+            tmp = path.with_suffix(".tmp.npy")
+            np.save(tmp, out[lo:hi])
+            tmp.replace(path)
+        print(f"{name}: rollouts {lo}-{hi} of {len(all_cmd)} in {time.perf_counter() - t0:.1f} s", flush=True)
+    return out.reshape(gaits, len(commands), 3)
+
+
+def grid_scores(mse: np.ndarray, gaits) -> dict:
+    per_command = np.sqrt(mse.mean(axis=-1))  # [G, C] three-component RMSE
+    per_gait = dict(zip(gaits, per_command.mean(axis=1).tolist(), strict=True))
+    return {"per_gait": per_gait, "mean": float(np.mean(list(per_gait.values())))}
+
+
+def table_markdown(results: dict) -> str:
+    ref, g9 = results.get("reference"), results.get("grid9")
+    lines = [
+        f"Evaluation of {results['policy']} (iteration {results['policy_iteration']}, policy commit "
+        f"{results['policy_commit']}, evaluated at {results['commit']} on {results['device']}).",
+        "",
+        "| Motion | Method | q | h | x_ee | Cmd | Grid-9^3 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for gait in [*results["gaits"], "mean"]:
+        for method, row in PAPER_PER_GAIT[gait].items():
+            lines.append(f"| {gait} | {method} (paper) | " + " | ".join(f"{v:.4f}" for v in row) + " |")
+        ours = []
+        for col in PAPER_COLUMNS:
+            if col == "grid9":
+                v = None if g9 is None else (g9["mean"] if gait == "mean" else g9["per_gait"][gait])
+            else:
+                v = None if ref is None else (ref["mean"] if gait == "mean" else ref["gait_mean"][gait])[col]
+            ours.append("n/a" if v is None else f"{v:.4f}")
+        lines.append(f"| {gait} | **ours** | " + " | ".join(ours) + " |")
+    if ref is not None:
+        m = ref["mean"]
+        lines += ["", f"Physical agreement (ours, mean): Force {m['force']:.2f} N, Load {m['load']:.4f}, "
+                  f"TD {m['td']:.3f} N s."]  # fmt: skip
+    if "fine" in results:
+        f = results["fine"]["all_gaits_agreement"]
+        lines += ["", f"Fine-grid all-gait agreement (%): vx {f[0]:.1f}, vy {f[1]:.1f}, wz {f[2]:.1f} "
+                  "(paper: vx 90.0, vy 86.2, wz 79.4)."]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("source", type=Path, help="run directory or export directory")
+    parser.add_argument("--protocols", nargs="+", default=list(PROTOCOLS), choices=PROTOCOLS)
+    parser.add_argument("--out", type=Path)
+    parser.add_argument("--chunk", type=int, default=16384, help="rollouts per batch of the grids")
+    parser.add_argument("--trajectories", type=int, default=128)
+    parser.add_argument("--steps", type=int, default=grid.GRID_STEPS, help="control steps per grid rollout")
+    parser.add_argument("--grid9-values", type=int, nargs=3, default=[9, 9, 9])
+    parser.add_argument("--fine-values", type=int, nargs=3, default=list(FINE_VALUES))
+    parser.add_argument("--bank", help="label-bank directory (default: the run config's)")
+    args = parser.parse_args(argv)
+    run_export = args.source / "policy"
+    policy_dir = run_export if (run_export / export.POLICY_JSON).is_file() else args.source
+    description, arrays = export.read_export(policy_dir)
+    cfg = find_config(policy_dir)
+    if args.bank:
+        cfg = dataclasses.replace(cfg, bank_dir=args.bank)
+    actor = export_actor(description, arrays)
+    out = args.out or (args.source / "evaluation")
+    out.mkdir(parents=True, exist_ok=True)
+    import jax
+
+    results = {
+        "policy": str(policy_dir),
+        "policy_iteration": description["iteration"],
+        "policy_commit": description["commit"],
+        "commit": provenance.commit(),
+        "device": jax.devices()[0].device_kind,
+        "gaits": list(cfg.env.gaits),
+    }
+    results_path = out / "results.json"
+    if results_path.is_file():  # keep what an earlier (partial) evaluation measured
+        results = json.loads(results_path.read_text()) | results
+    timings = results.setdefault("seconds", {})
+
+    def save():
+        results_path.write_text(json.dumps(results, indent=1))
+        (out / "table.md").write_text(table_markdown(results))
+
+    if "reference" in args.protocols:
+        t0 = time.perf_counter()
+        env = build_env(cfg, reference_tracking_config(cfg.env))
+        results["reference"] = evaluate_reference_tracking(env, actor, args.trajectories)
+        timings["reference"] = time.perf_counter() - t0
+        save()
+    stand_env = None
+    for name, values in (("grid9", args.grid9_values), ("fine", args.fine_values)):
+        if name not in args.protocols:
+            continue
+        t0 = time.perf_counter()
+        stand_env = stand_env or build_env(cfg, evaluation_config(cfg.env, start="standing"))
+        chunk_dir = out / "chunks" / f"{name}_{'x'.join(map(str, values))}_{args.steps}"
+        chunk_dir.mkdir(parents=True, exist_ok=True)
+        mse = run_grid(stand_env, actor, values, args.steps, args.chunk, chunk_dir, name)
+        entry = grid_scores(mse, cfg.env.gaits) | {"values": values, "steps": args.steps}
+        if name == "fine":
+            per_gait, all_gaits = metrics.grid_agreement(mse, np.asarray(grid.C_MAX))
+            entry["per_gait_agreement"] = dict(zip(cfg.env.gaits, per_gait.round(2).tolist(), strict=True))
+            entry["all_gaits_agreement"] = all_gaits.round(2).tolist()
+        results[name] = entry
+        timings[name] = time.perf_counter() - t0
+        save()
+    if "qualitative" in args.protocols:
+        stand_env = stand_env or build_env(cfg, evaluation_config(cfg.env, start="standing"))
+        results["qualitative"] = command_tracking(stand_env, actor)
+        save()
+    print((out / "table.md").read_text())
+    return results
+
+
+if __name__ == "__main__":
+    main()

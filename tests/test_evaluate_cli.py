@@ -1,0 +1,28 @@
+"""experiments.evaluate on the CPU with tiny grids: scores, table, and resuming from saved chunks."""
+
+import json
+
+from experiments import evaluate
+from omnimimic_jax import robot
+
+SHIPPED = robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk"
+
+
+def test_grid_evaluation_writes_results_and_resumes(tmp_path, bank_dir, capsys):
+    args = [str(SHIPPED), "--protocols", "grid9", "--grid9-values", "2", "1", "1", "--steps", "60"]
+    args += ["--chunk", "4", "--out", str(tmp_path), "--bank", str(bank_dir)]
+    first = evaluate.main(args)
+    out = capsys.readouterr().out
+    assert out.count("grid9: rollouts") == 2  # 2 commands x 4 gaits in chunks of 4
+    g9 = first["grid9"]
+    assert set(g9["per_gait"]) == {"trot", "pace", "canter", "pronk"} and g9["mean"] > 0
+    table = (tmp_path / "table.md").read_text()
+    assert "| mean | OmniMimic (paper) | 0.2627 | 0.0357 | 0.0572 | 0.2266 | 0.2880 |" in table
+    assert f"| mean | **ours** | n/a | n/a | n/a | n/a | {g9['mean']:.4f} |" in table
+    chunks = sorted((tmp_path / "chunks").rglob("*.npy"))
+    assert len(chunks) == 2 and not list((tmp_path / "chunks").rglob("*.tmp.npy"))
+    # Started again: every chunk is read back, nothing is rolled out, the same scores.
+    second = evaluate.main(args)
+    assert "grid9: rollouts" not in capsys.readouterr().out
+    assert second["grid9"]["per_gait"] == g9["per_gait"]
+    assert json.loads((tmp_path / "results.json").read_text())["grid9"]["mean"] == g9["mean"]
