@@ -11,8 +11,10 @@ directory; the experiment config is read beside the export or one level up. Prot
   agreement (Force, Load, TD), see :mod:`omnimimic_jax.evaluation.reference_tracking`;
 * ``grid9``: Grid-9^3, 729 commands x every gait, 1,602 control steps from standing each;
 * ``fine``: the 41 x 41 x 31 grid (52,111 commands per gait), per-axis agreement per gait and over all
-  gaits; run in chunks of ``--chunk`` rollouts, each saved under ``OUT/chunks/``, so an interrupted run
-  continues where it stopped when started again with the same ``--out``;
+  gaits, ``radar.png`` (Fig. 6) and ``marginals.png`` (Fig. 5: agreement over each axis's values beside
+  the reference clips' velocity distributions); run in chunks of ``--chunk`` rollouts, each saved
+  under ``OUT/chunks/``, so an interrupted run continues where it stopped when started again with the
+  same ``--out``;
 * ``qualitative``: trot from standing for the 8 sign combinations of (+-1, +-1, +-1), mean velocity
   over 1-6 s.
 
@@ -36,7 +38,7 @@ from experiments.train import build_env
 from omnimimic_jax import export, provenance
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
-from omnimimic_jax.evaluation import grid, metrics
+from omnimimic_jax.evaluation import grid, metrics, plots
 from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
 from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
 
@@ -210,9 +212,15 @@ def main(argv: list[str] | None = None) -> dict:
         mse = run_grid(stand_env, actor, values, args.steps, args.chunk, chunk_dir, name)
         entry = grid_scores(mse, cfg.env.gaits) | {"values": values, "steps": args.steps}
         if name == "fine":
-            per_gait, all_gaits = metrics.grid_agreement(mse, np.asarray(grid.C_MAX))
+            c_max = np.asarray(grid.C_MAX)
+            per_gait, all_gaits = metrics.grid_agreement(mse, c_max)
             entry["per_gait_agreement"] = dict(zip(cfg.env.gaits, per_gait.round(2).tolist(), strict=True))
             entry["all_gaits_agreement"] = all_gaits.round(2).tolist()
+            entry["marginal_agreement"] = metrics.marginal_agreement(mse, grid.grid_commands(values), c_max)
+            plots.radar(entry["per_gait_agreement"], entry["all_gaits_agreement"], out / "radar.png")
+            t = stand_env.tables
+            forward = {g: np.asarray(t.command[i, 0, : int(t.num_frames[i])]) for i, g in enumerate(t.gaits)}
+            plots.marginals(entry["marginal_agreement"], forward, c_max, out / "marginals.png")
         results[name] = entry
         timings[name] = time.perf_counter() - t0
         save()

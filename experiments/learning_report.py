@@ -143,7 +143,7 @@ def contact_patterns(env, actor) -> tuple[dict, dict]:
             "pair_correlation": {k: round(corr(c, *p), 3) for k, p in FOOT_PAIRS.items()},
             "reference_pair_correlation": {k: round(corr(r, *p), 3) for k, p in FOOT_PAIRS.items()},
             "command": np.asarray(commands[g]).round(3).tolist(),
-            "mean_velocity": np.asarray(rec.base_velocity[:t_end, g]).mean(axis=0).round(3).tolist(),
+            "mean_velocity": np.asarray(rec.base_velocity[:t_end, g], np.float64).mean(0).round(3).tolist(),
         }
         traces[gait] = (c, r)
     return summary, traces
@@ -189,7 +189,7 @@ def command_tracking(env, actor, gait: str = "trot") -> list[dict]:
     out = []
     for b in range(n):
         stop = min(hi, int(ends[b]))
-        vel = np.asarray(rec.base_velocity[lo:stop, b]) if stop > lo else np.full((1, 3), np.nan)
+        vel = np.asarray(rec.base_velocity[lo:stop, b], np.float64) if stop > lo else np.full((1, 3), np.nan)
         mean = vel.mean(axis=0)
         out.append(
             {

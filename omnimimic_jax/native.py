@@ -80,13 +80,3 @@ class NativeSim:
     def fallen(self) -> bool:
         gravity_z = frames.projected_gravity(self.data.qpos[3:7])[2]
         return bool(gravity_z > TILT_COS_MAX or self.data.qpos[2] < BASE_HEIGHT_MIN)
-
-    def foot_contacts(self) -> np.ndarray:
-        """[4] booleans: foot sphere touching the floor (FL, FR, RL, RR)."""
-        touching = np.zeros(robot.NUM_FEET, dtype=bool)
-        foot_geoms = [self.model.geom(f"{leg}_foot").id for leg in robot.LEGS]
-        for c in self.data.contact[: self.data.ncon]:
-            for k, g in enumerate(foot_geoms):
-                if g in (c.geom1, c.geom2):
-                    touching[k] = True
-        return touching

@@ -26,3 +26,19 @@ def test_grid_evaluation_writes_results_and_resumes(tmp_path, bank_dir, capsys):
     assert "grid9: rollouts" not in capsys.readouterr().out
     assert second["grid9"]["per_gait"] == g9["per_gait"]
     assert json.loads((tmp_path / "results.json").read_text())["grid9"]["mean"] == g9["mean"]
+
+
+def test_fine_grid_writes_agreement_and_figures(tmp_path, bank_dir):
+    args = [str(SHIPPED), "--protocols", "fine", "--fine-values", "3", "2", "1", "--steps", "60"]
+    results = evaluate.main([*args, "--chunk", "24", "--out", str(tmp_path), "--bank", str(bank_dir)])
+    fine = results["fine"]
+    assert len(fine["all_gaits_agreement"]) == 3 and set(fine["per_gait_agreement"]) == {
+        "trot",
+        "pace",
+        "canter",
+        "pronk",
+    }
+    assert all(0.0 <= a <= 100.0 for a in fine["all_gaits_agreement"])
+    assert [len(c["values"]) for c in fine["marginal_agreement"]] == [3, 2, 1]
+    for name in ("radar.png", "marginals.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

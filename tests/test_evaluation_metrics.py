@@ -92,3 +92,14 @@ def test_tracking_record_is_zero_on_the_reference_state(trot_env):
     r = tracking_record(env, state, state)
     np.testing.assert_allclose(np.asarray(r.q), 0.0, atol=1e-12)
     np.testing.assert_allclose(np.asarray(r.h), 0.0, atol=1e-12)
+
+
+def test_marginal_agreement_averages_the_other_axes():
+    # One gait, commands on a 2 x 1 x 1 grid: vx in {-1, 1}; per-axis MSEs chosen by hand.
+    commands = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    mse = np.array([[[0.04, 0.0, 0.0], [0.16, 0.0, 0.0], [0.36, 1.0, 0.0]]])
+    curves = metrics.marginal_agreement(mse, commands, np.array([2.0, 2.0, 1.5]))
+    assert curves[0]["values"] == [-1.0, 1.0]
+    # vx = 1: RMSEs 0.4 and 0.6 averaged -> 0.5 -> 75 %; vx = -1: 0.2 -> 90 %
+    np.testing.assert_allclose(curves[0]["agreement"], [90.0, 75.0])
+    np.testing.assert_allclose(curves[1]["agreement"], [100.0, 50.0])  # vy = 0: (0 + 0) / 2; vy = 1: 1

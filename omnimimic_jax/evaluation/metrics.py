@@ -51,3 +51,17 @@ def grid_agreement(mse: np.ndarray, c_max: np.ndarray) -> tuple[np.ndarray, np.n
     per_gait = np.mean(np.sqrt(mse), axis=1)
     all_gaits = np.mean(np.sqrt(np.mean(mse, axis=0)), axis=0)
     return axis_agreement(per_gait, c_max), axis_agreement(all_gaits, c_max)
+
+
+def marginal_agreement(mse: np.ndarray, commands: np.ndarray, c_max: np.ndarray) -> list[dict]:
+    """Per axis, agreement (%) as a function of that axis's command value (the paper's Fig. 5 dashed
+    curves): each command's squared errors pooled equally across gaits, the root, averaged over the
+    commands sharing the value (i.e. over the other two axes). ``mse`` [G, C, 3], ``commands`` [C, 3].
+    Returns ``[{"values": [...], "agreement": [...]}]`` for vx, vy, wz."""
+    pooled = np.sqrt(np.mean(mse, axis=0))  # [C, 3]
+    out = []
+    for axis in range(3):
+        values = np.unique(commands[:, axis])
+        rmse = np.array([pooled[commands[:, axis] == v, axis].mean() for v in values])
+        out.append({"values": values.tolist(), "agreement": axis_agreement(rmse, c_max[axis]).tolist()})
+    return out
