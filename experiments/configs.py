@@ -1,6 +1,8 @@
 """Named experiments: one typed, frozen config each, saved as JSON beside every checkpoint.
 
-``trot_pace_canter_pronk`` is the full method (DOCE + SMP + DMA, 4096 envs, 2400 iterations). Override
+``trot_pace_canter_pronk`` is the full method (DOCE + SMP + DMA, 4096 envs, 2400 iterations); the
+baselines and ablations of the paper's Tables II-IV (``apex_baseline``, ``ablation_a`` .. ``ablation_d``,
+``data_r1`` .. ``data_r3``) change only the fields listed in ``VARIANT_CHANGES``. Override
 any field from the command line with ``--set dotted.key=value`` (e.g. ``--set env.command.sampler=uniform``,
 ``--set learner.ppo.learning_rate=5e-4``); unknown keys and ill-typed values are refused with the valid keys.
 """
@@ -22,6 +24,7 @@ class ExperimentConfig:
     name: str = "trot_pace_canter_pronk"
     motion_set: str = "trot_pace_canter_pronk"
     bank_dir: str = "motion_bank/labels"
+    label_variant: str = "R3"  # the bank must hold this variant (R1 / R2 / R3, Table IV)
     num_envs: int = 4096
     iterations: int = 2400
     seed: int = 0
@@ -36,7 +39,54 @@ def full_method() -> ExperimentConfig:
     return ExperimentConfig()
 
 
-EXPERIMENTS = {"trot_pace_canter_pronk": full_method}
+def _replace(cfg, **changes):
+    """``dataclasses.replace`` along dotted paths: ``_replace(cfg, **{"env.command.sampler": "uniform"})``."""
+    for path, value in changes.items():
+        *parents, leaf = path.split(".")
+        chain = [cfg]
+        for name in parents:
+            chain.append(getattr(chain[-1], name))
+        new = dataclasses.replace(chain[-1], **{leaf: value})
+        for obj, name in zip(reversed(chain[:-1]), reversed(parents), strict=True):
+            new = dataclasses.replace(obj, **{name: new})
+        cfg = new
+    return cfg
+
+
+# What each variant changes relative to the full method (tests compare the configs field by field).
+NO_DMA = {
+    "env.episode.conditions": (0, 1),  # forward and time-reversed references only: no reflection
+    "env.guidance.physical_residual": False,  # kinematic prior only (no physical labels)
+    "env.physics_reward.enabled": False,
+}
+UNIFORM_COMMANDS = {"env.command.sampler": "uniform"}
+DENSE_ACTOR = {"learner.actor": "dense"}
+VARIANT_CHANGES = {
+    "ablation_a": {**NO_DMA, **UNIFORM_COMMANDS, **DENSE_ACTOR},  # Table III: A
+    "ablation_b": {**NO_DMA, **DENSE_ACTOR},  # B = A + DOCE
+    "ablation_c": {**NO_DMA},  # C = B + SMP (parameter-matched)
+    # APEX as published: A with APEX's own prior decay, gamma 0.99 per 100 steps (apex_digest section 4).
+    "apex_baseline": {**NO_DMA, **UNIFORM_COMMANDS, **DENSE_ACTOR, "env.guidance.decay_base": 0.99},
+    # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
+    "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
+    "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},
+}
+
+
+def _variant(name: str):
+    def make() -> ExperimentConfig:
+        return _replace(full_method(), name=name, **VARIANT_CHANGES[name])
+
+    make.__doc__ = f"The full method with {VARIANT_CHANGES[name]}."
+    return make
+
+
+EXPERIMENTS = {
+    "trot_pace_canter_pronk": full_method,
+    "ablation_d": lambda: dataclasses.replace(full_method(), name="ablation_d"),  # D = the full method
+    "data_r3": lambda: dataclasses.replace(full_method(), name="data_r3"),  # R3 = the full method
+    **{name: _variant(name) for name in VARIANT_CHANGES},
+}
 
 
 def get(name: str) -> ExperimentConfig:

@@ -77,6 +77,12 @@ def build_env(cfg: configs.ExperimentConfig, env_config=None) -> Go2Env:
     env_config = env_config or cfg.env
     fingerprint = load_motion_set(cfg.motion_set).fingerprint()
     bank = label_io.load_device_bank(env_config.gaits, bank_dir, robot.model_hash(), fingerprint)
+    if bank.variant != cfg.label_variant:
+        raise SystemExit(
+            f"{bank_dir}: holds label variant {bank.variant}, experiment '{cfg.name}' needs "
+            f"{cfg.label_variant}: python -m experiments.make_labels --variant {cfg.label_variant} "
+            f"--out {cfg.bank_dir}"
+        )
     tables = build_reference_tables(
         bank,
         phase_bins=env_config.episode.phase_bins,

@@ -28,6 +28,9 @@ class EpisodeConfig:
     max_steps: int = 1000  # control steps (20 s)
     clip_end_timeout: bool = True  # time-out at the reference clip's last frame; False: the frame wraps
     phase_bins: int = 8  # cycle-progress bins within which the four conditions are balanced
+    # Reference conditions episodes sample (0 fwd, 1 reversed, 2 reflected, 3 reversed-reflected); the
+    # baselines without DMA use the forward and reversed clips only.
+    conditions: tuple[int, ...] = (0, 1, 2, 3)
     joint_noise: float = 0.05  # rad, uniform, on reference-state init
     standing_noise: float = 1.0  # scale of APEX's standing perturbation (0: exact default pose at rest)
     base_height_min: float = 0.005  # m: lowest base-box corner below this = base contact (terminates)

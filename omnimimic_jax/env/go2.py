@@ -97,12 +97,14 @@ class Go2Env:
         return getattr(self.tables, name)[ref.gait, ref.condition, ref.frame]
 
     def _sample_reference(self, key) -> Reference:
-        """Gait uniform; cycle-progress bin uniform; condition uniform within the bin; frame uniform."""
+        """Gait uniform; cycle-progress bin uniform; condition uniform (over ``episode.conditions``)
+        within the bin; frame uniform."""
         t = self.tables
         kg, kb, kc, kf = jax.random.split(key, 4)
         gait = jax.random.randint(kg, (), 0, t.num_frames.shape[0])
         b = jax.random.randint(kb, (), 0, t.reset_counts.shape[2])
-        cond = jax.random.randint(kc, (), 0, 4)
+        conditions = jnp.asarray(self.config.episode.conditions, dtype=jnp.int32)
+        cond = conditions[jax.random.randint(kc, (), 0, conditions.shape[0])]
         count = t.reset_counts[gait, cond, b]
         k = jnp.floor(jax.random.uniform(kf, ()) * count).astype(jnp.int32)
         return Reference(gait=gait, condition=cond, frame=t.reset_frames[gait, cond, b, k])

@@ -1,0 +1,60 @@
+"""Baselines and ablations differ from the full method in exactly their named components."""
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+
+from experiments import configs, train
+from omnimimic_jax.env import batch, config, go2
+
+
+def _flat(tree, prefix=""):
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = tuple(v) if isinstance(v, list) else v
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(configs.EXPERIMENTS))
+def test_each_variant_changes_only_its_named_fields(name):
+    full = _flat(configs.to_dict(configs.full_method()))
+    variant = _flat(configs.to_dict(configs.get(name)))
+    changed = {k for k in full if full[k] != variant[k]}
+    expected = dict(configs.VARIANT_CHANGES.get(name, {}))
+    if name != "trot_pace_canter_pronk":
+        expected["name"] = name
+    assert changed == set(expected), name
+    for key, value in expected.items():
+        assert variant[key] == value
+    assert configs.from_dict(configs.to_dict(configs.get(name))) == configs.get(name)  # JSON round trip
+
+
+def test_ablation_chain_adds_one_component_at_a_time():
+    a, b, c, d = (configs.get(f"ablation_{x}") for x in "abcd")
+    assert (a.env.command.sampler, b.env.command.sampler) == ("uniform", "doce")  # B adds DOCE
+    assert (b.learner.actor, c.learner.actor) == ("dense", "smp")  # C adds SMP
+    assert (c.env.episode.conditions, d.env.episode.conditions) == ((0, 1), (0, 1, 2, 3))  # D adds DMA
+    assert not c.env.physics_reward.enabled and d.env.physics_reward.enabled
+    assert configs.get("apex_baseline").env.guidance.decay_base == 0.99
+
+
+def test_condition_restriction_in_resets(trot_env):
+    cfg = dataclasses.replace(
+        trot_env["config"], episode=dataclasses.replace(trot_env["config"].episode, conditions=(0, 1))
+    )
+    env = go2.Go2Env(cfg, trot_env["tables"])
+    dr = config.DomainRandomizationConfig()
+    params = batch.make_params(jax.random.PRNGKey(0), 64, dr, trot_env["params"].progress)
+    state = jax.jit(batch.batched_reset(env))(params, jax.random.split(jax.random.PRNGKey(1), 64))
+    assert set(np.asarray(state.ref.condition).tolist()) == {0, 1}
+
+
+def test_label_variant_is_checked(bank_dir):
+    cfg = dataclasses.replace(configs.get("data_r2"), bank_dir=str(bank_dir))
+    with pytest.raises(SystemExit, match="holds label variant R3, experiment 'data_r2' needs R2"):
+        train.build_env(cfg)
