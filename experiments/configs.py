@@ -65,8 +65,9 @@ VARIANT_CHANGES = {
     "ablation_a": {**NO_DMA, **UNIFORM_COMMANDS, **DENSE_ACTOR},  # Table III: A
     "ablation_b": {**NO_DMA, **DENSE_ACTOR},  # B = A + DOCE
     "ablation_c": {**NO_DMA},  # C = B + SMP (parameter-matched)
-    # APEX as published: A with APEX's own prior decay, gamma 0.99 per 100 steps (apex_digest section 4).
-    "apex_baseline": {**NO_DMA, **UNIFORM_COMMANDS, **DENSE_ACTOR, "env.guidance.decay_base": 0.99},
+    # APEX in the paper's comparison is variant A (Table III's row A repeats Table II's APEX row): the same
+    # prior decay and budget as the full method (APEX's own code decays faster, 0.99 per 100 steps).
+    "apex_baseline": {**NO_DMA, **UNIFORM_COMMANDS, **DENSE_ACTOR},
     # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
     "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
     "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},

@@ -185,11 +185,18 @@ def main(argv: list[str] | None = None) -> dict:
         "commit": provenance.commit(),
         "device": jax.devices()[0].device_kind,
         "gaits": list(cfg.env.gaits),
+        "experiment": cfg.name,
+        "seed": cfg.seed,
+        "budget_iterations": cfg.iterations,
     }
     results_path = out / "results.json"
     if results_path.is_file():  # keep what an earlier (partial) evaluation measured
         results = json.loads(results_path.read_text()) | results
     timings = results.setdefault("seconds", {})
+    # Each protocol's own commit and device: a results.json may merge evaluations of several calls.
+    evaluated_at = results.setdefault("evaluated_at", {})
+    for name in args.protocols:
+        evaluated_at[name] = f"{results['commit']} on {results['device']}"
 
     def save():
         results_path.write_text(json.dumps(results, indent=1))

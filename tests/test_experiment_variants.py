@@ -40,7 +40,8 @@ def test_ablation_chain_adds_one_component_at_a_time():
     assert (b.learner.actor, c.learner.actor) == ("dense", "smp")  # C adds SMP
     assert (c.env.episode.conditions, d.env.episode.conditions) == ((0, 1), (0, 1, 2, 3))  # D adds DMA
     assert not c.env.physics_reward.enabled and d.env.physics_reward.enabled
-    assert configs.get("apex_baseline").env.guidance.decay_base == 0.99
+    apex = configs.get("apex_baseline")
+    assert dataclasses.replace(apex, name="ablation_a") == a  # Table III's A is Table II's APEX
 
 
 def test_condition_restriction_in_resets(trot_env):

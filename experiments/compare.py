@@ -1,0 +1,174 @@
+"""Gather evaluation results into the paper's Tables II, III and IV, with the paper's numbers beside ours.
+
+    python -m experiments.compare EVAL_DIR [EVAL_DIR ...] [--out FILE.md]
+
+Each EVAL_DIR holds the ``results.json`` of ``experiments.evaluate``; its ``experiment`` name places it:
+Table II (``trot_pace_canter_pronk`` / ``ablation_d`` / ``data_r3`` as OmniMimic, ``apex_baseline`` as
+APEX, ``amp_baseline`` as AMP), Table III (``ablation_a`` .. ``ablation_d``; A is also ``apex_baseline``)
+and Table IV (``data_r1``, ``data_r2``, ``data_r3``; R3 is the full method). Every cell of ours carries
+its difference from the paper in percent, computed here; a cell with no run says so. Under each table:
+the run (experiment, policy iteration, seed, policy commit) and the device and commit of the
+evaluation of every row.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from experiments.evaluate import PAPER_PER_GAIT
+
+FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
+TABLE2_ROWS = {"AMP": ("amp_baseline",), "APEX": ("apex_baseline", "ablation_a"), "OmniMimic": FULL}
+TABLE3_PAPER = {
+    "A": (0.2841, 0.0394, 0.0657, 0.2442, 0.7814),
+    "B": (0.2893, 0.0381, 0.0653, 0.2265, 0.3406),
+    "C": (0.2879, 0.0366, 0.0645, 0.2163, 0.2866),
+    "D": (0.2627, 0.0357, 0.0572, 0.2266, 0.2880),
+}
+TABLE3_ROWS = {"A": ("ablation_a", "apex_baseline"), "B": ("ablation_b",), "C": ("ablation_c",), "D": FULL}
+TABLE4_PAPER = {
+    "R1": (0.2832, 0.0407, 0.0641, 0.2229, 0.3286, 34.584, 0.3292, 2.504),
+    "R2": (0.2816, 0.0451, 0.0643, 0.2229, 0.2865, 35.158, 0.3391, 2.440),
+    "R3": (0.2627, 0.0357, 0.0572, 0.2266, 0.2880, 33.202, 0.3245, 2.267),
+}
+TABLE4_ROWS = {"R1": ("data_r1",), "R2": ("data_r2",), "R3": ("data_r3", *FULL)}
+KINEMATIC_COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")
+PHYSICAL_COLUMNS = ("force", "load", "td")
+HEADERS = {"q": "q", "h": "h", "x_ee": "x_ee", "cmd": "Cmd", "grid9": "Grid-9^3", "force": "Force"}
+HEADERS |= {"load": "Load", "td": "TD"}
+
+
+def percent_difference(ours: float, paper: float) -> float:
+    """100 (ours - paper) / paper: negative is better (every metric here is lower-is-better)."""
+    return 100.0 * (ours - paper) / paper
+
+
+def value(results: dict | None, column: str, gait: str = "mean") -> float | None:
+    """One cell of ours from a results.json: ``gait`` "mean" or a gait name; None if not measured."""
+    if results is None:
+        return None
+    if column == "grid9":
+        g9 = results.get("grid9")
+        return None if g9 is None else (g9["mean"] if gait == "mean" else g9["per_gait"].get(gait))
+    ref = results.get("reference")
+    if ref is None:
+        return None
+    row = ref["mean"] if gait == "mean" else ref["gait_mean"].get(gait, {})
+    return row.get(column)
+
+
+def cell(ours: float | None, paper: float) -> str:
+    if ours is None:
+        return "no run"
+    return f"{ours:.4f} ({percent_difference(ours, paper):+.1f} %)"
+
+
+def pick(by_experiment: dict[str, dict], names: tuple[str, ...]) -> dict | None:
+    for name in names:
+        if name in by_experiment:
+            return by_experiment[name]
+    return None
+
+
+def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
+    lines = []
+    for label, r in used:
+        if r is None:
+            lines.append(f"- {label}: no run.")
+            continue
+        lines.append(
+            f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "
+            f"{r.get('budget_iterations', '?')}-iteration budget, seed {r.get('seed', '?')}, policy commit "
+            f"{r['policy_commit']}; evaluated on {r['device']} at commit {r['commit']} ({r['policy']})."
+        )
+    return lines
+
+
+def table2(by_experiment: dict) -> list[str]:
+    cols = KINEMATIC_COLUMNS
+    lines = ["## Table II: comparison with AMP and APEX (mean of four gaits)", ""]
+    header = "| Motion | Method | " + " | ".join(HEADERS[c] for c in cols) + " |"
+    lines += [header, "|---|---|" + "---|" * len(cols)]
+    used = []
+    for method, names in TABLE2_ROWS.items():
+        used.append((method, pick(by_experiment, names)))
+    for gait in ("trot", "pace", "canter", "pronk", "mean"):
+        for method, r in used:
+            paper = PAPER_PER_GAIT[gait][method]
+            paper_cells = " | ".join(f"{p:.4f}" for p in paper)
+            lines.append(f"| {gait} | {method} (paper) | {paper_cells} |")
+            mine = None if r is None else r
+            ours = [
+                cell(None if mine is None else value(mine, c, gait), p)
+                for c, p in zip(cols, paper, strict=True)
+            ]
+            lines.append(f"| {gait} | {method} (ours) | " + " | ".join(ours) + " |")
+    return [*lines, "", *provenance_lines(used), ""]
+
+
+def simple_table(title: str, paper_rows: dict, row_names: dict, by_experiment: dict, cols) -> list[str]:
+    header = "| Var. | " + " | ".join(HEADERS[c] for c in cols) + " |"
+    lines = [title, "", header, "|---|" + "---|" * len(cols)]
+    used = []
+    for var, paper in paper_rows.items():
+        r = pick(by_experiment, row_names[var])
+        used.append((var, r))
+        lines.append(f"| {var} (paper) | " + " | ".join(f"{p:g}" for p in paper) + " |")
+        ours = [cell(value(r, c), p) for c, p in zip(cols, paper, strict=True)]
+        lines.append(f"| {var} (ours) | " + " | ".join(ours) + " |")
+    return [*lines, "", *provenance_lines(used), ""]
+
+
+def compare(results: list[dict]) -> str:
+    by_experiment = {}
+    for r in results:
+        if "experiment" not in r:
+            where = r.get("policy", "?")
+            raise SystemExit(f"{where}: results.json has no 'experiment' (re-run experiments.evaluate)")
+        by_experiment[r["experiment"]] = r
+    parts = [
+        "# Comparison with the paper",
+        "",
+        "Ours: value (difference from the paper's value, %); lower is better for every metric.",
+        "",
+        *table2(by_experiment),
+        *simple_table(
+            "## Table III: learning-module ablation",
+            TABLE3_PAPER,
+            TABLE3_ROWS,
+            by_experiment,
+            KINEMATIC_COLUMNS,
+        ),
+        *simple_table(
+            "## Table IV: backward physical-label ablation",
+            TABLE4_PAPER,
+            TABLE4_ROWS,
+            by_experiment,
+            KINEMATIC_COLUMNS + PHYSICAL_COLUMNS,
+        ),
+    ]
+    return "\n".join(parts)
+
+
+def main(argv: list[str] | None = None) -> str:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("eval_dirs", type=Path, nargs="+")
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args(argv)
+    results = []
+    for d in args.eval_dirs:
+        path = d / "results.json" if d.is_dir() else d
+        if not path.is_file():
+            raise SystemExit(f"{path}: missing; pass directories written by experiments.evaluate")
+        results.append(json.loads(path.read_text()))
+    text = compare(results)
+    if args.out:
+        args.out.write_text(text)
+    print(text)
+    return text
+
+
+if __name__ == "__main__":
+    main()
