@@ -13,6 +13,7 @@ import dataclasses
 import json
 import types
 import typing
+from pathlib import Path
 from typing import Any
 
 from omnimimic_jax.env.config import EnvConfig
@@ -88,6 +89,16 @@ EXPERIMENTS = {
     "data_r3": lambda: dataclasses.replace(full_method(), name="data_r3"),  # R3 = the full method
     **{name: _variant(name) for name in VARIANT_CHANGES},
 }
+
+
+def find_config(policy_dir) -> ExperimentConfig:
+    """The experiment config saved with an export: ``policy_dir/config.json`` or one level up (a run
+    directory holds ``config.json`` and ``policy/``)."""
+    policy_dir = Path(policy_dir)
+    for path in (policy_dir / "config.json", policy_dir.parent / "config.json"):
+        if path.is_file():
+            return from_dict(json.loads(path.read_text()))
+    raise SystemExit(f"{policy_dir}: no config.json here or one level up (the run's experiment config)")
 
 
 def get(name: str) -> ExperimentConfig:

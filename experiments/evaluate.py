@@ -29,18 +29,17 @@ import json
 import time
 from pathlib import Path
 
-import jax.numpy as jnp
+import jax
 import numpy as np
 
+from experiments.configs import find_config
 from experiments.learning_report import command_tracking
-from experiments.sim2sim import find_config
 from experiments.train import build_env
 from omnimimic_jax import export, provenance
 from omnimimic_jax.env.config import evaluation_config
-from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation import grid, metrics, plots
 from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
-from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
+from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
 FINE_VALUES = (41, 41, 31)
@@ -76,18 +75,10 @@ PAPER_PER_GAIT = {
 }
 
 
-def velocity_record(env, state, nxt):
-    return nxt.base_velocity, nxt.done
-
-
 def grid_axis_mse(env, actor, gait_index: np.ndarray, commands: np.ndarray, steps: int) -> np.ndarray:
     """Per-command, per-axis mean squared tracking error [B, 3] of one batch of grid rollouts."""
-    zeros = jnp.zeros(len(commands), jnp.int32)
-    refs = Reference(gait=jnp.asarray(gait_index, jnp.int32), condition=zeros, frame=zeros)
-    velocity, done = rollout(env, actor, refs, jnp.asarray(commands), steps, record=velocity_record)
-    end = np.minimum(first_done(done) + 1, steps)  # the done step's velocity is the terminal one
-    sq = grid.squared_errors(np.asarray(velocity), commands, end)
-    return grid.per_command_axis_mse(sq)
+    velocity, end = grid_velocities(env, actor, gait_index, commands, steps)
+    return grid.per_command_axis_mse(grid.squared_errors(velocity, commands, end))
 
 
 def run_grid(env, actor, values, steps: int, chunk: int, chunk_dir: Path | None, name: str) -> np.ndarray:
@@ -119,8 +110,7 @@ def run_grid(env, actor, values, steps: int, chunk: int, chunk_dir: Path | None,
 
 
 def grid_scores(mse: np.ndarray, gaits) -> dict:
-    per_command = np.sqrt(mse.mean(axis=-1))  # [G, C] three-component RMSE
-    per_gait = dict(zip(gaits, per_command.mean(axis=1).tolist(), strict=True))
+    per_gait = {gait: grid.grid_score(m) for gait, m in zip(gaits, mse, strict=True)}
     return {"per_gait": per_gait, "mean": float(np.mean(list(per_gait.values())))}
 
 
@@ -176,8 +166,6 @@ def main(argv: list[str] | None = None) -> dict:
     actor = export_actor(description, arrays)
     out = args.out or (args.source / "evaluation")
     out.mkdir(parents=True, exist_ok=True)
-    import jax
-
     results = {
         "policy": str(policy_dir),
         "policy_iteration": description["iteration"],

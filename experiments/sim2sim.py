@@ -18,7 +18,6 @@ import json
 import time
 from pathlib import Path
 
-import jax.numpy as jnp
 import numpy as np
 
 from experiments import configs
@@ -26,35 +25,14 @@ from experiments.train import build_env
 from omnimimic_jax import export
 from omnimimic_jax.deploy import NumpyPolicy
 from omnimimic_jax.env.config import evaluation_config
-from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation import grid
-from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
+from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 from omnimimic_jax.native import NativeSim
-
-
-def find_config(policy_dir: Path) -> configs.ExperimentConfig:
-    for path in (policy_dir / "config.json", policy_dir.parent / "config.json"):
-        if path.is_file():
-            return configs.from_dict(json.loads(path.read_text()))
-    raise SystemExit(f"{policy_dir}: no config.json here or one level up (the run's experiment config)")
 
 
 def subset_commands(indices: list[int]) -> np.ndarray:
     axes = [np.linspace(-c, c, 9)[indices] for c in grid.C_MAX]
     return np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T
-
-
-def mjx_velocities(cfg, policy_dir: Path, gait: str, commands: np.ndarray, steps: int):
-    env = build_env(cfg, evaluation_config(cfg.env, start="standing"))
-    actor = export_actor(*export.read_export(policy_dir))
-    n = len(commands)
-    g = env.config.gaits.index(gait)
-    zeros = jnp.zeros(n, jnp.int32)
-    rec = rollout(env, actor, Reference(gait=zeros + g, condition=zeros, frame=zeros), commands, steps)
-    end = first_done(rec.done)
-    # The done step's velocity is the ended episode's terminal velocity (the env keeps it): score it,
-    # as the native loop scores its falling step.
-    return np.asarray(rec.base_velocity), np.minimum(end + 1, steps)
 
 
 def native_velocities(policy: NumpyPolicy, gait: str, commands: np.ndarray, steps: int):
@@ -109,8 +87,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--gaits", nargs="+")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args(argv)
-    cfg = find_config(args.policy_dir)
-    policy = NumpyPolicy.load(args.policy_dir)
+    cfg = configs.find_config(args.policy_dir)
+    description, arrays = export.read_export(args.policy_dir)
+    policy = NumpyPolicy(description, arrays, str(args.policy_dir))
+    env = build_env(cfg, evaluation_config(cfg.env, start="standing"))
+    actor = export_actor(description, arrays)
     commands = subset_commands([int(i) for i in args.subset.split(",")])
     result = {
         "policy": str(args.policy_dir),
@@ -123,7 +104,8 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"{len(commands)} commands x {args.steps} steps per gait (subset {args.subset} of Grid-9^3)")
     for gait in args.gaits or policy.gaits:
         t0 = time.perf_counter()
-        mjx_score = score(*mjx_velocities(cfg, args.policy_dir, gait, commands, args.steps), commands)
+        gait_index = env.config.gaits.index(gait)
+        mjx_score = score(*grid_velocities(env, actor, gait_index, commands, args.steps), commands)
         t1 = time.perf_counter()
         native_score = score(*native_velocities(policy, gait, commands, args.steps), commands)
         t2 = time.perf_counter()

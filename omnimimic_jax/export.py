@@ -43,7 +43,7 @@ def flatten_params(tree, prefix: str = "") -> dict[str, np.ndarray]:
     out = {}
     for name, value in tree.items():
         key = f"{prefix}{name}"
-        if isinstance(value, dict) or hasattr(value, "items"):
+        if hasattr(value, "items"):  # dict or FrozenDict
             out.update(flatten_params(value, key + "/"))
         else:
             out[key] = np.asarray(value, dtype=np.float32)

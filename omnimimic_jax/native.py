@@ -49,9 +49,7 @@ class NativeSim:
         action."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
         self.data.qpos[7:] = self.policy.default_joint_pos
-        mujoco.mj_kinematics(self.model, self.data)
-        feet = [self.model.site(name).id for name in robot.FOOT_SITES]
-        self.data.qpos[2] -= self.data.site_xpos[feet, 2].min() - robot.FOOT_RADIUS
+        self.data.qpos[2] = robot.standing_base_height(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
         self.last_action = np.zeros(robot.NUM_JOINTS)
 

@@ -52,6 +52,18 @@ FOOT_RADIUS = 0.022  # m, foot collision sphere
 GRAVITY = 9.81  # m/s^2, magnitude (MuJoCo default)
 
 
+def standing_base_height(model, data) -> float:
+    """Base height (m) at which the default pose, upright, has its lowest foot sphere touching the floor.
+
+    ``model``/``data``: a MuJoCo ``MjModel`` of the scene and an ``MjData`` whose ``qpos`` holds the
+    default pose; its kinematics are recomputed here."""
+    import mujoco
+
+    mujoco.mj_kinematics(model, data)
+    feet = data.site_xpos[[model.site(name).id for name in FOOT_SITES]]
+    return float(data.qpos[2] - (feet[:, 2].min() - FOOT_RADIUS))
+
+
 def mean_effort_limit() -> float:
     """Mean joint effort limit (N m): the torque scale of the label QP."""
     return float(EFFORT_LIMIT.mean())

@@ -75,9 +75,8 @@ class Go2Env:
         self.effort_limit = jnp.asarray(robot.EFFORT_LIMIT, dtype=jnp.float32)
         d.qpos[7:] = robot.DEFAULT_JOINT_POS
         d.qpos[3:7] = [1, 0, 0, 0]
-        mujoco.mj_kinematics(m, d)
+        self.standing_height = robot.standing_base_height(m, d)
         feet = d.site_xpos[self.foot_sites]
-        self.standing_height = float(d.qpos[2] - (feet[:, 2].min() - robot.FOOT_RADIUS))
         self.default_feet_heading = jnp.asarray(feet - d.qpos[:3], dtype=jnp.float32)
         self.command_sampler = doce.SAMPLERS[config.command.sampler]
         self.total_mass = float(m.body_mass.sum())

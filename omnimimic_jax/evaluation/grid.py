@@ -34,12 +34,17 @@ def squared_errors(velocity: np.ndarray, commands: np.ndarray, end: np.ndarray, 
     return (v - commands[None]) ** 2
 
 
-def three_component_rmse(sq_errors: np.ndarray) -> float:
-    """The Grid-9^3 score: each command's RMSE over its scored steps and the three components (vx, vy,
-    wz pooled without normalization), averaged over the commands. ``sq_errors`` [T, B, 3]."""
-    return float(np.mean(np.sqrt(np.mean(sq_errors, axis=(0, 2)))))
-
-
 def per_command_axis_mse(sq_errors: np.ndarray) -> np.ndarray:
     """[B, 3]: each command's mean squared error per axis over its scored steps."""
     return np.mean(sq_errors, axis=0)
+
+
+def grid_score(axis_mse: np.ndarray) -> float:
+    """The Grid-9^3 score from per-command, per-axis MSEs [B, 3]: each command's RMSE over the three
+    components (vx, vy, wz pooled without normalization), averaged over the commands."""
+    return float(np.mean(np.sqrt(np.mean(axis_mse, axis=-1))))
+
+
+def three_component_rmse(sq_errors: np.ndarray) -> float:
+    """:func:`grid_score` of squared errors [T, B, 3] (every step counts equally)."""
+    return grid_score(per_command_axis_mse(sq_errors))

@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
 from omnimimic_jax import export
@@ -108,7 +109,20 @@ def rollout(
 
 def first_done(done: jnp.ndarray):
     """Index of each env's first episode end [B] (T where it never ended), from ``done`` [T, B]."""
-    import numpy as np
-
     done = np.asarray(done) > 0
     return np.where(done.any(axis=0), done.argmax(axis=0), done.shape[0])
+
+
+def velocity_record(env: Go2Env, state: EnvState, nxt: EnvState):
+    return nxt.base_velocity, nxt.done
+
+
+def grid_velocities(env: Go2Env, actor: Callable, gait_index, commands, steps: int):
+    """Command-grid rollouts from the reference's first frame (condition 0): base-frame velocities
+    [T, B, 3] and each env's end [B] for :func:`omnimimic_jax.evaluation.grid.hold_after_end`. The done
+    step's velocity is the ended episode's terminal velocity (the env keeps it), so it is scored: the end
+    is one past the first done."""
+    zeros = jnp.zeros(len(commands), jnp.int32)
+    refs = Reference(gait=jnp.asarray(gait_index, jnp.int32) + zeros, condition=zeros, frame=zeros)
+    velocity, done = rollout(env, actor, refs, commands, steps, record=velocity_record)
+    return np.asarray(velocity), np.minimum(first_done(done) + 1, steps)
