@@ -52,3 +52,39 @@ def actor_terms(ang_vel_body, quat_wxyz, joint_pos_rel, joint_vel, last_action, 
         command * xp.asarray(COMMAND_OBS_SCALE),
         gait_one_hot,
     ]
+
+
+# The AMP discriminator's motion features of one state (Escontrela et al. 2022's choice for legged
+# robots), in order; the same function serves the robot (MJX state) and the reference frames.
+MOTION_FEATURE_TERMS = (
+    ObsTerm("joint_pos", 12, 1.0, "joint angles q, rad, joint order"),
+    ObsTerm("joint_vel", 12, JOINT_VEL_OBS_SCALE, "joint velocities, rad/s, joint order"),
+    ObsTerm("base_lin_vel", 3, 1.0, "base linear velocity, base frame, m/s"),
+    ObsTerm("base_ang_vel", 3, ANG_VEL_OBS_SCALE, "base angular velocity, base frame, rad/s"),
+    ObsTerm("base_height", 1, 1.0, "base height above the floor, m"),
+    ObsTerm("projected_gravity", 3, 1.0, "unit gravity direction in the base frame"),
+    ObsTerm("feet", 12, 1.0, "base-relative feet in the heading frame, m, FL FR RL RR x y z"),
+)
+MOTION_FEATURE_SIZE = sum(t.size for t in MOTION_FEATURE_TERMS)  # 46
+
+
+def motion_features(qpos, qvel, feet_heading):
+    """The [..., 46] features of :data:`MOTION_FEATURE_TERMS` from MuJoCo ``qpos`` [..., 19], ``qvel``
+    [..., 18] (world linear, body angular velocity) and ``feet_heading`` [..., 12]. Batched over any
+    leading axes; NumPy or JAX arrays."""
+    xp = frames._xp(qpos)
+    quat = qpos[..., 3:7]
+    rot = frames.quat_to_matrix(quat)  # [..., 3, 3] body to world
+    lin_body = xp.einsum("...ji,...j->...i", rot, qvel[..., 0:3])
+    return xp.concatenate(
+        [
+            qpos[..., 7:19],
+            qvel[..., 6:18] * JOINT_VEL_OBS_SCALE,
+            lin_body,
+            qvel[..., 3:6] * ANG_VEL_OBS_SCALE,
+            qpos[..., 2:3],
+            frames.projected_gravity(quat),
+            feet_heading,
+        ],
+        axis=-1,
+    )

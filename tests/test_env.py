@@ -53,6 +53,36 @@ def test_reference_frames_advance_once_per_step(trot_env):
     np.testing.assert_array_equal(np.asarray(nxt.ref.condition)[cont], np.asarray(state.ref.condition)[cont])
 
 
+def test_motion_transitions_chain_and_match_the_reference_at_a_reset(trot_env):
+    """AMP's (s, s') of consecutive steps chain (s' of step t is s of step t+1 within an episode), and
+    the first step's s of a reference start is the reference frame's features (the bank's foot points
+    and the MJX feet agree; the joint noise is the only difference)."""
+    from omnimimic_jax.observation import motion_features
+
+    state, history = _rollout(trot_env, 30, key=3)
+    for prev, nxt in zip(history[:-1], history[1:], strict=True):
+        cont = np.asarray(prev.done) == 0
+        np.testing.assert_allclose(
+            np.asarray(nxt.motion_transition[:, 0])[cont],
+            np.asarray(prev.motion_transition[:, 1])[cont],
+            atol=1e-5,
+        )
+    tables = trot_env["tables"]
+    state = trot_env["reset"](trot_env["params"], jax.random.split(jax.random.PRNGKey(11), 4))
+    nxt = trot_env["step"](trot_env["params"], state, jnp.zeros((4, 12)))
+    g, c, f = (np.asarray(x) for x in (state.ref.gait, state.ref.condition, state.ref.frame))
+    ref = np.asarray(
+        motion_features(
+            tables.qpos[g, c, f], tables.qvel[g, c, f], tables.feet_heading[g, c, f].reshape(4, 12)
+        )
+    )
+    got = np.asarray(nxt.motion_transition[:, 0])
+    noise = trot_env["env"].config.episode.joint_noise
+    np.testing.assert_allclose(got[:, :12], ref[:, :12], atol=noise + 1e-6)  # joints: the reset noise
+    np.testing.assert_allclose(got[:, 12:34], ref[:, 12:34], atol=1e-4)  # velocities, height, gravity
+    np.testing.assert_allclose(got[:, 34:], ref[:, 34:], atol=0.02)  # feet move with the noisy joints
+
+
 def test_reset_balances_conditions_within_progress_bins(trot_env):
     env, tables = trot_env["env"], trot_env["tables"]
     refs = jax.vmap(env._sample_reference)(jax.random.split(jax.random.PRNGKey(7), 16_000))

@@ -37,7 +37,13 @@ from omnimimic_jax.env.state import (
     TaskTerms,
 )
 from omnimimic_jax.motion.sources import GAITS
-from omnimimic_jax.observation import ACTOR_OBS_SIZE, ACTOR_OBS_TERMS, actor_terms
+from omnimimic_jax.observation import (
+    ACTOR_OBS_SIZE,
+    ACTOR_OBS_TERMS,
+    MOTION_FEATURE_SIZE,
+    actor_terms,
+    motion_features,
+)
 
 CRITIC_OBS_SIZE = 81
 LIN_VEL_OBS_SCALE = 2.0
@@ -172,6 +178,7 @@ class Go2Env:
             terminal_critic_obs=jnp.zeros(CRITIC_OBS_SIZE),
             reward=jnp.zeros(2),
             base_velocity=jnp.zeros(3),
+            motion_transition=jnp.zeros((2, MOTION_FEATURE_SIZE)),
             style=StyleTerms(*([jnp.zeros(())] * 4)),
             task=TaskTerms(*([jnp.zeros(())] * 9)),
             physics=PhysicsTerms(
@@ -256,6 +263,9 @@ class Go2Env:
 
         # Guidance (Eq. 2-3), the per-step part.
         robot_yaw = frames.quat_yaw(data.qpos[3:7])
+        features_start = motion_features(
+            data.qpos, data.qvel, frames.world_to_heading(feet_start - data.qpos[:3], robot_yaw).reshape(-1)
+        )
         ref_cmd = self._table("command", ref)
         g_cmd = guidance.command_compatibility(state.command, ref_cmd, jnp.asarray(cfg.command.tolerance))
         ref_contact = self._table("contact", ref)
@@ -441,6 +451,9 @@ class Go2Env:
             terminal_critic_obs=safe(critic),
             reward=safe(reward),
             base_velocity=safe(jnp.stack([lin_vel_body[0], lin_vel_body[1], qvel[5]])),
+            motion_transition=safe(
+                jnp.stack([features_start, motion_features(qpos, qvel, feet_heading.reshape(-1))])
+            ),
             style=jax.tree.map(safe, style),
             task=jax.tree.map(safe, task),
             done=done.astype(jnp.float32),
@@ -452,6 +465,7 @@ class Go2Env:
         fresh = fresh.replace(
             reward=next_state.reward,
             base_velocity=next_state.base_velocity,
+            motion_transition=next_state.motion_transition,
             style=next_state.style,
             task=next_state.task,
             physics=next_state.physics,

@@ -95,6 +95,7 @@ class EnvState:
     terminal_critic_obs: jnp.ndarray  # [81] critic observation at the end of this step, before any reset
     reward: jnp.ndarray  # [2] (style, task), scaled and multiplied by dt
     base_velocity: jnp.ndarray  # [3] body-frame (v_x, v_y, w_z) measured at the end of this step
+    motion_transition: jnp.ndarray  # [2, 46] motion features (s, s') of this step, before any reset (AMP)
     style: StyleTerms
     task: TaskTerms
     physics: PhysicsTerms
