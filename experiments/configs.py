@@ -69,6 +69,17 @@ VARIANT_CHANGES = {
     # APEX in the paper's comparison is variant A (Table III's row A repeats Table II's APEX row): the same
     # prior decay and budget as the full method (APEX's own code decays faster, 0.99 per 100 steps).
     "apex_baseline": {**NO_DMA, **UNIFORM_COMMANDS, **DENSE_ACTOR},
+    # AMP (Peng et al. 2021): the style group's reward is a discriminator's score over reference
+    # transitions (omnimimic_jax/learn/amp.py documents every setting); no torque guidance; the paper's
+    # 10,000 iterations.
+    "amp_baseline": {
+        **NO_DMA,
+        **UNIFORM_COMMANDS,
+        **DENSE_ACTOR,
+        "env.guidance.enabled": False,
+        "learner.style_reward": "amp",
+        "iterations": 10_000,
+    },
     # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
     "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
     "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},

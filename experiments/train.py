@@ -100,6 +100,8 @@ def flatten_metrics(metrics, prefix: str = "") -> dict[str, float]:
     out = {}
     for f in dataclasses.fields(metrics):
         value = getattr(metrics, f.name)
+        if value is None:  # a part this experiment does not have (e.g. AMP's metrics)
+            continue
         if dataclasses.is_dataclass(value):
             out.update(flatten_metrics(value, f"{prefix}{f.name}/"))
         else:
@@ -121,7 +123,13 @@ def progress_line(m: dict, total: int, steps_per_s: float, eta_s: float) -> str:
         f"p {m['curriculum_p']:.3f} d_t {m['d_t']:.3f} alpha {m['alpha']:.3f} rho {m['rho']:.3f} | "
         f"kl {m['kl']:.4f} lr {m['learning_rate']:.1e} std {m['action_std']:.3f} | "
         f"ends {int(m['episode_ends'])} nonfinite {int(m['nonfinite'])} | "
-        f"ETA {datetime.timedelta(seconds=int(eta_s))}"
+        + (
+            f"D ref {m['amp/d_reference']:+.2f} pol {m['amp/d_policy']:+.2f} r^S {m['amp/style_score']:.3f} |"
+            " "
+            if "amp/d_reference" in m
+            else ""
+        )
+        + f"ETA {datetime.timedelta(seconds=int(eta_s))}"
     )
 
 

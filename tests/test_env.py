@@ -1,5 +1,7 @@
 """The MJX environment on the CPU with 4 envs: shapes, long rollouts, resets, contact forces, symmetry."""
 
+import itertools
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -60,7 +62,7 @@ def test_motion_transitions_chain_and_match_the_reference_at_a_reset(trot_env):
     from omnimimic_jax.observation import motion_features
 
     state, history = _rollout(trot_env, 30, key=3)
-    for prev, nxt in zip(history[:-1], history[1:], strict=True):
+    for prev, nxt in itertools.pairwise(history):
         cont = np.asarray(prev.done) == 0
         np.testing.assert_allclose(
             np.asarray(nxt.motion_transition[:, 0])[cont],

@@ -24,14 +24,19 @@ from omnimimic_jax.env import batch as env_batch
 from omnimimic_jax.env import schedules
 from omnimimic_jax.env.go2 import ACTOR_OBS_SIZE, CRITIC_OBS_SIZE, Go2Env
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
-from omnimimic_jax.learn import networks, normalizer, ppo
+from omnimimic_jax.learn import amp, networks, normalizer, ppo
+
+STYLE_REWARDS = ("imitation", "amp")
 
 
 @dataclasses.dataclass(frozen=True)
 class LearnerConfig:
     actor: str = "smp"  # "smp" or "dense"
     gamma_r: float = 0.2
+    # The style group's reward: the env's imitation (+ physics) terms, or an AMP discriminator's score.
+    style_reward: str = "imitation"
     ppo: ppo.PPOConfig = dataclasses.field(default_factory=ppo.PPOConfig)
+    amp: amp.AMPConfig = dataclasses.field(default_factory=amp.AMPConfig)
 
 
 @struct.dataclass
@@ -54,6 +59,7 @@ class TrainState:
     iteration: jnp.ndarray  # int32, completed iterations
     control_steps: jnp.ndarray  # float32, n_t: accumulated control steps per env
     learning_rate: jnp.ndarray
+    amp: amp.AMPState | None = None  # the discriminator (style_reward "amp" only)
 
 
 @struct.dataclass
@@ -75,6 +81,16 @@ class Transition:
     yaw_rate_error: jnp.ndarray  # |c_wz - w_z| (rad/s)
     nonfinite: jnp.ndarray
     gate: jnp.ndarray
+    motion_transition: jnp.ndarray  # [T, B, 2, F] AMP features (s, s') of each step
+
+
+@struct.dataclass
+class AMPMetrics:
+    loss: jnp.ndarray  # discriminator loss L_D, mean over this iteration's steps
+    gradient_penalty: jnp.ndarray
+    d_reference: jnp.ndarray  # mean score of reference transitions (target +1)
+    d_policy: jnp.ndarray  # mean score of replayed policy transitions (target -1)
+    style_score: jnp.ndarray  # mean r^S = max(0, 1 - (D - 1)^2 / 4) of this rollout
 
 
 @struct.dataclass
@@ -101,6 +117,7 @@ class IterationMetrics:
     alpha: jnp.ndarray
     rho: jnp.ndarray
     gate: jnp.ndarray
+    amp: AMPMetrics | None = None
 
 
 class Trainer:
@@ -123,6 +140,14 @@ class Trainer:
         self._reset = env_batch.batched_reset(env)
         self._step = env_batch.batched_step(env)
         self._compiled = None
+        if config.style_reward not in STYLE_REWARDS:
+            raise ValueError(
+                f"learner.style_reward = '{config.style_reward}': expected one of {STYLE_REWARDS}"
+            )
+        self.amp = None
+        if config.style_reward == "amp":
+            reference = amp.reference_transitions(env.tables, env.config.episode.conditions)
+            self.amp = amp.AMP(config.amp, reference, rollout_size=batch_size)
 
     def train_iteration(self, state: TrainState):
         """One iteration: ``(state, metrics)``; ``state``'s buffers are donated."""
@@ -136,7 +161,7 @@ class Trainer:
     # --- state ---------------------------------------------------------------------------------
 
     def init(self, key) -> TrainState:
-        k_actor, k_style, k_task, k_dr, k_env, k_state = jax.random.split(key, 6)
+        k_actor, k_style, k_task, k_dr, k_env, k_state, k_amp = jax.random.split(key, 7)
         params = Params(
             actor=self.actor.init(k_actor, jnp.zeros((1, ACTOR_OBS_SIZE))),
             critic_style=self.critic.init(k_style, jnp.zeros((1, CRITIC_OBS_SIZE))),
@@ -157,6 +182,7 @@ class Trainer:
             iteration=jnp.asarray(0, dtype=jnp.int32),
             control_steps=jnp.asarray(0.0, dtype=jnp.float32),
             learning_rate=jnp.asarray(self.config.ppo.learning_rate, dtype=jnp.float32),
+            amp=None if self.amp is None else self.amp.init(k_amp),
         )
         return self.shard(state)
 
@@ -209,6 +235,7 @@ class Trainer:
                 yaw_rate_error=jnp.abs(env_state.command[:, 2] - nxt.base_velocity[:, 2]),
                 nonfinite=nxt.nonfinite,
                 gate=nxt.physics.gate,
+                motion_transition=nxt.motion_transition,
             )
             return (nxt, key), tr
 
@@ -223,6 +250,10 @@ class Trainer:
         progress = Progress(iteration=state.iteration.astype(jnp.float32), control_steps=state.control_steps)
         env_params = state.env_params.replace(progress=progress)
         env_state, key, traj = self._rollout(state, env_params)
+        amp_state, amp_metrics = state.amp, None
+        if self.amp is not None:
+            key, k_amp = jax.random.split(key)
+            traj, amp_state, amp_metrics = self._amp_style(state.amp, traj, k_amp)
 
         values = jax.vmap(lambda c: self._values(state.params, state.critic_stats, c))(traj.critic_obs)
         next_values = jax.vmap(lambda c: self._values(state.params, state.critic_stats, c))(
@@ -269,6 +300,7 @@ class Trainer:
             iteration=state.iteration + 1,
             control_steps=state.control_steps + cfg.steps_per_env,
             learning_rate=lr,
+            amp=amp_state,
         )
         g = env_cfg.guidance
         pr = env_cfg.physics_reward
@@ -295,8 +327,40 @@ class Trainer:
             alpha=schedules.half_cosine_decay(progress.iteration, 0.0, g.alpha_stop),
             rho=schedules.half_cosine_ramp(progress.iteration, pr.rho_start, pr.rho_stop),
             gate=traj.gate.mean(),
+            amp=amp_metrics,
         )
         return new_state, metrics
+
+    def _amp_style(self, amp_state: amp.AMPState, traj: Transition, key):
+        """AMP's style group: the rollout's style reward from the current discriminator, then the
+        rollout enters the replay buffer and the discriminator takes ``epochs x minibatches`` steps
+        (as many as the PPO update). Returns (traj with the style reward replaced, state, metrics)."""
+        cfg = self.config.ppo
+        s, s_next = traj.motion_transition[..., 0, :], traj.motion_transition[..., 1, :]
+        code = traj.obs[..., -networks.NUM_GAITS :]  # the gait one-hot (noise-free tail of the obs)
+        finite = 1.0 - traj.nonfinite
+        score = amp.style_reward(self.amp.scores(amp_state, s, s_next, code))
+        style = self.amp.config.reward_scale * self.env.config.control_dt * score * finite
+        traj = traj.replace(reward=traj.reward.at[..., 0].set(style))
+        n = s.shape[0] * s.shape[1]
+        flat = lambda x: x.reshape(n, *x.shape[2:])  # noqa: E731
+        amp_state = amp_state.replace(
+            buffer=amp.insert(amp_state.buffer, flat(s), flat(s_next), flat(code), flat(finite))
+        )
+        steps = cfg.epochs * cfg.minibatches
+
+        def disc_step(st, k):
+            return self.amp.step(st, k, n // cfg.minibatches)
+
+        amp_state, parts = jax.lax.scan(disc_step, amp_state, jax.random.split(key, steps))
+        metrics = AMPMetrics(
+            loss=parts.total.mean(),
+            gradient_penalty=parts.gradient_penalty.mean(),
+            d_reference=parts.d_expert.mean(),
+            d_policy=parts.d_policy.mean(),
+            style_score=jnp.sum(score * finite) / jnp.maximum(jnp.sum(finite), 1.0),
+        )
+        return traj, amp_state, metrics
 
     def _update(self, params: Params, opt_state, lr, data: ppo.Minibatch, old_log_std, key):
         """``epochs`` passes over ``minibatches`` shuffled minibatches; the learning rate adapts to the KL
