@@ -37,7 +37,7 @@ from experiments.learning_report import command_tracking
 from experiments.train import build_env
 from omnimimic_jax import export, provenance
 from omnimimic_jax.env.config import evaluation_config
-from omnimimic_jax.evaluation import grid, metrics, plots
+from omnimimic_jax.evaluation import filmstrip, grid, metrics, plots
 from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 
@@ -101,12 +101,50 @@ def run_grid(env, actor, values, steps: int, chunk: int, chunk_dir: Path | None,
             pad = chunk - (hi - lo)
             gi, cm = np.concatenate([gi, gi[:pad]]), np.concatenate([cm, cm[:pad]])
         out[lo:hi] = grid_axis_mse(env, actor, gi, cm, steps)[: hi - lo]
+        seconds = time.perf_counter() - t0
         if path is not None:
             tmp = path.with_suffix(".tmp.npy")
             np.save(tmp, out[lo:hi])
             tmp.replace(path)
-        print(f"{name}: rollouts {lo}-{hi} of {len(all_cmd)} in {time.perf_counter() - t0:.1f} s", flush=True)
+            # Each chunk's own time and device: a grid resumed over several calls still adds up.
+            timing = {
+                "seconds": seconds,
+                "device": jax.devices()[0].device_kind,
+                "commit": provenance.commit(),
+            }
+            path.with_suffix(".json").write_text(json.dumps(timing))
+        print(f"{name}: rollouts {lo}-{hi} of {len(all_cmd)} in {seconds:.1f} s", flush=True)
     return out.reshape(gaits, len(commands), 3)
+
+
+def qualitative_filmstrips(tracking: list[dict], qpos: np.ndarray, control_dt: float, out: Path) -> list:
+    """Fig. 7: a filmstrip per command (``out/qualitative_trot.png``, 2 x 4 panels) and each command's
+    success (:func:`filmstrip.qualitative_success`) added to its tracking entry."""
+    renderer = filmstrip.FilmstripRenderer()
+    panels, captions = [], []
+    for b, entry in enumerate(tracking):
+        ok = entry["fell_at_step"] is None and filmstrip.qualitative_success(
+            entry["command"], entry["mean_velocity"]
+        )
+        entry["success"] = ok
+        panels.append(renderer.panel(qpos[:, b], control_dt))
+        c, v = entry["command"], entry["mean_velocity"]
+        captions.append(
+            f"v* = ({c[0]:+.0f}, {c[1]:+.0f}, {c[2]:+.0f})  {'success' if ok else 'FAIL'}\n"
+            f"mean 1-6 s = ({v[0]:+.2f}, {v[1]:+.2f}, {v[2]:+.2f})"
+        )
+    renderer.close()
+    filmstrip.filmstrip_sheet(panels, captions).quantize(colors=96).save(
+        out / "qualitative_trot.png", optimize=True
+    )
+    return tracking
+
+
+def chunk_seconds(chunk_dir: Path) -> dict:
+    """The rollout time of a chunked grid: per chunk (file stem -> seconds, device), and the sum over
+    the chunks whose time was recorded (chunks of earlier calls count too)."""
+    per_chunk = {p.stem: json.loads(p.read_text()) for p in sorted(chunk_dir.glob("*.json"))}
+    return {"chunks": per_chunk, "total": sum(c["seconds"] for c in per_chunk.values())}
 
 
 def grid_scores(mse: np.ndarray, gaits) -> dict:
@@ -206,6 +244,7 @@ def main(argv: list[str] | None = None) -> dict:
         chunk_dir.mkdir(parents=True, exist_ok=True)
         mse = run_grid(stand_env, actor, values, args.steps, args.chunk, chunk_dir, name)
         entry = grid_scores(mse, cfg.env.gaits) | {"values": values, "steps": args.steps}
+        entry["chunk_seconds"] = chunk_seconds(chunk_dir)
         if name == "fine":
             c_max = np.asarray(grid.C_MAX)
             per_gait, all_gaits = metrics.grid_agreement(mse, c_max)
@@ -220,8 +259,11 @@ def main(argv: list[str] | None = None) -> dict:
         timings[name] = time.perf_counter() - t0
         save()
     if "qualitative" in args.protocols:
+        t0 = time.perf_counter()
         stand_env = stand_env or build_env(cfg, evaluation_config(cfg.env, start="standing"))
-        results["qualitative"] = command_tracking(stand_env, actor)
+        tracking, qpos = command_tracking(stand_env, actor, poses=True)
+        results["qualitative"] = qualitative_filmstrips(tracking, qpos, cfg.env.control_dt, out)
+        timings["qualitative"] = time.perf_counter() - t0
         save()
     print((out / "table.md").read_text())
     return results

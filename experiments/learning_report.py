@@ -37,7 +37,7 @@ from experiments.train import build_env
 from omnimimic_jax import export
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
-from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
+from omnimimic_jax.evaluation.rollout import export_actor, first_done, pose_record, rollout
 
 FEET = ("FL", "FR", "RL", "RR")
 FOOT_PAIRS = {"diagonal FL-RR": (0, 3), "lateral FL-FR": (0, 1), "fore-aft FL-RL": (0, 2)}
@@ -175,15 +175,16 @@ def plot_contacts(traces: dict, summary: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def command_tracking(env, actor, gait: str = "trot") -> list[dict]:
-    """The gait from standing for the 8 sign combinations of (+-1, +-1, +-1)."""
+def command_tracking(env, actor, gait: str = "trot", poses: bool = False):
+    """The gait from standing for the 8 sign combinations of (+-1, +-1, +-1): one dict per command with
+    the mean body-frame velocity over 1-6 s. With ``poses``, also the qpos trajectories [T, 8, 19]."""
     combos = np.array(list(itertools.product((1.0, -1.0), repeat=3)))
     n = len(combos)
     g = env.config.gaits.index(gait)
     refs = Reference(
         gait=jnp.full(n, g, jnp.int32), condition=jnp.zeros(n, jnp.int32), frame=jnp.zeros(n, jnp.int32)
     )
-    rec = rollout(env, actor, refs, jnp.asarray(combos), TRACKING_STEPS)
+    rec, qpos = rollout(env, actor, refs, jnp.asarray(combos), TRACKING_STEPS, record=pose_record)
     ends = first_done(rec.done)
     lo, hi = TRACKING_WINDOW
     out = []
@@ -199,7 +200,7 @@ def command_tracking(env, actor, gait: str = "trot") -> list[dict]:
                 "fell_at_step": int(ends[b]) if ends[b] < TRACKING_STEPS else None,
             }
         )
-    return out
+    return (out, np.asarray(qpos)) if poses else out
 
 
 def final_training_summary(rows: list[dict], last: int = 100) -> dict:

@@ -25,6 +25,10 @@ def test_grid_evaluation_writes_results_and_resumes(tmp_path, bank_dir, capsys):
     second = evaluate.main(args)
     assert "grid9: rollouts" not in capsys.readouterr().out
     assert second["grid9"]["per_gait"] == g9["per_gait"]
+    # The chunks' own times (recorded when they ran) still add up after the resume.
+    timing = second["grid9"]["chunk_seconds"]
+    assert len(timing["chunks"]) == 2 and timing == g9["chunk_seconds"]
+    assert timing["total"] == sum(c["seconds"] for c in timing["chunks"].values()) > 0
     assert json.loads((tmp_path / "results.json").read_text())["grid9"]["mean"] == g9["mean"]
 
 
@@ -42,3 +46,14 @@ def test_fine_grid_writes_agreement_and_figures(tmp_path, bank_dir):
     assert [len(c["values"]) for c in fine["marginal_agreement"]] == [3, 2, 1]
     for name in ("radar.png", "marginals.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_qualitative_protocol_renders_filmstrips(tmp_path, bank_dir):
+    results = evaluate.main(
+        [str(SHIPPED), "--protocols", "qualitative", "--out", str(tmp_path), "--bank", str(bank_dir)]
+    )
+    entries = results["qualitative"]
+    assert [e["command"] for e in entries][:2] == [[1.0, 1.0, 1.0], [1.0, 1.0, -1.0]] and len(entries) == 8
+    for e in entries:
+        assert isinstance(e["success"], bool) and len(e["mean_velocity"]) == 3
+    assert (tmp_path / "qualitative_trot.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,6 +1,7 @@
 """Command-grid protocol: exact commands, terminal-velocity hold, pooled RMSE."""
 
 import numpy as np
+import pytest
 
 from experiments.sim2sim import subset_commands
 from omnimimic_jax.evaluation import grid
@@ -61,3 +62,44 @@ def test_sim2sim_markdown_table():
     text = markdown(result)
     assert "| trot | 0.5000 | 0.100 / 0.200 / 0.300 | 1 | 0.6000 |" in text
     assert "27 commands" in text and "| mean | 0.5000 | | | 0.6000 |" in text
+
+
+def test_qualitative_success_by_hand():
+    from omnimimic_jax.evaluation.filmstrip import qualitative_success
+
+    assert qualitative_success([1, 1, 1], [0.8, 0.6, 0.9])
+    assert not qualitative_success([1, 1, 1], [0.8, 0.04, 0.97])  # vy below half the command
+    assert not qualitative_success([-1, 1, -1], [0.8, 0.9, -0.9])  # vx has the wrong sign
+    assert qualitative_success([-1, -1, 1], [-0.5, -0.5, 0.5])  # exactly half counts
+
+
+def test_filmstrip_panel_draws_the_last_pose_opaque_and_ghosts_earlier_ones():
+    import mujoco
+
+    from omnimimic_jax import robot
+    from omnimimic_jax.evaluation import filmstrip
+
+    try:
+        renderer = filmstrip.FilmstripRenderer(size=(96, 128))
+    except Exception as err:  # no OpenGL context on this machine (MUJOCO_GL=egl needs libEGL)
+        pytest.skip(f"no headless OpenGL context: {err}")
+    model = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    qpos = np.tile(data.qpos, (150, 1))
+    qpos[:, 0] = np.linspace(0.0, 1.5, 150)  # walking forward 1.5 m in 3 s
+    panel = renderer.panel(qpos, control_dt=0.02)
+    assert panel.shape == (96, 128, 3) and panel.dtype == np.uint8
+    # Same camera as the panel's: the final pose's robot pixels are exactly the single render's.
+    steps = [min(149, max(0, round(t / 0.02) - 1)) for t in filmstrip.POSE_TIMES_S]
+    camera = renderer._camera(qpos[steps, :3])
+    last, last_mask = renderer._render_pose(qpos[steps[-1]], camera)
+    _, first_mask = renderer._render_pose(qpos[steps[0]], camera)
+    assert last_mask.sum() > 50
+    np.testing.assert_array_equal(panel[last_mask], last[last_mask])
+    # A ghost: where only the first pose is, the panel is between the background and that pose.
+    ghost = first_mask & ~last_mask
+    assert ghost.sum() > 20
+    diff_bg = np.abs(panel[ghost].astype(int) - last[ghost].astype(int)).sum()
+    assert diff_bg > 0  # the earliest pose left a trace
+    renderer.close()

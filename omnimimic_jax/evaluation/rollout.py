@@ -113,6 +113,11 @@ def first_done(done: jnp.ndarray):
     return np.where(done.any(axis=0), done.argmax(axis=0), done.shape[0])
 
 
+def pose_record(env: Go2Env, state: EnvState, nxt: EnvState):
+    """A :func:`basic_record` plus the base and joint positions qpos [B, 19] after each step."""
+    return basic_record(env, state, nxt), nxt.data.qpos
+
+
 def velocity_record(env: Go2Env, state: EnvState, nxt: EnvState):
     return nxt.base_velocity, nxt.done
 
