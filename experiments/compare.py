@@ -72,16 +72,23 @@ def pick(by_experiment: dict[str, dict], names: tuple[str, ...]) -> dict | None:
     return None
 
 
+TABLE_PROTOCOLS = ("reference", "grid9")  # the protocols behind the tables' columns
+
+
 def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
     lines = []
     for label, r in used:
         if r is None:
             lines.append(f"- {label}: no run.")
             continue
+        # A results.json can merge protocols evaluated in several calls: name each table protocol's own.
+        at = r.get("evaluated_at", {})
+        where = [f"{p} at {at[p]}" for p in TABLE_PROTOCOLS if p in at and p in r]
+        evaluated = "; ".join(where) if where else f"evaluated on {r['device']} at commit {r['commit']}"
         lines.append(
             f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "
             f"{r.get('budget_iterations', '?')}-iteration budget, seed {r.get('seed', '?')}, policy commit "
-            f"{r['policy_commit']}; evaluated on {r['device']} at commit {r['commit']} ({r['policy']})."
+            f"{r['policy_commit']}; {evaluated} ({r['policy']})."
         )
     return lines
 

@@ -80,6 +80,10 @@ VARIANT_CHANGES = {
         "learner.style_reward": "amp",
         "iterations": 10_000,
     },
+    # Not in the paper: the full method with APEX's own prior decay d_t = 0.99^(n_t/100) (the paper's
+    # 0.998 leaves d_t = 0.32 at iteration 2400). A 600-iteration diagnostic with it stepped sideways where
+    # the full-budget paper-setting run does not (artifacts/diagnostics/prior_decay_099).
+    "trot_pace_canter_pronk_fast_prior": {"env.guidance.decay_base": 0.99},
     # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
     "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
     "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},

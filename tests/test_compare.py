@@ -50,6 +50,13 @@ def test_runs_are_placed_in_their_tables(tmp_path):
     assert "| R3 (ours) | 0.2500 (-4.8 %) |" in text
     assert "policy commit abc1234; evaluated on NVIDIA H100 80GB HBM3 at commit def5678" in text
     assert (tmp_path / "cmp.md").read_text() == text
+    # Protocols evaluated in separate calls are each named with their own commit and device.
+    r = _results("trot_pace_canter_pronk") | {
+        "evaluated_at": {"reference": "aaa on GPU-1", "grid9": "bbb on GPU-2", "qualitative": "ccc on cpu"}
+    }
+    (tmp_path / "trot_pace_canter_pronk" / "results.json").write_text(json.dumps(r))
+    text = compare.main([dirs[0]])
+    assert "policy commit abc1234; reference at aaa on GPU-1; grid9 at bbb on GPU-2 (runs/" in text
 
 
 def test_results_without_an_experiment_are_refused(tmp_path):

@@ -42,6 +42,15 @@ def test_ablation_chain_adds_one_component_at_a_time():
     assert not c.env.physics_reward.enabled and d.env.physics_reward.enabled
     apex = configs.get("apex_baseline")
     assert dataclasses.replace(apex, name="ablation_a") == a  # Table III's A is Table II's APEX
+    # AMP: APEX's dense actor and uniform commands, the discriminator's style, no guidance, 10,000 its.
+    amp = configs.get("amp_baseline")
+    like_apex = configs._replace(
+        amp,
+        name="apex_baseline",
+        iterations=2400,
+        **{"learner.style_reward": "imitation", "env.guidance.enabled": True},
+    )
+    assert like_apex == apex
 
 
 def test_condition_restriction_in_resets(trot_env):
