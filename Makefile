@@ -5,6 +5,8 @@ BIN := $(VENV)/bin
 SET ?= trot_pace_canter_pronk
 VARIANT ?= R3
 SEEDS ?= inverse_dynamics
+SEED_DIR ?= motion_bank/tracked_seeds
+LABELS_OUT ?= $(if $(filter tracked,$(SEEDS)),motion_bank/labels_tracked,motion_bank/labels)
 EXPERIMENT ?= trot_pace_canter_pronk
 
 .PHONY: install test lint format labels train demo bench inspect clean
@@ -28,8 +30,9 @@ format:
 inspect:  ## statistics and plots of a motion set
 	$(BIN)/python -m experiments.inspect_motions $(SET)
 
-labels:  ## physical label bank (DMA) on the CPU: motion_bank/labels/<gait>.npz
-	$(BIN)/python -m experiments.make_labels --set $(SET) --variant $(VARIANT) --seeds $(SEEDS)
+labels:  ## physical label bank (DMA) on the CPU: motion_bank/labels/<gait>.npz (SEEDS=tracked: labels_tracked/)
+	$(BIN)/python -m experiments.make_labels --set $(SET) --variant $(VARIANT) --seeds $(SEEDS) \
+		--out $(LABELS_OUT) $(if $(filter tracked,$(SEEDS)),--seed-dir $(SEED_DIR))
 
 train:  ## train a named experiment (see experiments/configs.py)
 	$(BIN)/python -m experiments.train $(EXPERIMENT)

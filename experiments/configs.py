@@ -90,6 +90,32 @@ VARIANT_CHANGES = {
 }
 
 
+# Tracking policies for tracked forward labels (omnimimic_jax/tracking.py), one per source clip: the
+# forward clip only, commands = the reference's, the reference frame in the observation, the dense actor,
+# APEX's faster prior decay (the policy is recorded without it), no labels used (physical residual and
+# physics reward off), nominal dynamics (no randomization, pushes or observation noise): the recorded
+# forces and torques are the nominal robot's.
+def _tracking(gait: str) -> dict:
+    return {
+        "env.gaits": (gait,),
+        "env.episode.conditions": (0,),
+        "env.command.follow_reference": True,
+        "env.command.stand_threshold": 0.0,  # slow reference frames are tracked, not stood still
+        "env.reference_observation": True,
+        "env.guidance.physical_residual": False,
+        "env.guidance.decay_base": 0.99,
+        "env.physics_reward.enabled": False,
+        "env.domain.enabled": False,
+        "env.noise.level": 0.0,
+        "learner.actor": "dense",
+        "iterations": 1000,
+    }
+
+
+TRACKING_GAITS = ("trot", "pace", "canter", "pronk")
+VARIANT_CHANGES |= {f"tracking_{gait}": _tracking(gait) for gait in TRACKING_GAITS}
+
+
 def _variant(name: str):
     def make() -> ExperimentConfig:
         return _replace(full_method(), name=name, **VARIANT_CHANGES[name])

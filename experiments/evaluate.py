@@ -154,9 +154,13 @@ def grid_scores(mse: np.ndarray, gaits) -> dict:
 
 def table_markdown(results: dict) -> str:
     ref, g9 = results.get("reference"), results.get("grid9")
+    at = results.get("evaluated_at", {})
+    where = "; ".join(f"{name} at {value}" for name, value in at.items()) or (
+        f"evaluated at {results['commit']} on {results['device']}"
+    )
     lines = [
         f"Evaluation of {results['policy']} (iteration {results['policy_iteration']}, policy commit "
-        f"{results['policy_commit']}, evaluated at {results['commit']} on {results['device']}).",
+        f"{results['policy_commit']}; {where}).",
         "",
         "| Motion | Method | q | h | x_ee | Cmd | Grid-9^3 |",
         "|---|---|---|---|---|---|---|",

@@ -102,6 +102,8 @@ def network_description(actor: str, gamma_r: float) -> dict:
 def policy_description(experiment: dict, iteration: int, commit: str | None = None) -> dict:
     """The ``policy.json`` contents for an experiment config (as :func:`experiments.configs.to_dict`)."""
     env, learner = experiment["env"], experiment["learner"]
+    terms = observation.actor_obs_terms(env.get("reference_observation", False))
+    size = sum(t.size for t in terms)
     return {
         "format": FORMAT,
         "version": VERSION,
@@ -109,8 +111,8 @@ def policy_description(experiment: dict, iteration: int, commit: str | None = No
         "iteration": int(iteration),
         "commit": commit or provenance.commit(),
         "observation": {
-            "size": observation.ACTOR_OBS_SIZE,
-            "terms": [t._asdict() for t in observation.ACTOR_OBS_TERMS],
+            "size": size,
+            "terms": [t._asdict() for t in terms],
             "normalization": f"clip((o - obs_mean) / sqrt(obs_var + {NORMALIZER_EPS}), "
             f"-{NORMALIZER_CLIP}, {NORMALIZER_CLIP})",
         },
@@ -130,8 +132,8 @@ def policy_description(experiment: dict, iteration: int, commit: str | None = No
         "pd_law": "tau = clip(kp * (default_joint_pos + action_scale * a - q) - kd * qdot, -effort, effort)",
         "network": network_description(learner["actor"], learner["gamma_r"]),
         "arrays": {
-            "obs_mean": [observation.ACTOR_OBS_SIZE],
-            "obs_var": [observation.ACTOR_OBS_SIZE],
+            "obs_mean": [size],
+            "obs_var": [size],
             "log_std": [robot.NUM_JOINTS],
             "actor/...": "Flax parameters, '/'-joined paths",
         },

@@ -88,3 +88,17 @@ def motion_features(qpos, qvel, feet_heading):
         ],
         axis=-1,
     )
+
+
+# Appended to the actor observation of reference-conditioned tracking policies (the label-collection
+# policies of ``omnimimic_jax.tracking``; never deployed): the target reference frame and its progress.
+REFERENCE_OBS_TERMS = (
+    ObsTerm("reference_features", MOTION_FEATURE_SIZE, 1.0, "motion features of the reference frame"),
+    ObsTerm("clip_progress", 1, 1.0, "normalized reference frame index l / (N - 1)"),
+)
+
+
+def actor_obs_terms(reference_observation: bool = False) -> tuple[ObsTerm, ...]:
+    """The actor observation's terms: :data:`ACTOR_OBS_TERMS`, plus :data:`REFERENCE_OBS_TERMS` for a
+    reference-conditioned tracking policy."""
+    return ACTOR_OBS_TERMS + (REFERENCE_OBS_TERMS if reference_observation else ())

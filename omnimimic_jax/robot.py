@@ -64,6 +64,13 @@ def standing_base_height(model, data) -> float:
     return float(data.qpos[2] - (feet[:, 2].min() - FOOT_RADIUS))
 
 
+def total_mass(xml_path: Path | str | None = None) -> float:
+    """Total mass of the robot model (kg), read with MuJoCo (the value every module uses)."""
+    import mujoco
+
+    return float(mujoco.MjModel.from_xml_path(str(xml_path or SCENE_XML)).body_mass.sum())
+
+
 def mean_effort_limit() -> float:
     """Mean joint effort limit (N m): the torque scale of the label QP."""
     return float(EFFORT_LIMIT.mean())

@@ -26,7 +26,7 @@ def _rollout(trot_env, steps, key=0, action_scale=0.3):
 
 def test_shapes_and_200_steps_without_nan(trot_env):
     state, history = _rollout(trot_env, 200)
-    assert state.obs.shape == (4, go2.ACTOR_OBS_SIZE) == (4, 49)
+    assert state.obs.shape == (4, trot_env["env"].actor_obs_size) == (4, 49)
     assert state.critic_obs.shape == (4, go2.CRITIC_OBS_SIZE)
     assert state.reward.shape == (4, 2)
     for s in history:

@@ -136,6 +136,9 @@ class EnvConfig:
     rewards: RewardScales = dataclasses.field(default_factory=RewardScales)
     noise: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)
     domain: DomainRandomizationConfig = dataclasses.field(default_factory=DomainRandomizationConfig)
+    # Tracking policies (label collection, never deployed): the actor also sees the reference frame's
+    # motion features and l / (N - 1) (observation.REFERENCE_OBS_TERMS).
+    reference_observation: bool = False
 
     @property
     def control_dt(self) -> float:

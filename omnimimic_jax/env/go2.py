@@ -38,9 +38,9 @@ from omnimimic_jax.env.state import (
 )
 from omnimimic_jax.motion.sources import GAITS
 from omnimimic_jax.observation import (
-    ACTOR_OBS_SIZE,
     ACTOR_OBS_TERMS,
     MOTION_FEATURE_SIZE,
+    actor_obs_terms,
     actor_terms,
     motion_features,
 )
@@ -57,6 +57,7 @@ class Go2Env:
     def __init__(self, config: EnvConfig, tables: ReferenceTables, mj_model: mujoco.MjModel | None = None):
         self.config = config
         self.tables = tables
+        self.actor_obs_size = sum(t.size for t in actor_obs_terms(config.reference_observation))
         m = mj_model if mj_model is not None else mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
         m.opt.iterations = config.solver.iterations
         m.opt.ls_iterations = config.solver.ls_iterations
@@ -173,12 +174,13 @@ class Go2Env:
             impulse_accum=zeros43,
             impulse_ref=zeros43,
             impulse_timer=jnp.zeros(4, dtype=jnp.int32),
-            obs=jnp.zeros(ACTOR_OBS_SIZE),
+            obs=jnp.zeros(self.actor_obs_size),
             critic_obs=jnp.zeros(CRITIC_OBS_SIZE),
             terminal_critic_obs=jnp.zeros(CRITIC_OBS_SIZE),
             reward=jnp.zeros(2),
             base_velocity=jnp.zeros(3),
             motion_transition=jnp.zeros((2, MOTION_FEATURE_SIZE)),
+            joint_torque=jnp.zeros(12),
             style=StyleTerms(*([jnp.zeros(())] * 4)),
             task=TaskTerms(*([jnp.zeros(())] * 9)),
             physics=PhysicsTerms(
@@ -216,11 +218,16 @@ class Go2Env:
             x + n.level * s * jax.random.uniform(k, x.shape, minval=-1.0, maxval=1.0)
             for x, s, k in zip(clean, scales, keys, strict=True)
         ]
-        actor = jnp.concatenate([*noisy, *tail])
-        rot = frames.quat_to_matrix(quat)
-        lin_vel_body = rot.T @ qvel[:3]
         t, ref = self.tables, state.ref
         phase_index = ref.frame / jnp.maximum(t.num_frames[ref.gait] - 1, 1)
+        reference = []
+        if self.config.reference_observation:
+            feet = self._table("feet_heading", ref).reshape(-1)
+            ref_features = motion_features(self._table("qpos", ref), self._table("qvel", ref), feet)
+            reference = [ref_features, phase_index[None]]
+        actor = jnp.concatenate([*noisy, *tail, *reference])
+        rot = frames.quat_to_matrix(quat)
+        lin_vel_body = rot.T @ qvel[:3]
         critic = jnp.concatenate(
             [
                 *clean,
@@ -454,6 +461,7 @@ class Go2Env:
             motion_transition=safe(
                 jnp.stack([features_start, motion_features(qpos, qvel, feet_heading.reshape(-1))])
             ),
+            joint_torque=safe(jnp.mean(taus, axis=0)),
             style=jax.tree.map(safe, style),
             task=jax.tree.map(safe, task),
             done=done.astype(jnp.float32),
@@ -466,6 +474,7 @@ class Go2Env:
             reward=next_state.reward,
             base_velocity=next_state.base_velocity,
             motion_transition=next_state.motion_transition,
+            joint_torque=next_state.joint_torque,
             style=next_state.style,
             task=next_state.task,
             physics=next_state.physics,

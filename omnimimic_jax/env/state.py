@@ -96,6 +96,7 @@ class EnvState:
     reward: jnp.ndarray  # [2] (style, task), scaled and multiplied by dt
     base_velocity: jnp.ndarray  # [3] body-frame (v_x, v_y, w_z) measured at the end of this step
     motion_transition: jnp.ndarray  # [2, 46] motion features (s, s') of this step, before any reset (AMP)
+    joint_torque: jnp.ndarray  # [12] actuator torque applied in this step, mean over its substeps (N m)
     style: StyleTerms
     task: TaskTerms
     physics: PhysicsTerms

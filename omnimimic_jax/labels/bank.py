@@ -238,6 +238,12 @@ def build_gait_bank(
         f & (ch["residual"] <= label_qp.DYNAMICS_TOL) & (ch["violation"] <= label_qp.VIOLATION_TOL)
         for f, ch in zip(finite, checks, strict=True)
     ]
+    if seeds.source == "tracked":
+        # Tracked forward labels are measurements on the robot's own (tracking) states, not a solution of
+        # Eq. 1 at the reference states: their validity is finiteness (the paper's forward check); the
+        # residuals against the reference dynamics are kept as a diagnostic, and the confidence follows
+        # the tracking RMSE.
+        verified[0], verified[2] = finite[0], finite[2]
     valid = np.stack(verified)
     if variant == "R2":
         # Naively reversed labels are accepted as they are (that is the ablation): validity of the

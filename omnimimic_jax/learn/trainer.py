@@ -22,9 +22,10 @@ from jax.sharding import PartitionSpec as P
 
 from omnimimic_jax.env import batch as env_batch
 from omnimimic_jax.env import schedules
-from omnimimic_jax.env.go2 import ACTOR_OBS_SIZE, CRITIC_OBS_SIZE, Go2Env
+from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE, Go2Env
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
 from omnimimic_jax.learn import amp, networks, normalizer, ppo
+from omnimimic_jax.observation import ACTOR_OBS_SIZE
 
 STYLE_REWARDS = ("imitation", "amp")
 
@@ -140,6 +141,11 @@ class Trainer:
         self._reset = env_batch.batched_reset(env)
         self._step = env_batch.batched_step(env)
         self._compiled = None
+        if env.config.reference_observation and config.actor == "smp":
+            raise ValueError(
+                "env.reference_observation: the SMP actor reads the gait code at the end of the 49-dim "
+                "observation; reference-conditioned tracking policies use learner.actor = 'dense'"
+            )
         if config.style_reward not in STYLE_REWARDS:
             raise ValueError(
                 f"learner.style_reward = '{config.style_reward}': expected one of {STYLE_REWARDS}"
@@ -163,7 +169,7 @@ class Trainer:
     def init(self, key) -> TrainState:
         k_actor, k_style, k_task, k_dr, k_env, k_state, k_amp = jax.random.split(key, 7)
         params = Params(
-            actor=self.actor.init(k_actor, jnp.zeros((1, ACTOR_OBS_SIZE))),
+            actor=self.actor.init(k_actor, jnp.zeros((1, self.env.actor_obs_size))),
             critic_style=self.critic.init(k_style, jnp.zeros((1, CRITIC_OBS_SIZE))),
             critic_task=self.critic.init(k_task, jnp.zeros((1, CRITIC_OBS_SIZE))),
             log_std=jnp.full(12, np.log(self.config.ppo.init_std), dtype=jnp.float32),
@@ -174,7 +180,7 @@ class Trainer:
         state = TrainState(
             params=params,
             opt_state=self.optimizer.init(params),
-            actor_stats=normalizer.init_stats(ACTOR_OBS_SIZE),
+            actor_stats=normalizer.init_stats(self.env.actor_obs_size),
             critic_stats=normalizer.init_stats(CRITIC_OBS_SIZE),
             env_state=env_state,
             env_params=env_params,
@@ -337,7 +343,7 @@ class Trainer:
         (as many as the PPO update). Returns (traj with the style reward replaced, state, metrics)."""
         cfg = self.config.ppo
         s, s_next = traj.motion_transition[..., 0, :], traj.motion_transition[..., 1, :]
-        code = traj.obs[..., -networks.NUM_GAITS :]  # the gait one-hot (noise-free tail of the obs)
+        code = traj.obs[..., ACTOR_OBS_SIZE - networks.NUM_GAITS : ACTOR_OBS_SIZE]  # the gait one-hot
         finite = 1.0 - traj.nonfinite
         score = amp.style_reward(self.amp.scores(amp_state, s, s_next, code))
         style = self.amp.config.reward_scale * self.env.config.control_dt * score * finite

@@ -1,0 +1,172 @@
+"""Tracked forward labels: frame selection, the rollout recorder (shapes, units, a standing robot's forces),
+validity of tracked forward labels in the bank, the tracking experiments end to end (tiny, CPU) and the
+report's arithmetic."""
+
+import dataclasses
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from experiments import configs, make_labels, record_tracking, tracking_report, train
+from omnimimic_jax import robot, tracking
+from omnimimic_jax.env import go2
+from omnimimic_jax.env.config import evaluation_config
+from omnimimic_jax.env.state import Reference
+from omnimimic_jax.evaluation.rollout import rollout
+from omnimimic_jax.labels import bank as label_bank
+from omnimimic_jax.labels import io as label_io
+
+
+def test_select_frames_takes_the_latest_settled_live_start():
+    starts = np.array([0, 4, 8])
+    t, k, n = 12, 3, 12
+    frame = starts[None, :] + np.arange(t)[:, None]
+    done = np.zeros((t, k))
+    done[3, 1] = 1.0  # the rollout started at 4 ends at its step 3 (frame 7, still measured)
+    records = {"frame": frame, "done": done, "value": frame * 10 + np.arange(k)[None, :]}
+    out, used = tracking.select_frames(records, starts, n, settle=2)
+    # Frames 0-5: only start 0 is settled (start 4 needs frame >= 6); frames 6-7: start 4 (alive up to
+    # frame 7); frames 8-9: start 4 is dead, start 8 unsettled -> start 0; frames 10-11: start 8.
+    np.testing.assert_array_equal(used, [0, 0, 0, 0, 0, 0, 4, 4, 0, 0, 8, 8])
+    np.testing.assert_array_equal(out["value"], np.arange(n) * 10 + np.array([0] * 6 + [1, 1, 0, 0, 2, 2]))
+    done[:, 0] = 0
+    done[2, 0] = 1.0  # start 0 ends at frame 2: frames 3 has no live rollout
+    with pytest.raises(RuntimeError, match=r"fell before frames \[3\]"):
+        tracking.select_frames(records, starts, n, settle=2)
+
+
+def test_recorder_shapes_units_and_a_standing_robot_carries_its_weight(trot_env):
+    """From a standing start with zero actions (the PD holds the default pose), after 1.5 s the recorded
+    vertical forces add up to m g within 2 % and the robot stays put; every array has the bank's shape."""
+    env0 = trot_env["env"]
+    env = go2.Go2Env(evaluation_config(env0.config, start="standing"), env0.tables)
+    n = 2
+    refs = Reference(
+        gait=jnp.zeros(n, jnp.int32), condition=jnp.zeros(n, jnp.int32), frame=jnp.zeros(n, jnp.int32)
+    )
+    rec = rollout(
+        env,
+        lambda obs: jnp.zeros((obs.shape[0], 12)),
+        refs,
+        jnp.zeros((n, 3)),
+        75,
+        record=tracking.tracking_record,
+    )
+    rec = jax.device_get(rec)
+    shapes = {
+        "qpos": (19,),
+        "qvel": (18,),
+        "qacc": (18,),
+        "tau": (12,),
+        "force": (4, 3),
+        "force_heading": (4, 3),
+        "contact": (4,),
+        "jacobian_heading": (4, 3, 12),
+        "tracking_rmse": (),
+    }
+    for key, shape in shapes.items():
+        assert rec[key].shape == (75, n, *shape), key
+        assert np.all(np.isfinite(rec[key])), key
+    mg = env.total_mass * robot.GRAVITY
+    total_fz = rec["force"][-1, :, :, 2].sum(-1)
+    np.testing.assert_allclose(total_fz, mg, rtol=0.02)
+    assert np.all(rec["contact"][-1] == 1.0) and np.all(rec["done"] == 0)
+    # Nearly at rest (the PD still creeps: joints settle at ~0.6 rad/s^2 after 1.5 s), and the joint
+    # torques are the gravity-holding torques (< 10 N m).
+    assert np.abs(rec["qacc"][-1]).max() < 1.0 and np.abs(rec["qacc"][-1, :, :3]).max() < 0.2
+    assert np.abs(rec["tau"][-1]).max() < 10.0
+    # A standing frame's heading-frame forces equal the world ones up to the yaw (zero here).
+    np.testing.assert_allclose(rec["force_heading"][-1, :, :, 2], rec["force"][-1, :, :, 2], atol=1e-3)
+
+
+def test_tracked_forward_labels_are_valid_when_finite(default_set, default_bank, dynamics):
+    """Measured forces need not solve Eq. 1 at the reference states: a tracked seed is valid when finite,
+    while the same numbers as inverse-dynamics seeds fail the dynamics check."""
+    clip, ref = default_set.clips["pronk"], default_bank["pronk"]
+    n = clip.num_frames
+    force = ref["foot_force"][0] + np.array([0.0, 0.0, 3.0]) * ref["contact"][0][..., None]
+    common = {"qacc": ref["qacc"][0], "force": force, "tau": ref["tau"][0], "tracking_rmse": np.full(n, 0.02)}
+    common |= {"solve_time_s": np.zeros(n), "iterations": np.zeros(n, dtype=np.int32)}
+    tracked = label_bank.build_gait_bank(
+        dynamics, clip, label_bank.ForwardSeeds(**common, source="tracked"), "R2"
+    )
+    as_id = label_bank.build_gait_bank(
+        dynamics, clip, label_bank.ForwardSeeds(**common, source="inverse_dynamics"), "R2"
+    )
+    assert tracked["valid"][0].all() and tracked["valid"][2].all()
+    stance = ref["contact"][0].any(-1)
+    assert not as_id["valid"][0][stance].any()  # 3 N per stance foot breaks the dynamics residual
+    assert (
+        tracked["dynamics_residual"][0][stance].min() > label_bank.label_qp.DYNAMICS_TOL
+    )  # kept as a diagnostic
+
+
+def test_tracking_experiment_trains_and_records_on_the_cpu(tmp_path, bank_dir, capsys):
+    cfg = configs.get("tracking_trot")
+    assert cfg.env.reference_observation and cfg.env.gaits == ("trot",) and cfg.learner.actor == "dense"
+    with pytest.raises(ValueError, match=r"tracking policies use learner\.actor = 'dense'"):
+        train._new_trainer(
+            dataclasses.replace(
+                cfg, bank_dir=str(bank_dir), learner=configs.get("trot_pace_canter_pronk").learner
+            )
+        )
+    args = ["tracking_trot", "--num-envs", "4", "--iterations", "1", "--bank", str(bank_dir)]
+    train.main([*args, "--runs-dir", str(tmp_path / "runs")])
+    (run,) = (tmp_path / "runs" / "tracking_trot").iterdir()
+    desc = json.loads((run / "policy" / "policy.json").read_text())
+    assert desc["observation"]["size"] == 49 + 46 + 1
+    out = tmp_path / "seeds"
+    # An untrained policy stumbles within tens of frames: 80 starts, 5 frames apart, still cover the clip.
+    record_tracking.main([str(run), "--out", str(out), "--starts", "80", "--settle", "0"])
+    assert "trot:" in capsys.readouterr().out
+    with np.load(out / "trot.npz") as npz:
+        assert npz["force"].shape == (400, 4, 3) and npz["tau"].shape == (400, 12)
+        assert str(npz["meta_policy_iteration"]) == "1"
+        assert np.all(npz["start_frame"] <= np.arange(400))  # each frame measured by an earlier start
+    read = make_labels.read_tracked_seeds(out / "trot.npz", 400)  # the bank's reader accepts the file
+    assert read.source == "tracked" and np.all(read.tracking_rmse >= 0)
+
+
+def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_set, dynamics):
+    ref = default_bank["trot"]
+    id_arrays = dict(ref)
+    tracked = {k: np.array(v, copy=True) for k, v in ref.items()}
+    tracked["foot_force"][0, ..., 2] += 2.0  # forward: +2 N on every foot and frame
+    tracked["tau"][0] += 0.5
+    tracked["foot_force"][1, ..., 0] += 1.0  # backward: +1 N along x
+    tracked["load_share"][1] += 0.01
+    tracked["touchdown_impulse"][1, ..., 1] -= 0.1
+    meta = label_io.bank_metadata(
+        "trot", "trot_pace_canter_pronk", default_set.motion_set.fingerprint(), dynamics.model_hash()
+    )
+    for name, arrays, source in (("id", id_arrays, "inverse_dynamics"), ("tr", tracked, "tracked")):
+        label_io.write_bank(
+            label_io.bank_path(tmp_path / name, "trot"), arrays, meta | {"seed_source": source}
+        )
+    seed_dir = tmp_path / "seeds"
+    tracking.write_seeds(seed_dir, "trot", {"tracking_rmse": np.linspace(0.0, 0.2, 400)}, {"policy": "x"})
+    report = tracking_report.main(
+        [
+            "--seed-dir",
+            str(seed_dir),
+            "--id-bank",
+            str(tmp_path / "id"),
+            "--tracked-bank",
+            str(tmp_path / "tr"),
+            "--gaits",
+            "trot",
+        ]
+    )
+    r = report["gaits"]["trot"]
+    assert r["tracking_rmse"]["mean"] == pytest.approx(0.1) and r["tracking_rmse"]["max"] == pytest.approx(
+        0.2
+    )
+    assert r["forward"]["force_rmse_N"] == pytest.approx(2.0)
+    assert r["forward"]["torque_rmse_Nm"] == pytest.approx(0.5)
+    assert r["backward"]["force_rmse_N"] == pytest.approx(1.0)
+    assert r["backward"]["load_rmse"] == pytest.approx(0.01)
+    assert r["backward"]["td_rmse_Ns"] == pytest.approx(0.1)
+    assert "| trot | 0.1000 / 0.2000 | 2.00 | 0.500 |" in (seed_dir / "tracking_report.md").read_text()
