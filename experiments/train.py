@@ -12,6 +12,12 @@ the latest checkpoint of that run (parameters, optimizer, normalizers, RNG, env 
 counters) and continues it exactly; ``--iterations`` then sets the new total. ``--time-limit SECONDS``
 stops (with a checkpoint) before the next iteration would end past the limit: a run longer than one
 GPU command is chained as ``--time-limit 560`` then ``--resume RUN_DIR --time-limit 560`` ...
+
+Each checkpoint also writes ``portable.npz``: the learner's state without the env states and the AMP
+replay buffer (under 16 MB), for runs longer than one machine's lease. Copy ``config.json``,
+``metrics.jsonl``, ``sessions.jsonl`` and ``portable.npz`` to the next machine and ``--resume`` the
+directory: with no Orbax checkpoint there the run continues from the portable state, with fresh env
+states (so not bit for bit).
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ from omnimimic_jax import export, provenance, robot
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
 from omnimimic_jax.labels import io as label_io
-from omnimimic_jax.learn.checkpoint import RunCheckpoints
+from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, RunCheckpoints, read_portable, write_portable
 from omnimimic_jax.learn.trainer import Trainer
 from omnimimic_jax.motion.sources import REPO_ROOT, load_motion_set
 
@@ -175,7 +181,17 @@ def train(
     trainer = build_trainer(cfg)
     checkpoints = RunCheckpoints(run_dir / "checkpoints", cfg.keep_checkpoints, cfg.checkpoint_every)
     state = trainer.init(jax.random.PRNGKey(cfg.seed))
-    if resume:
+    portable = run_dir / PORTABLE_FILE
+    if resume and checkpoints.latest_step() is None and portable.is_file():
+        # A run carried from another machine: only its portable state came along.
+        state = trainer.shard(read_portable(portable, state))
+        print(
+            f"resumed {run_dir} at iteration {int(state.iteration)} from {PORTABLE_FILE}: parameters, "
+            "optimizer, normalizers and schedules continue; env states (and an AMP replay buffer) start "
+            "fresh, so this continues the run but not bit for bit",
+            flush=True,
+        )
+    elif resume:
         state, _ = checkpoints.restore(state)
         print(f"resumed {run_dir} at iteration {int(state.iteration)}", flush=True)
     from tensorboardX import SummaryWriter
@@ -228,6 +244,7 @@ def train(
             if checkpoints.save(it + 1, state, config_dict, force=finished or stop.stop or out_of_time):
                 checkpoints.wait()
                 export_policy(state, cfg, run_dir / "policy")
+                write_portable(portable, state)
             if stop.stop or out_of_time:
                 break
     checkpoints.close()

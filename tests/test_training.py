@@ -1,5 +1,6 @@
 """The training loop on the CPU: CLI smoke run, exact resume, config overrides, two devices."""
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -11,7 +12,7 @@ import pytest
 from experiments import configs, train
 from experiments import export as export_cli
 from omnimimic_jax import export
-from omnimimic_jax.learn.checkpoint import RunCheckpoints
+from omnimimic_jax.learn.checkpoint import RunCheckpoints, read_portable
 
 
 def _final_state(run_dir):
@@ -81,6 +82,39 @@ def test_time_limit_stops_with_a_checkpoint(tmp_path, bank_dir, capsys):
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 1
     assert export.read_export(run / "policy")[0]["iteration"] == 1
+
+
+def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, capsys):
+    """Only config, logs and portable.npz travel: --resume continues from them (fresh env states)."""
+    import shutil
+
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
+    train.main(["trot_pace_canter_pronk", *common, "--iterations", "2", "--set", "checkpoint_every=2"])
+    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    saved = _final_state(run)
+    carried = tmp_path / "carried"
+    carried.mkdir()
+    for name in ("config.json", "metrics.jsonl", "sessions.jsonl", "portable.npz"):
+        shutil.copy(run / name, carried / name)
+    assert (run / "portable.npz").stat().st_size < 16 * 2**20
+    trainer = train.build_trainer(configs.from_dict(json.loads((run / "config.json").read_text())))
+    fresh = trainer.init(np.zeros(2, dtype=np.uint32))
+    restored = read_portable(carried / "portable.npz", fresh)
+    for x, y in zip(jax_leaves(restored.params), jax_leaves(saved.params), strict=True):
+        np.testing.assert_array_equal(x, y)
+    for x, y in zip(jax_leaves(restored.opt_state), jax_leaves(saved.opt_state), strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert int(restored.iteration) == 2 and float(restored.control_steps) == 48
+    np.testing.assert_array_equal(np.asarray(restored.critic_stats.var), np.asarray(saved.critic_stats.var))
+    np.testing.assert_array_equal(np.asarray(restored.key), np.asarray(saved.key))
+    capsys.readouterr()
+    last = train.main(["trot_pace_canter_pronk", "--resume", str(carried), "--iterations", "3"])
+    assert "from portable.npz" in capsys.readouterr().out and last["iteration"] == 3
+    with pytest.raises(ValueError, match="portable state lacks"):
+        amp_like = train.build_trainer(
+            dataclasses.replace(configs.get("amp_baseline"), num_envs=8, bank_dir=str(bank_dir))
+        ).init(np.zeros(2, dtype=np.uint32))
+        read_portable(carried / "portable.npz", amp_like)
 
 
 def jax_leaves(tree):

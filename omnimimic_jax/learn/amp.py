@@ -3,11 +3,11 @@ Physics-Based Character Control"; legged settings after Escontrela et al. 2022) 
 
 A discriminator D(s, s', z) scores state transitions: reference transitions of the motion bank (the
 "expert" data M) against the policy's. It is trained with the least-squares GAN loss and a gradient
-penalty on the reference samples (Peng et al. 2021, Eq. 7-8):
+penalty on the reference samples (Peng et al. 2021):
 
     L_D = E_M[(D - 1)^2] + E_pi[(D + 1)^2] + (w_gp / 2) E_M[ || grad_{s,s'} D ||^2 ]
 
-and its score becomes the style reward r^S = max(0, 1 - (D - 1)^2 / 4) (Eq. 9), which replaces the
+and its score becomes the style reward r^S = max(0, 1 - (D - 1)^2 / 4), which replaces the
 imitation and physics terms of the style group. Task and style are mixed like every method of this stack:
 two critics, each group's advantage normalized, then weighted (w_style, w_task) = (0.5, 0.5) (Peng et
 al. mix the rewards 0.5 / 0.5; mixing the normalized advantages keeps the comparison with the other
@@ -15,11 +15,13 @@ methods to the style signal alone).
 
 Settings (``AMPConfig``), each documented there: discriminator MLP 1024-512 ReLU with a linear output
 (both papers); w_gp = 10 (Peng et al.); Adam, learning rate 1e-4 (constant), decoupled weight decay
-1e-4, gradient-norm clip 1; one discriminator step per PPO minibatch step (5 epochs x 4 minibatches), on
-a minibatch-sized draw from a replay buffer of recent policy transitions (about 1M, Escontrela et al.)
-and as many reference transitions drawn uniformly; inputs standardized with fixed statistics of the
-reference transitions; the gait one-hot z is an input (one discriminator for the four gaits, conditioned
-on the gait, since one policy plays all four); reward scale 2 (per second, times the control dt).
+1e-4, gradient-norm clip 1; per iteration as many discriminator steps as PPO minibatch steps (5 epochs x
+4 minibatches = 20), each on a minibatch-sized draw from a replay buffer of recent policy transitions
+(about 1M, Escontrela et al.) and as many reference transitions drawn uniformly over the experiment's
+reference conditions (forward and time-reversed for the baseline); inputs standardized with fixed
+statistics of the reference transitions; the gait one-hot z is an input (one discriminator for the four
+gaits, conditioned on the gait, since one policy plays all four); reward scale 2 (per second, times the
+control dt).
 
 The motion features of one state are :func:`omnimimic_jax.observation.motion_features`; the functions
 here take one sample or a batch as documented.

@@ -64,3 +64,58 @@ class RunCheckpoints:
     def close(self) -> None:
         self.manager.wait_until_finished()
         self.manager.close()
+
+
+# --- portable state: what a run needs to continue on another machine --------------------------------
+
+PORTABLE_FILE = "portable.npz"
+
+
+def _portable_part(state):
+    """The learner's state without the env states, the per-env randomization and the AMP replay buffer
+    (about 15 MB at most, against ~100 MB for the env states): small enough to leave a GPU machine."""
+    amp = None if state.amp is None else state.amp.replace(buffer=None)
+    return state.replace(env_state=None, env_params=None, amp=amp)
+
+
+def write_portable(path: Path | str, state) -> Path:
+    """Save the portable part of ``state`` to ``path`` (npz, written to a temporary file and renamed)."""
+    import os
+    import tempfile
+
+    import numpy as np
+
+    path = Path(path)
+    leaves = {k: np.asarray(v) for k, v in _leaves(jax.device_get(_portable_part(state))).items()}
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
+    os.close(fd)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **leaves)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read_portable(path: Path | str, like):
+    """``like`` (a freshly initialised state) with the portable part read from ``path``: parameters,
+    optimizer state, normalizers, RNG and every schedule counter continue; the env states, their
+    randomization and the AMP replay buffer are ``like``'s (fresh), so the run goes on, not exactly."""
+    import numpy as np
+
+    path = Path(path)
+    part = _portable_part(like)
+    with np.load(path) as npz:
+        saved = {k: npz[k] for k in npz.files}
+    expected = _leaves(part)
+    missing = sorted(set(expected) - set(saved))
+    if missing:
+        raise ValueError(f"{path}: portable state lacks {missing[:5]} (a run of another configuration?)")
+    for key, x in expected.items():
+        if saved[key].shape != x.shape:
+            raise ValueError(f"{path}: '{key}' has shape {saved[key].shape}, expected {x.shape}")
+    restored = _rebuild(part, {k: jax.numpy.asarray(saved[k], dtype=x.dtype) for k, x in expected.items()})
+    amp = None if like.amp is None else restored.amp.replace(buffer=like.amp.buffer)
+    return restored.replace(env_state=like.env_state, env_params=like.env_params, amp=amp)

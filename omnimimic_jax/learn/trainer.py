@@ -329,7 +329,9 @@ class Trainer:
             learning_rate=lr,
             action_std=jnp.exp(params.log_std).mean(),
             curriculum_p=schedules.linear_progress(progress.iteration, env_cfg.command.curriculum_iterations),
-            d_t=schedules.exponential_decay(progress.control_steps, g.decay_base, g.decay_per),
+            # The prior's applied scale: zero where guidance is off (AMP, evaluation).
+            d_t=schedules.exponential_decay(progress.control_steps, g.decay_base, g.decay_per)
+            * float(g.enabled),
             alpha=schedules.half_cosine_decay(progress.iteration, 0.0, g.alpha_stop),
             rho=schedules.half_cosine_ramp(progress.iteration, pr.rho_start, pr.rho_stop),
             gate=traj.gate.mean(),
