@@ -129,8 +129,10 @@ def test_foot_forces_match_mujoco_contact_force(trot_env):
         expected[foot] = r[:3] @ d.contact[i].frame.reshape(3, 3)
     # Usually equal to 1e-4; one fresh-clone CI run (2026-12-14, machine under load, so a slightly
     # different float32 trajectory) landed on a state where one foot's normal force differed by 0.47 %
-    # (55.83 vs 55.57 N) with the tangential components equal to 1e-6: a known, unexplained small
-    # MJX-vs-C decoding difference at some states. 1 % still catches every frame, sign or axis error.
+    # (55.83 vs 55.57 N) with the tangential components equal to 1e-6. The reference is the suspect: a
+    # probe over 960 states found one where mj_contactForce on mjx.get_data's converted data gave
+    # -3.7e7 N for a foot our decoding put at 49 N (mujoco-mjx 3.17.0). 1 % still catches every frame,
+    # sign or axis error of ours.
     np.testing.assert_allclose(ours, expected, rtol=1e-2, atol=1e-2)
     np.testing.assert_allclose(ours, np.asarray(state.foot_force[1]), atol=1e-3)
     assert ours[:, 2].max() > 1.0  # something is in contact
