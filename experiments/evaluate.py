@@ -36,6 +36,7 @@ from experiments.configs import find_config
 from experiments.learning_report import command_tracking
 from experiments.train import build_env
 from omnimimic_jax import export, provenance
+from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import filmstrip, grid, metrics, plots
 from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
@@ -103,16 +104,16 @@ def run_grid(env, actor, values, steps: int, chunk: int, chunk_dir: Path | None,
         out[lo:hi] = grid_axis_mse(env, actor, gi, cm, steps)[: hi - lo]
         seconds = time.perf_counter() - t0
         if path is not None:
-            tmp = path.with_suffix(".tmp.npy")
-            np.save(tmp, out[lo:hi])
-            tmp.replace(path)
+            rows = out[lo:hi].copy()
+            write_atomic(path, lambda fh, rows=rows: np.save(fh, rows))
             # Each chunk's own time and device: a grid resumed over several calls still adds up.
             timing = {
                 "seconds": seconds,
                 "device": jax.devices()[0].device_kind,
                 "commit": provenance.commit(),
             }
-            path.with_suffix(".json").write_text(json.dumps(timing))
+            text = json.dumps(timing).encode()
+            write_atomic(path.with_suffix(".json"), lambda fh, text=text: fh.write(text))
         print(f"{name}: rollouts {lo}-{hi} of {len(all_cmd)} in {seconds:.1f} s", flush=True)
     return out.reshape(gaits, len(commands), 3)
 
@@ -199,8 +200,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--fine-values", type=int, nargs=3, default=list(FINE_VALUES))
     parser.add_argument("--bank", help="label-bank directory (default: the run config's)")
     args = parser.parse_args(argv)
-    run_export = args.source / "policy"
-    policy_dir = run_export if (run_export / export.POLICY_JSON).is_file() else args.source
+    policy_dir = export.export_dir(args.source)
     description, arrays = export.read_export(policy_dir)
     cfg = find_config(policy_dir)
     if args.bank:

@@ -24,12 +24,8 @@ from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation.rollout import export_actor
 
 
-def policy_dir_of(source: Path) -> Path:
-    return source / "policy" if (source / "policy" / export.POLICY_JSON).is_file() else source
-
-
 def record_one(source: Path, out: Path, starts: int, settle: int) -> dict:
-    policy_dir = policy_dir_of(source)
+    policy_dir = export.export_dir(source)
     description, arrays = export.read_export(policy_dir)
     cfg = find_config(policy_dir)
     if not cfg.env.reference_observation or len(cfg.env.gaits) != 1:

@@ -18,13 +18,12 @@ a message naming the file and the field.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from omnimimic_jax import observation, provenance, robot
+from omnimimic_jax.atomic import write_atomic
 
 FORMAT = "omnimimic-policy"
 VERSION = 1
@@ -59,19 +58,6 @@ def unflatten_params(flat: dict[str, np.ndarray]) -> dict:
             node = node.setdefault(p, {})
         node[leaf] = value
     return tree
-
-
-def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def network_description(actor: str, gamma_r: float) -> dict:
@@ -150,13 +136,20 @@ def write_export(out_dir: Path | str, actor_params, obs_mean, obs_var, log_std, 
         obs_var=np.asarray(obs_var, np.float32),
         log_std=np.asarray(log_std, np.float32),
     )
-    _atomic_write(out_dir / POLICY_NPZ, lambda fh: np.savez(fh, **arrays))
+    write_atomic(out_dir / POLICY_NPZ, lambda fh: np.savez(fh, **arrays))
     text = json.dumps(description, indent=1).encode()
-    _atomic_write(out_dir / POLICY_JSON, lambda fh: fh.write(text))
+    write_atomic(out_dir / POLICY_JSON, lambda fh: fh.write(text))
     return out_dir
 
 
 REQUIRED_FIELDS = ("format", "version", "observation", "gaits", "joints", "default_joint_pos", "network")
+
+
+def export_dir(source: Path | str) -> Path:
+    """The export in ``source``: a run directory's ``policy/`` when it holds one, else ``source``."""
+    source = Path(source)
+    run_export = source / "policy"
+    return run_export if (run_export / POLICY_JSON).is_file() else source
 
 
 def read_export(directory: Path | str) -> tuple[dict, dict[str, np.ndarray]]:

@@ -27,8 +27,6 @@ still alive there. Per reference frame l (the frame the step tracked):
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import jax
@@ -37,6 +35,7 @@ import numpy as np
 from mujoco import mjx
 
 from omnimimic_jax import frames
+from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.state import EnvState, Reference
 from omnimimic_jax.evaluation.rollout import rollout
@@ -134,13 +133,4 @@ def write_seeds(directory: Path | str, gait: str, seeds: dict, meta: dict) -> Pa
     path = directory / f"{gait}.npz"
     arrays = {k: np.asarray(v, dtype=np.float64 if k in SEED_KEYS else np.float32) for k, v in seeds.items()}
     arrays |= {f"meta_{k}": np.asarray(str(v)) for k, v in meta.items()}
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomic(path, lambda fh: np.savez_compressed(fh, **arrays))

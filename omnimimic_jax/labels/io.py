@@ -8,8 +8,6 @@ the schema version. A bank built from another model or motion set than the one b
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import jax
@@ -17,6 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.motion.clip import CONDITIONS
 from omnimimic_jax.motion.sources import REPO_ROOT
 
@@ -77,22 +76,7 @@ def write_bank(path: Path | str, arrays: dict[str, np.ndarray], meta: dict[str, 
     missing = [k for k in (*ARRAY_SCHEMA, *META_KEYS) if k not in payload]
     if missing:
         raise LabelBankError(f"{path}: refusing to write a bank without {missing}")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".npz.tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **payload)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
+    write_atomic(path, lambda fh: np.savez(fh, **payload))
     return path
 
 

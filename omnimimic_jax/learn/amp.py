@@ -35,6 +35,7 @@ import math
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from flax import struct
 
@@ -222,7 +223,7 @@ def standardize(state: AMPState, s, s_next):
 
 
 class AMP:
-    """The discriminator's pure functions for one experiment: ``init``, ``reward`` and ``update``."""
+    """The discriminator's pure functions for one experiment: ``init``, ``scores`` and ``step``."""
 
     def __init__(self, config: AMPConfig, reference: ReferenceTransitions, rollout_size: int):
         self.config = config
@@ -235,13 +236,12 @@ class AMP:
         )
 
     def init(self, key) -> AMPState:
-        feats = self.reference.features[:, self.reference.conditions].reshape(-1, MOTION_FEATURE_SIZE)
-        frames = jnp.arange(self.reference.features.shape[2])
-        used = (frames[None, :] < self.reference.num_frames[:, None]).astype(jnp.float32)  # [G, N]
-        w = jnp.broadcast_to(used[:, None], self.reference.features[:, self.reference.conditions].shape[:3])
-        w = w.reshape(-1, 1)
-        mean = jnp.sum(w * feats, 0) / jnp.sum(w)
-        std = jnp.sqrt(jnp.sum(w * (feats - mean) ** 2, 0) / jnp.sum(w))
+        # Statistics over every real frame (clips are padded to the longest) of the sampled conditions.
+        ref = self.reference
+        feats = np.asarray(ref.features[:, ref.conditions])  # [G, K, N, F]
+        real = np.arange(feats.shape[2]) < np.asarray(ref.num_frames)[:, None]  # [G, N]
+        frames = feats[np.broadcast_to(real[:, None], feats.shape[:3])]  # [M, F]
+        mean, std = jnp.asarray(frames.mean(0)), jnp.asarray(frames.std(0))
         params = self.network.init(key, jnp.zeros((1, 2 * MOTION_FEATURE_SIZE + 4)))
         return AMPState(
             params=params,
@@ -252,11 +252,8 @@ class AMP:
         )
 
     def scores(self, state: AMPState, s, s_next, code):
+        """D(s, s', z) [...] of transitions s, s' [..., F] with gait codes [..., 4]."""
         return self.network.apply(state.params, jnp.concatenate([standardize(state, s, s_next), code], -1))
-
-    def reward(self, state: AMPState, s, s_next, code, dt: float):
-        """Style reward per step (``reward_scale * dt * r^S``) of transitions [..., F] with codes [..., 4]."""
-        return self.config.reward_scale * dt * style_reward(self.scores(state, s, s_next, code))
 
     def step(self, state: AMPState, key, n: int) -> tuple[AMPState, DiscriminatorLoss]:
         """One discriminator step on ``n`` replayed policy and ``n`` reference transitions."""

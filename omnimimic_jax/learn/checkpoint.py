@@ -11,7 +11,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import jax
+import numpy as np
 import orbax.checkpoint as ocp
+
+from omnimimic_jax.atomic import write_atomic
 
 
 def _leaves(tree) -> dict:
@@ -79,32 +82,15 @@ def _portable_part(state):
 
 
 def write_portable(path: Path | str, state) -> Path:
-    """Save the portable part of ``state`` to ``path`` (npz, written to a temporary file and renamed)."""
-    import os
-    import tempfile
-
-    import numpy as np
-
-    path = Path(path)
+    """Save the portable part of ``state`` to ``path`` (npz, written atomically)."""
     leaves = {k: np.asarray(v) for k, v in _leaves(jax.device_get(_portable_part(state))).items()}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **leaves)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomic(path, lambda fh: np.savez(fh, **leaves))
 
 
 def read_portable(path: Path | str, like):
     """``like`` (a freshly initialised state) with the portable part read from ``path``: parameters,
     optimizer state, normalizers, RNG and every schedule counter continue; the env states, their
     randomization and the AMP replay buffer are ``like``'s (fresh), so the run goes on, not exactly."""
-    import numpy as np
-
     path = Path(path)
     part = _portable_part(like)
     with np.load(path) as npz:
