@@ -122,6 +122,9 @@ def progress_line(m: dict, total: int, steps_per_s: float, eta_s: float) -> str:
     task = " ".join(
         f"{TERM_ABBREVIATIONS[k.split('/')[1]]} {v:+.4f}" for k, v in m.items() if k.startswith("task/")
     )
+    if "amp/d_reference" in m:
+        # AMP rewards the style group with the discriminator; the env's imitation terms are only logged.
+        style = f"r^S from D; imitation terms logged, not rewarded: {style}"
     return (
         f"it {int(m['iteration']):5d}/{total} | {steps_per_s:10,.0f} steps/s | "
         f"style {m['style_reward']:.4f} [{style}] | task {m['task_reward']:+.4f} [{task}] | "

@@ -82,3 +82,24 @@ def test_inspect_labels_r2_vs_r3(built_bank, tmp_path, capsys):
     assert 0.0 < table["mean"]["td_rmse"] < 5.0
     assert (tmp_path / "labels_canter.png").is_file()
     assert "R2 vs R3" in capsys.readouterr().out
+
+
+def test_progress_line_says_when_imitation_terms_are_not_rewarded():
+    from experiments.train import progress_line
+
+    metrics = {
+        "iteration": 7,
+        "style_reward": 0.02,
+        "task_reward": 0.01,
+        "style/joint_imitation": 0.0064,
+        "task/lin_vel_tracking": 0.0155,
+        **dict.fromkeys(["lin_vel_error", "yaw_rate_error", "curriculum_p", "d_t", "alpha", "rho"], 0.5),
+        **dict.fromkeys(["kl", "learning_rate", "action_std", "episode_ends", "nonfinite"], 0.0),
+    }
+    line = progress_line(metrics, 10, 1000.0, 3.0)
+    assert "style 0.0200 [q 0.0064]" in line and "v +0.0155" in line and "D ref" not in line
+    amp_line = progress_line(
+        {**metrics, "amp/d_reference": 0.9, "amp/d_policy": -0.4, "amp/style_score": 0.6}, 10, 1000.0, 3.0
+    )
+    assert "[r^S from D; imitation terms logged, not rewarded: q 0.0064]" in amp_line
+    assert "D ref +0.90 pol -0.40 r^S 0.600" in amp_line
