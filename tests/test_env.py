@@ -7,7 +7,6 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
 
 from omnimimic_jax import reflection, robot
 from omnimimic_jax.env import go2
@@ -111,31 +110,68 @@ def test_nonfinite_env_resets_alone(trot_env):
     np.testing.assert_allclose(np.asarray(out.data.qpos[1:]), np.asarray(clean.data.qpos[1:]))
 
 
-def test_foot_forces_match_mujoco_contact_force(trot_env):
-    """MJX contact forces, decoded from the pyramidal constraint forces, equal mj_contactForce."""
-    env = trot_env["env"]
-    state, _ = _rollout(trot_env, 15, key=3)
-    single = jax.tree.map(lambda x: x[1], state.data)
-    model = env._domain_model(jax.tree.map(lambda x: x[1], trot_env["params"].domain))
-    ours = np.asarray(env.foot_forces(model, single))
-    m = env.mj_model
-    m_env = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
-    d = mjx.get_data(m_env, single)
-    expected = np.zeros((4, 3))
+def _decode_pyramid(pyramid, mu):
+    """MuJoCo's pyramidal decode for condim 3 (``mju_decodePyramid``): normal = the sum of the four
+    edge forces, tangent_i = mu_i (p_2i - p_2i+1); written out here as an independent reference."""
+    pyramid = np.asarray(pyramid, np.float64)
+    return np.array([pyramid.sum(), mu[0] * (pyramid[0] - pyramid[1]), mu[1] * (pyramid[2] - pyramid[3])])
+
+
+def test_pyramid_reference_matches_mj_contact_force():
+    """The reference decode equals MuJoCo C's mj_contactForce on native data (a robot settled on the
+    floor, every foot in contact)."""
+    m = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)  # the standing keyframe, dropped from 0.27 m
+    d.qpos[2] = 0.27
+    for _ in range(200):
+        mujoco.mj_step(m, d)
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL and d.ncon == 4
+    total = np.zeros(3)
     for i in range(d.ncon):
-        foot = list(env.foot_geoms).index(d.contact[i].geom[1])
-        r = np.zeros(6)
-        mujoco.mj_contactForce(m, d, i, r)
-        expected[foot] = r[:3] @ d.contact[i].frame.reshape(3, 3)
-    # Usually equal to 1e-4; one fresh-clone CI run (2026-12-14, machine under load, so a slightly
-    # different float32 trajectory) landed on a state where one foot's normal force differed by 0.47 %
-    # (55.83 vs 55.57 N) with the tangential components equal to 1e-6. The reference is the suspect: a
-    # probe over 960 states found one where mj_contactForce on mjx.get_data's converted data gave
-    # -3.7e7 N for a foot our decoding put at 49 N (mujoco-mjx 3.17.0). 1 % still catches every frame,
-    # sign or axis error of ours.
-    np.testing.assert_allclose(ours, expected, rtol=1e-2, atol=1e-2)
-    np.testing.assert_allclose(ours, np.asarray(state.foot_force[1]), atol=1e-3)
-    assert ours[:, 2].max() > 1.0  # something is in contact
+        c = d.contact[i]
+        result = np.zeros(6)
+        mujoco.mj_contactForce(m, d, i, result)
+        mine = _decode_pyramid(d.efc_force[c.efc_address : c.efc_address + 4], c.friction[:2])
+        np.testing.assert_allclose(mine, result[:3], rtol=1e-12, atol=1e-9)
+        total += result[:3] @ c.frame.reshape(3, 3)
+    weight = m.body_subtreemass[0] * -m.opt.gravity[2]
+    np.testing.assert_allclose(total[2], weight, rtol=0.02)  # settled: the floor carries the weight
+
+
+def test_foot_forces_match_the_decoded_constraint_forces(trot_env):
+    """MJX contact forces on the feet: the right slot per foot, decoded from the pyramidal constraint
+    forces and rotated to the world with the contact frame (force on the foot, z up).
+
+    The reference decodes MJX's own ``efc_force`` with the formula checked against MuJoCo C above. An
+    earlier version compared with mj_contactForce on ``mjx.get_data``'s converted data (mujoco-mjx
+    3.17.0 on MuJoCo 4.0.1): on about 15 % of random-action states its normal force was off by up to
+    1 N although the converted efc rows printed equal to MJX's (once by -3.7e7 N), and the same state
+    converted again in a fresh process agreed, so that conversion is not a usable reference."""
+    env = trot_env["env"]
+    state, history = _rollout(trot_env, 15, key=3)
+    checked = 0
+    for s in history[5:]:
+        for e in range(4):
+            single = jax.tree.map(lambda x, e=e: x[e], s.data)
+            model = env._domain_model(jax.tree.map(lambda x, e=e: x[e], trot_env["params"].domain))
+            ours = np.asarray(env.foot_forces(model, single))
+            contact = single._impl.contact
+            efc_force = np.asarray(single._impl.efc_force)
+            for foot, slot in enumerate(env.contact_slot):
+                slot = int(slot)
+                assert int(contact.geom[slot][1]) == env.foot_geoms[foot]
+                adr = int(contact.efc_address[slot])
+                if adr < 0:
+                    np.testing.assert_array_equal(ours[foot], 0.0)
+                    continue
+                local = _decode_pyramid(efc_force[adr : adr + 4], np.asarray(contact.friction[slot]))
+                world = local @ np.asarray(contact.frame[slot], np.float64)
+                np.testing.assert_allclose(ours[foot], world, rtol=1e-5, atol=1e-4)
+                checked += world[2] > 1.0
+            np.testing.assert_allclose(ours, np.asarray(s.foot_force[e]), atol=1e-3)
+    assert checked > 10  # feet were in contact
+    assert np.all(np.asarray(state.foot_force)[..., 2] >= -1e-4)  # the floor only pushes
 
 
 def test_mirror_symmetry_of_the_physics(trot_env):
