@@ -145,9 +145,9 @@ def test_foot_forces_match_the_decoded_constraint_forces(trot_env):
 
     The reference decodes MJX's own ``efc_force`` with the formula checked against MuJoCo C above. An
     earlier version compared with mj_contactForce on ``mjx.get_data``'s converted data (mujoco-mjx
-    3.17.0 on MuJoCo 4.0.1): on about 15 % of random-action states its normal force was off by up to
-    1 N although the converted efc rows printed equal to MJX's (once by -3.7e7 N), and the same state
-    converted again in a fresh process agreed, so that conversion is not a usable reference."""
+    3.17.0 on MuJoCo 4.0.1): over 960 random-action states, 154 foot forces had a normal force off by
+    up to 1 N (once by -3.7e7 N) although the converted efc rows printed equal to MJX's, and the same
+    state converted again in a fresh process agreed, so that conversion is not a usable reference."""
     env = trot_env["env"]
     state, history = _rollout(trot_env, 15, key=3)
     checked = 0
