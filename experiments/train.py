@@ -39,7 +39,13 @@ from omnimimic_jax import export, provenance, robot
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
 from omnimimic_jax.labels import io as label_io
-from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, RunCheckpoints, read_portable, write_portable
+from omnimimic_jax.learn.checkpoint import (
+    PORTABLE_FILE,
+    RunCheckpoints,
+    learner_is_finite,
+    read_portable,
+    write_portable,
+)
 from omnimimic_jax.learn.trainer import Trainer
 from omnimimic_jax.motion.sources import REPO_ROOT, load_motion_set
 
@@ -236,6 +242,16 @@ def train(
             )
             log.write(json.dumps(last) + "\n")
             log.flush()
+            if not learner_is_finite(state):
+                # Stop at once: iterating on NaN parameters only wastes the machine, and nothing is saved.
+                checkpoints.close()  # an earlier, finite save still in flight completes
+                writer.close()
+                raise SystemExit(
+                    f"iteration {it + 1}: the learner's parameters, optimizer state or normalizers are "
+                    f"not finite (the run diverged). Nothing was saved; the latest checkpoint is step "
+                    f"{checkpoints.latest_step()} in {run_dir / 'checkpoints'}. Start again with other "
+                    "settings (e.g. --set learner.ppo.learning_rate=...), since a resume repeats the run."
+                )
             for key, value in last.items():
                 writer.add_scalar(key, value, it + 1)
             finished = it + 1 == cfg.iterations

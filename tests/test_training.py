@@ -180,3 +180,36 @@ print("OK", float(m1.style_reward), float(m2.style_reward))
     )
     assert out.returncode == 0, out.stderr[-3000:]
     assert "OK" in out.stdout
+
+
+def test_a_diverged_run_stops_and_saves_nothing(tmp_path, bank_dir, monkeypatch):
+    """NaN parameters at iteration 3: the run stops there with a message naming the last good
+    checkpoint (step 2), and no checkpoint or export of the NaN state is written."""
+    import jax
+
+    from omnimimic_jax.learn import checkpoint as ckpt
+    from omnimimic_jax.learn.trainer import Trainer
+
+    real = Trainer.train_iteration
+
+    def diverging(self, state):
+        state, metrics = real(self, state)
+        if int(state.iteration) >= 3:
+            state = state.replace(params=jax.tree.map(lambda x: x * np.nan, state.params))
+        return state, metrics
+
+    monkeypatch.setattr(Trainer, "train_iteration", diverging)
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
+    with pytest.raises(SystemExit, match=r"iteration 3: .*not finite.*latest checkpoint is step 2"):
+        train.main(["trot_pace_canter_pronk", *common, "--iterations", "6", "--set", "checkpoint_every=2"])
+    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    assert RunCheckpoints(run / "checkpoints").latest_step() == 2
+    assert export.read_export(run / "policy")[0]["iteration"] == 2
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 3  # the diverged iteration is logged
+    # The checkpoint manager refuses such a state on its own, too.
+    state = _final_state(run)
+    assert ckpt.learner_is_finite(state)
+    bad = state.replace(opt_state=jax.tree.map(lambda x: x * np.inf, state.opt_state))
+    with pytest.raises(ckpt.NonFiniteStateError, match="not saving step 4"):
+        RunCheckpoints(run / "checkpoints", save_interval=2).save(4, bad, {}, force=True)
+    assert RunCheckpoints(run / "checkpoints").latest_step() == 2

@@ -4,6 +4,8 @@ exactly), with the experiment's config saved as JSON beside every checkpoint.
 
 Orbax writes each step to a temporary directory and renames it when complete (atomic); leftover
 temporary directories from a killed save are cleaned at start-up, and only finalized steps are restored.
+A state with non-finite parameters, optimizer moments or normalizer statistics is never saved, so a
+diverged run cannot rotate its last healthy checkpoints away.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 
@@ -25,6 +28,23 @@ def _leaves(tree) -> dict:
 def _rebuild(like, leaves: dict):
     paths, treedef = jax.tree_util.tree_flatten_with_path(like)
     return jax.tree_util.tree_unflatten(treedef, [leaves.get(jax.tree_util.keystr(p), x) for p, x in paths])
+
+
+class NonFiniteStateError(RuntimeError):
+    """The learner's state holds NaN or Inf: the run diverged and the state is not worth saving."""
+
+
+@jax.jit
+def _all_finite(tree) -> jnp.ndarray:
+    return jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(tree)]))
+
+
+def learner_is_finite(state) -> bool:
+    """True when every parameter, optimizer moment and normalizer statistic of ``state`` (the AMP
+    discriminator's too) is finite. Not checked: the env states (the env resets a diverged env itself)
+    and the AMP replay buffer (it stores finite transitions only)."""
+    amp = None if state.amp is None else (state.amp.params, state.amp.opt_state)
+    return bool(_all_finite((state.params, state.opt_state, state.actor_stats, state.critic_stats, amp)))
 
 
 class RunCheckpoints:
@@ -42,7 +62,13 @@ class RunCheckpoints:
         return self.manager.latest_step()
 
     def save(self, step: int, state, config: dict, force: bool = False) -> bool:
-        """Save ``state`` and ``config`` at ``step`` (on the interval, or always with ``force``)."""
+        """Save ``state`` and ``config`` at ``step`` (on the interval, or always with ``force``); a state
+        that is not :func:`learner_is_finite` raises :class:`NonFiniteStateError` and nothing is written."""
+        if (force or self.manager.should_save(step)) and not learner_is_finite(state):
+            raise NonFiniteStateError(
+                f"{self.directory}: not saving step {step}: the learner's state is not finite (the run "
+                f"diverged); the latest saved step is {self.latest_step()}"
+            )
         args = ocp.args.Composite(
             state=ocp.args.StandardSave(_leaves(state)), config=ocp.args.JsonSave(config)
         )
