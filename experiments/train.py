@@ -1,7 +1,8 @@
 """Train a named experiment.
 
     python -m experiments.train NAME [--iterations N] [--num-envs N] [--seed S] [--resume RUN_DIR]
-                                [--set key=value ...] [--bank DIR] [--runs-dir DIR]
+                                [--set key=value ...] [--bank DIR] [--runs-dir DIR] [--continue]
+                                [--time-limit SECONDS]
 
 A new run writes ``runs/NAME/<YYYY-mm-dd_HH-MM-SS>/``: ``config.json``, ``metrics.jsonl`` (one line per
 iteration), TensorBoard events under ``tb/`` and Orbax checkpoints under ``checkpoints/`` (every
@@ -11,7 +12,9 @@ checkpoint's actor as a self-describing export under ``policy/`` (see :mod:`omni
 the latest checkpoint of that run (parameters, optimizer, normalizers, RNG, env states, schedule
 counters) and continues it exactly; ``--iterations`` then sets the new total. ``--time-limit SECONDS``
 stops (with a checkpoint) before the next iteration would end past the limit: a run longer than one
-GPU command is chained as ``--time-limit 560`` then ``--resume RUN_DIR --time-limit 560`` ...
+GPU command is chained as ``--time-limit 560`` then ``--resume RUN_DIR --time-limit 560`` ..., or with
+one command line repeated: ``--continue`` resumes the run of NAME under ``--runs-dir`` trained last (and
+starts one when there is none), refusing if the settings asked for differ from that run's.
 
 Each checkpoint also writes ``portable.npz``: the learner's state without the env states and the AMP
 replay buffer (under 16 MB), for runs longer than one machine's lease. Copy ``config.json``,
@@ -282,28 +285,83 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--bank", help="label-bank directory (default: the config's bank_dir)")
     parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "runs")
     parser.add_argument("--time-limit", type=float, help="seconds: checkpoint and stop before this")
+    parser.add_argument(
+        "--continue",
+        dest="continue_latest",
+        action="store_true",
+        help="continue the run of NAME under --runs-dir trained last, else start one: the same command "
+        "line then chains a run over several time-limited jobs",
+    )
     args = parser.parse_args(argv)
 
-    if args.resume is not None:
-        saved = json.loads((args.resume / "config.json").read_text())
-        cfg = configs.from_dict(saved)
-        if cfg.name != args.name:
-            raise SystemExit(f"{args.resume} is a run of '{cfg.name}', not '{args.name}'")
-        if args.set or args.num_envs or args.seed is not None:
-            raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
-        run_dir = args.resume
-    else:
-        cfg = configs.apply_overrides(configs.get(args.name), args.set)
-        stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-        run_dir = args.runs_dir / args.name / stamp
     updates = {
         "iterations": args.iterations,
         "num_envs": args.num_envs,
         "seed": args.seed,
         "bank_dir": args.bank,
     }
-    cfg = dataclasses.replace(cfg, **{k: v for k, v in updates.items() if v is not None})
-    return train(cfg, run_dir, resume=args.resume is not None, time_limit=args.time_limit)
+    requested = configs.apply_overrides(configs.get(args.name), args.set)
+    requested = dataclasses.replace(requested, **{k: v for k, v in updates.items() if v is not None})
+    resume_dir = args.resume
+    if args.continue_latest:
+        if args.resume is not None:
+            raise SystemExit("--continue picks the run itself: give it or --resume RUN_DIR, not both")
+        resume_dir = latest_run(args.runs_dir / args.name)
+        if resume_dir is not None:
+            _check_continued_config(resume_dir, requested)
+    if resume_dir is not None:
+        cfg = configs.from_dict(json.loads((resume_dir / "config.json").read_text()))
+        if cfg.name != args.name:
+            raise SystemExit(f"{resume_dir} is a run of '{cfg.name}', not '{args.name}'")
+        if not args.continue_latest and (args.set or args.num_envs or args.seed is not None):
+            raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
+        changes = {"iterations": args.iterations, "bank_dir": args.bank}
+        cfg = dataclasses.replace(cfg, **{k: v for k, v in changes.items() if v is not None})
+        run_dir = resume_dir
+    else:
+        cfg = requested
+        stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+        run_dir = args.runs_dir / args.name / stamp
+    return train(cfg, run_dir, resume=resume_dir is not None, time_limit=args.time_limit)
+
+
+def latest_run(experiment_dir: Path) -> Path | None:
+    """The run directory under ``experiment_dir`` trained last (``config.json`` is rewritten by every
+    invocation, so its modification time says), or None when there is none."""
+    runs = [d for d in experiment_dir.glob("*/") if (d / "config.json").is_file()]
+    return max(runs, key=lambda d: (d / "config.json").stat().st_mtime_ns) if runs else None
+
+
+# Fields a continued run may change: the total iterations and where the label bank is read from.
+CONTINUE_MAY_CHANGE = ("iterations", "bank_dir")
+
+
+def _check_continued_config(run_dir: Path, requested: configs.ExperimentConfig) -> None:
+    """``--continue`` with settings that differ from the run's own would silently train something else:
+    refuse, naming the fields."""
+    saved = _flat(json.loads((run_dir / "config.json").read_text()))
+    wanted = _flat(configs.to_dict(requested))
+    differ = sorted(
+        k
+        for k in saved.keys() | wanted.keys()
+        if k not in CONTINUE_MAY_CHANGE and saved.get(k) != wanted.get(k)
+    )
+    if differ:
+        shown = ", ".join(f"{k} (run: {saved.get(k)!r}, asked: {wanted.get(k)!r})" for k in differ)
+        raise SystemExit(
+            f"--continue: {run_dir / 'config.json'} differs from the settings asked for in {shown}. "
+            "Drop --continue to start a new run, or ask for the run's settings."
+        )
+
+
+def _flat(tree: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out |= _flat(value, f"{prefix}{key}.")
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 if __name__ == "__main__":

@@ -75,13 +75,27 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     assert [x["start_iteration"] for x in sessions] == [0, 2] and all(x["commit"] for x in sessions)
 
 
-def test_time_limit_stops_with_a_checkpoint(tmp_path, bank_dir, capsys):
-    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
-    last = train.main(["trot_pace_canter_pronk", *common, "--iterations", "50", "--time-limit", "0.01"])
+def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, bank_dir, capsys):
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path), "--continue"]
+    chained = ["trot_pace_canter_pronk", *common, "--iterations", "2", "--time-limit", "0.01"]
+    # --continue with no run yet starts one; the time limit stops it after one iteration.
+    last = train.main(chained)
     assert last["iteration"] == 1 and "time limit" in capsys.readouterr().out
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 1
     assert export.read_export(run / "policy")[0]["iteration"] == 1
+    # The same command line again continues that run (no second run directory) and ends it.
+    last = train.main(chained)
+    assert last["iteration"] == 2 and f"resumed {run} at iteration 1" in capsys.readouterr().out
+    assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]
+    assert RunCheckpoints(run / "checkpoints").latest_step() == 2
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
+    # Settings unlike the run's are refused with the field named, before anything is trained.
+    with pytest.raises(SystemExit, match=r"learner\.ppo\.learning_rate \(run: 0\.001, asked: 0\.0005\)"):
+        train.main([*chained, "--set", "learner.ppo.learning_rate=0.0005"])
+    with pytest.raises(SystemExit, match="not both"):
+        train.main([*chained, "--resume", str(run)])
+    assert train.latest_run(tmp_path / "nothing_here") is None
 
 
 def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, capsys):
