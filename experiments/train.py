@@ -300,23 +300,24 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         "seed": args.seed,
         "bank_dir": args.bank,
     }
-    requested = configs.apply_overrides(configs.get(args.name), args.set)
-    requested = dataclasses.replace(requested, **{k: v for k, v in updates.items() if v is not None})
-    resume_dir = args.resume
-    if args.continue_latest:
-        if args.resume is not None:
-            raise SystemExit("--continue picks the run itself: give it or --resume RUN_DIR, not both")
-        resume_dir = latest_run(args.runs_dir / args.name)
-        if resume_dir is not None:
-            _check_continued_config(resume_dir, requested)
+    if args.continue_latest and args.resume is not None:
+        raise SystemExit("--continue picks the run itself: give it or --resume RUN_DIR, not both")
+    resume_dir = latest_run(args.runs_dir / args.name) if args.continue_latest else args.resume
+    requested = None
+    if resume_dir is None or args.continue_latest:
+        requested = configs.apply_overrides(configs.get(args.name), args.set)
+        requested = dataclasses.replace(requested, **{k: v for k, v in updates.items() if v is not None})
     if resume_dir is not None:
-        cfg = configs.from_dict(json.loads((resume_dir / "config.json").read_text()))
+        saved = json.loads((resume_dir / "config.json").read_text())
+        cfg = configs.from_dict(saved)
         if cfg.name != args.name:
             raise SystemExit(f"{resume_dir} is a run of '{cfg.name}', not '{args.name}'")
-        if not args.continue_latest and (args.set or args.num_envs or args.seed is not None):
+        if requested is not None:
+            _check_continued_config(resume_dir, saved, requested)
+        elif args.set or args.num_envs or args.seed is not None:
             raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
-        changes = {"iterations": args.iterations, "bank_dir": args.bank}
-        cfg = dataclasses.replace(cfg, **{k: v for k, v in changes.items() if v is not None})
+        changes = {k: updates[k] for k in RESUME_MAY_CHANGE if updates[k] is not None}
+        cfg = dataclasses.replace(cfg, **changes)
         run_dir = resume_dir
     else:
         cfg = requested
@@ -332,19 +333,19 @@ def latest_run(experiment_dir: Path) -> Path | None:
     return max(runs, key=lambda d: (d / "config.json").stat().st_mtime_ns) if runs else None
 
 
-# Fields a continued run may change: the total iterations and where the label bank is read from.
-CONTINUE_MAY_CHANGE = ("iterations", "bank_dir")
+# Fields a resumed or continued run may change: the total iterations and where the bank is read from.
+RESUME_MAY_CHANGE = ("iterations", "bank_dir")
 
 
-def _check_continued_config(run_dir: Path, requested: configs.ExperimentConfig) -> None:
-    """``--continue`` with settings that differ from the run's own would silently train something else:
-    refuse, naming the fields."""
-    saved = _flat(json.loads((run_dir / "config.json").read_text()))
+def _check_continued_config(run_dir: Path, saved: dict, requested: configs.ExperimentConfig) -> None:
+    """``--continue`` with settings that differ from the run's own (``saved``, its ``config.json``) would
+    silently train something else: refuse, naming the fields."""
+    saved = _flat(saved)
     wanted = _flat(configs.to_dict(requested))
     differ = sorted(
         k
         for k in saved.keys() | wanted.keys()
-        if k not in CONTINUE_MAY_CHANGE and saved.get(k) != wanted.get(k)
+        if k not in RESUME_MAY_CHANGE and saved.get(k) != wanted.get(k)
     )
     if differ:
         shown = ", ".join(f"{k} (run: {saved.get(k)!r}, asked: {wanted.get(k)!r})" for k in differ)
