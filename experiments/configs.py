@@ -108,6 +108,11 @@ def _tracking(gait: str) -> dict:
         "env.domain.enabled": False,
         "env.noise.level": 0.0,
         "learner.actor": "dense",
+        # One clip needs fewer samples than the four-gait omnidirectional task: 2048 envs x 24 steps per
+        # iteration (49k) keep the 1000 iterations (d_t = 0.99^240 = 0.09 at the end) and let the four
+        # runs share one GPU command (an iteration at 2048 envs: about 0.74x the time of one at 4096,
+        # estimated from the 4096- and 8192-env timings in benchmarks/RESULTS.md).
+        "num_envs": 2048,
         "iterations": 1000,
     }
 
