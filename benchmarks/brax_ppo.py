@@ -16,7 +16,6 @@ with a sharding over the local devices), the only change to Brax's code path.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import functools
 import time
 
@@ -78,7 +77,9 @@ def make_brax_env(go2_env):
     return Go2BraxAdapter()
 
 
-def measure(num_envs: int, iterations: int, bank: str | None, overrides=()) -> dict:
+def measure(
+    num_envs: int, iterations: int, bank: str | None, overrides=(), experiment: str = "trot_pace_canter_pronk"
+) -> dict:
     from brax.training.agents.ppo import networks as ppo_networks
     from brax.training.agents.ppo import train as ppo
 
@@ -86,8 +87,7 @@ def measure(num_envs: int, iterations: int, bank: str | None, overrides=()) -> d
     from experiments.train import build_trainer
 
     shimmed = install_device_put_replicated_shim()
-    cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), list(overrides))
-    cfg = dataclasses.replace(cfg, num_envs=num_envs, **({"bank_dir": bank} if bank else {}))
+    cfg = configs.requested(experiment, overrides, num_envs=num_envs, bank_dir=bank)
     env = make_brax_env(build_trainer(cfg).env)
     unroll, minibatches, epochs = 24, 4, 5
     steps_per_iteration = num_envs * unroll

@@ -2,20 +2,20 @@
 (collection and update together), with per-phase times (rollout, advantage, update).
 
     python -m benchmarks.train_throughput [--envs 4096 8192] [--iterations 5] [--brax-iterations 30]
-                                          [--bank DIR] [--out FILE] [--set key=value ...]
+                                          [--experiment NAME] [--bank DIR] [--out FILE]
+                                          [--set key=value ...]
 
-Each size: one compile call, then ``--iterations`` timed iterations of the full method's config (``--set``
-overrides it as in ``experiments.train``). Per-phase times come from the same computations jitted
-separately on the same state. Then, in the same process and at the same batch, networks and unroll,
-Brax's own PPO trainer on a thin Brax ``Env`` adapter over this env (:mod:`benchmarks.brax_ppo`; it
-installs a ``jax.device_put_replicated`` shim, which Brax 0.14.2 needs on JAX >= 0.10);
-``--brax-iterations 0`` skips it.
+Each size: one compile call, then ``--iterations`` timed iterations of the named experiment's config
+(default the full method; ``--set`` overrides it as in ``experiments.train``). Per-phase times come
+from the same computations jitted separately on the same state. Then, in the same process and at the
+same batch, networks and unroll, Brax's own PPO trainer on a thin Brax ``Env`` adapter over this env
+(:mod:`benchmarks.brax_ppo`; it installs a ``jax.device_put_replicated`` shim, which Brax 0.14.2 needs
+on JAX >= 0.10); ``--brax-iterations 0`` skips it.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 
@@ -40,9 +40,10 @@ def time_call(fn, *args, repeats=3):
     return (time.perf_counter() - t0) / repeats
 
 
-def measure(num_envs: int, iterations: int, bank: str | None, overrides=()) -> dict:
-    cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), list(overrides))
-    cfg = dataclasses.replace(cfg, num_envs=num_envs, **({"bank_dir": bank} if bank else {}))
+def measure(
+    num_envs: int, iterations: int, bank: str | None, overrides=(), experiment: str = "trot_pace_canter_pronk"
+) -> dict:
+    cfg = configs.requested(experiment, overrides, num_envs=num_envs, bank_dir=bank)
     trainer = build_trainer(cfg)
     state = trainer.init(jax.random.PRNGKey(0))
     t0 = time.perf_counter()
@@ -108,6 +109,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", type=int, nargs="+", default=[4096, 8192])
     parser.add_argument("--iterations", type=int, default=5)
+    parser.add_argument("--experiment", default="trot_pace_canter_pronk", choices=sorted(configs.EXPERIMENTS))
     parser.add_argument("--bank", default=None)
     parser.add_argument("--brax-iterations", type=int, default=30)
     parser.add_argument("--out", default=None)
@@ -116,12 +118,12 @@ def main(argv=None):
     commit = provenance.commit()
     print(
         f"device {jax.devices()[0].device_kind}, jax {jax.__version__}, commit {commit}, "
-        f"overrides {args.set}",
+        f"experiment {args.experiment}, overrides {args.set}",
         flush=True,
     )
     rows = []
     for n in args.envs:
-        r = measure(n, args.iterations, args.bank, args.set)
+        r = measure(n, args.iterations, args.bank, args.set, args.experiment)
         rows.append(r)
         print(
             f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
@@ -131,7 +133,7 @@ def main(argv=None):
             flush=True,
         )
         if args.brax_iterations > 0:
-            b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set)
+            b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set, args.experiment)
             r.update(b)
             r["ours_over_brax"] = r["env_steps_per_s"] / b["brax_env_steps_per_s"]
             print(
@@ -145,6 +147,7 @@ def main(argv=None):
                     {
                         "device": jax.devices()[0].device_kind,
                         "commit": commit,
+                        "experiment": args.experiment,
                         "overrides": args.set,
                         "rows": rows,
                     },

@@ -205,6 +205,13 @@ def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentCo
     return cfg
 
 
+def requested(name: str, overrides=(), **fields) -> ExperimentConfig:
+    """The named experiment with ``--set`` style ``overrides`` and top-level ``fields`` (those given as
+    None are left as the experiment has them): what a command line asks for."""
+    cfg = apply_overrides(get(name), list(overrides))
+    return dataclasses.replace(cfg, **{k: v for k, v in fields.items() if v is not None})
+
+
 def _replace_path(obj, path: list[str], text: str, key: str):
     name = path[0]
     if len(path) == 1:

@@ -305,8 +305,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     resume_dir = latest_run(args.runs_dir / args.name) if args.continue_latest else args.resume
     requested = None
     if resume_dir is None or args.continue_latest:
-        requested = configs.apply_overrides(configs.get(args.name), args.set)
-        requested = dataclasses.replace(requested, **{k: v for k, v in updates.items() if v is not None})
+        requested = configs.requested(args.name, args.set, **updates)
     if resume_dir is not None:
         saved = json.loads((resume_dir / "config.json").read_text())
         cfg = configs.from_dict(saved)

@@ -160,6 +160,10 @@ def test_config_overrides_are_checked():
         configs.get("nope")
     defaults = configs.get("trot_pace_canter_pronk")
     assert (defaults.num_envs, defaults.iterations) == (4096, 2400)
+    # What a command line asks for: overrides, then the fields given (None leaves the experiment's own).
+    asked = configs.requested("tracking_trot", ["learner.ppo.learning_rate=5e-4"], num_envs=64, seed=None)
+    assert (asked.num_envs, asked.seed, asked.iterations) == (64, 0, 1000)
+    assert asked.learner.ppo.learning_rate == 5e-4 and asked.env.gaits == ("trot",)
     assert defaults.learner.actor == "smp" and defaults.env.command.sampler == "doce"
 
 
