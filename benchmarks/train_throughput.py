@@ -101,7 +101,8 @@ def measure(
         "rollout_s": t_rollout,
         "advantage_s": t_adv,
         "update_s": t_update,
-        "budget_2400_iterations_min": 2400 * per_iter / 60.0,
+        "budget_iterations": cfg.iterations,  # the experiment's own (2400 for the full method)
+        "budget_min": cfg.iterations * per_iter / 60.0,
     }
 
 
@@ -129,7 +130,8 @@ def main(argv=None):
             f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
             f"iteration {r['iteration_s']:.3f} s "
             f"(rollout {r['rollout_s']:.3f}, advantage {r['advantage_s']:.4f}, update {r['update_s']:.3f}) | "
-            f"2400 iterations: {r['budget_2400_iterations_min']:.1f} min | compile {r['compile_s']:.0f} s",
+            f"{r['budget_iterations']} iterations: {r['budget_min']:.1f} min | "
+            f"compile {r['compile_s']:.0f} s",
             flush=True,
         )
         if args.brax_iterations > 0:

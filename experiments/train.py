@@ -47,6 +47,7 @@ from omnimimic_jax.learn.checkpoint import (
     RunCheckpoints,
     learner_is_finite,
     read_portable,
+    saved_iteration,
     write_portable,
 )
 from omnimimic_jax.learn.trainer import Trainer
@@ -318,6 +319,12 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         changes = {k: updates[k] for k in RESUME_MAY_CHANGE if updates[k] is not None}
         cfg = dataclasses.replace(cfg, **changes)
         run_dir = resume_dir
+        done = saved_iteration(run_dir)
+        if done is not None and done >= cfg.iterations:
+            # A run that has ended (a job's --continue line repeated): nothing to build or compile.
+            print(f"{run_dir} has finished: iteration {done} of {cfg.iterations} (--iterations to go on)")
+            lines = (run_dir / "metrics.jsonl").read_text().splitlines()
+            return json.loads(lines[-1]) if lines else {"iteration": float(done)}
     else:
         cfg = requested
         stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")

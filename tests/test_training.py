@@ -12,7 +12,7 @@ import pytest
 from experiments import configs, train
 from experiments import export as export_cli
 from omnimimic_jax import export
-from omnimimic_jax.learn.checkpoint import RunCheckpoints, read_portable
+from omnimimic_jax.learn.checkpoint import RunCheckpoints, read_portable, saved_iteration
 
 
 def _final_state(run_dir):
@@ -90,6 +90,10 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]
     assert RunCheckpoints(run / "checkpoints").latest_step() == 2
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
+    # Once it has ended, the same command line says so and trains nothing.
+    last = train.main(chained)
+    assert last["iteration"] == 2 and "has finished: iteration 2 of 2" in capsys.readouterr().out
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
     # Settings unlike the run's are refused with the field named, before anything is trained.
     with pytest.raises(SystemExit, match=r"learner\.ppo\.learning_rate \(run: 0\.001, asked: 0\.0005\)"):
         train.main([*chained, "--set", "learner.ppo.learning_rate=0.0005"])
@@ -111,6 +115,7 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
     for name in ("config.json", "metrics.jsonl", "sessions.jsonl", "portable.npz"):
         shutil.copy(run / name, carried / name)
     assert (run / "portable.npz").stat().st_size < 16 * 2**20
+    assert [saved_iteration(d) for d in (run, carried, tmp_path / "empty")] == [2, 2, None]
     trainer = train.build_trainer(configs.from_dict(json.loads((run / "config.json").read_text())))
     fresh = trainer.init(np.zeros(2, dtype=np.uint32))
     restored = read_portable(carried / "portable.npz", fresh)

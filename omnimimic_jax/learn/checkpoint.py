@@ -113,6 +113,22 @@ def write_portable(path: Path | str, state) -> Path:
     return write_atomic(path, lambda fh: np.savez(fh, **leaves))
 
 
+def saved_iteration(run_dir: Path | str) -> int | None:
+    """The iteration a resume of ``run_dir`` starts from: its latest Orbax checkpoint's step, else (a run
+    carried from another machine) its portable state's; None when it holds neither."""
+    run_dir = Path(run_dir)
+    if (run_dir / "checkpoints").is_dir():
+        manager = ocp.CheckpointManager((run_dir / "checkpoints").absolute())
+        step = manager.latest_step()
+        manager.close()
+        if step is not None:
+            return int(step)
+    if (run_dir / PORTABLE_FILE).is_file():
+        with np.load(run_dir / PORTABLE_FILE) as npz:
+            return int(npz[".iteration"])
+    return None
+
+
 def read_portable(path: Path | str, like):
     """``like`` (a freshly initialised state) with the portable part read from ``path``: parameters,
     optimizer state, normalizers, RNG and every schedule counter continue; the env states, their

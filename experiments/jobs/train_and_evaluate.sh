@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# One time-limited job for a named experiment (#7's baselines and ablations): resume its latest run
+# under RUNS_DIR or start one, train within LIMIT seconds, and once the run has finished evaluate it
+# (Grid-9^3 and the reference protocol) into RUN/evaluation/. Repeat the same command until it prints
+# the evaluation's table.
+#
+#   experiments/jobs/train_and_evaluate.sh NAME [LIMIT_S=540] [RUNS_DIR=runs]
+#   (PYTHON=python3; TRAIN_ARGS are added to the train command)
+set -eu
+name=$1
+limit=${2:-540}
+runs=${3:-runs}
+python=${PYTHON:-python3}
+"$python" -m experiments.train "$name" --runs-dir "$runs" --continue --time-limit "$limit" ${TRAIN_ARGS:-}
+run=$(dirname "$(ls -t "$runs/$name"/*/config.json | head -n 1)")
+finished='import json, sys
+from omnimimic_jax.learn.checkpoint import saved_iteration
+target = json.load(open(sys.argv[1] + "/config.json"))["iterations"]
+sys.exit(0 if (saved_iteration(sys.argv[1]) or 0) >= target else 1)'
+if "$python" -c "$finished" "$run"; then
+  "$python" -m experiments.evaluate "$run" --protocols grid9 reference --out "$run/evaluation"
+else
+  echo "$run has not finished: run this command again"
+fi
