@@ -24,7 +24,7 @@ for gait in "${gaits[@]}"; do
 done
 status=0
 for i in "${!gaits[@]}"; do
-  wait "${pids[$i]}" || { status=1; echo "tracking_${gaits[$i]}: exit status $? (see its log)"; }
+  wait "${pids[$i]}" || { rc=$?; status=1; echo "tracking_${gaits[$i]}: exit status $rc (see its log)"; }
 done
 for gait in "${gaits[@]}"; do
   echo "tracking_$gait: $(grep -E '^it |has finished|time limit' "$runs/logs/tracking_$gait.log" | tail -n 1 | cut -c1-120)"

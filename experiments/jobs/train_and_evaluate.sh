@@ -12,6 +12,7 @@ limit=${2:-540}
 runs=${3:-runs}
 python=${PYTHON:-python3}
 "$python" -m experiments.train "$name" --runs-dir "$runs" --continue --time-limit "$limit" ${TRAIN_ARGS:-}
+# The run trained last, as experiments.train.latest_run picks it (newest config.json).
 run=$(dirname "$(ls -t "$runs/$name"/*/config.json | head -n 1)")
 finished='import json, sys
 from omnimimic_jax.learn.checkpoint import saved_iteration
