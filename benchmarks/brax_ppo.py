@@ -46,7 +46,7 @@ def make_brax_env(go2_env):
     from omnimimic_jax.env.randomize import nominal_domain
     from omnimimic_jax.env.state import EnvParams, Progress
 
-    params = EnvParams(domain=nominal_domain(), progress=Progress(jnp.asarray(100.0), jnp.asarray(2400.0)))
+    params = EnvParams(domain=nominal_domain(), progress=Progress.at(100.0, 2400.0))
 
     def brax_state(s, reward, metrics=None, info=None):
         obs = {"state": s.obs, "privileged_state": s.critic_obs}

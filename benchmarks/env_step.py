@@ -40,7 +40,7 @@ def build_env(bank_dir, iterations, ls_iterations, unroll, gaits=("trot", "pace"
 
 def time_env(env, num_envs, steps, seed=0):
     key = jax.random.PRNGKey(seed)
-    progress = Progress(iteration=jnp.asarray(100.0), control_steps=jnp.asarray(2400.0))
+    progress = Progress.at(100.0, 2400.0)
     params = batch.make_params(key, num_envs, env.config.domain, progress)
     reset, step = batch.batched_reset(env), batch.batched_step(env)
 

@@ -57,9 +57,7 @@ def measure(
     per_iter = (time.perf_counter() - t0) / iterations
     steps = num_envs * cfg.learner.ppo.steps_per_env
 
-    env_params = state.env_params.replace(
-        progress=Progress(iteration=state.iteration.astype(jnp.float32), control_steps=state.control_steps)
-    )
+    env_params = state.env_params.replace(progress=Progress.at(state.iteration, state.control_steps))
     rollout = jax.jit(lambda s: trainer._rollout(s, env_params)[2])
     t_rollout = time_call(rollout, state)
     traj = rollout(state)

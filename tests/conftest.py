@@ -2,10 +2,22 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering tests; read when mujoco is imported
+# One persistent compilation cache per test session, shared with the tests' subprocesses (they inherit
+# the environment): a program compiled again (a resumed run rebuilds its trainer, a subprocess trains
+# the same config) is loaded instead of recompiled, which is most of a CPU training test's time. It is
+# new in every session, so no stale entry can outlive a change; read when jax is first imported.
+if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
+    _cache_dir = tempfile.mkdtemp(prefix="omnimimic-jax-cache-")
+    atexit.register(shutil.rmtree, _cache_dir, ignore_errors=True)
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = _cache_dir
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.2")
 
 import pytest
 
@@ -53,7 +65,6 @@ def trot_env(default_bank, default_set, dynamics, tmp_path_factory):
     """A one-gait (trot) environment on a bank written to disk and loaded like in training, with
     batched, jitted reset and step for 4 envs (compiled once for the whole session)."""
     import jax
-    import jax.numpy as jnp
 
     from omnimimic_jax.env import batch, config, go2, reference
     from omnimimic_jax.env.state import Progress
@@ -70,7 +81,7 @@ def trot_env(default_bank, default_set, dynamics, tmp_path_factory):
     tables = reference.build_reference_tables(bank)
     cfg = config.EnvConfig(gaits=("trot",))
     env = go2.Go2Env(cfg, tables)
-    progress = Progress(iteration=jnp.asarray(0.0), control_steps=jnp.asarray(0.0))
+    progress = Progress.at()
     params = batch.make_params(jax.random.PRNGKey(0), 4, cfg.domain, progress)
     reset = jax.jit(batch.batched_reset(env))
     step = jax.jit(batch.batched_step(env))

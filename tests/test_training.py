@@ -106,6 +106,8 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
     """Only config, logs and portable.npz travel: --resume continues from them (fresh env states)."""
     import shutil
 
+    import jax
+
     common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
     train.main(["trot_pace_canter_pronk", *common, "--iterations", "2", "--set", "checkpoint_every=2"])
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
@@ -124,6 +126,12 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
     for x, y in zip(jax_leaves(restored.opt_state), jax_leaves(saved.opt_state), strict=True):
         np.testing.assert_array_equal(x, y)
     assert int(restored.iteration) == 2 and float(restored.control_steps) == 48
+    # Both restores give exactly the types of a fresh state (no weak-typed scalar in it), so a resumed run
+    # reuses the compiled iteration: one weak-typed leaf made every resume compile it again.
+    types = [(x.shape, x.dtype, jax.typeof(x).weak_type) for x in jax.tree.leaves(fresh)]
+    assert not any(weak for *_, weak in types)
+    for state in (restored, saved):
+        assert [(x.shape, x.dtype, jax.typeof(x).weak_type) for x in jax.tree.leaves(state)] == types
     np.testing.assert_array_equal(np.asarray(restored.critic_stats.var), np.asarray(saved.critic_stats.var))
     np.testing.assert_array_equal(np.asarray(restored.key), np.asarray(saved.key))
     capsys.readouterr()

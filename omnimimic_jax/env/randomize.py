@@ -13,11 +13,11 @@ from omnimimic_jax.env.state import DomainParams
 def nominal_domain() -> DomainParams:
     """The model as written: friction 1, no added mass, unit gains, no motor offsets."""
     return DomainParams(
-        friction=jnp.asarray(1.0),
-        added_mass=jnp.asarray(0.0),
+        friction=jnp.asarray(1.0, jnp.float32),
+        added_mass=jnp.asarray(0.0, jnp.float32),
         com_offset=jnp.zeros(3),
-        kp_factor=jnp.asarray(1.0),
-        kd_factor=jnp.asarray(1.0),
+        kp_factor=jnp.asarray(1.0, jnp.float32),
+        kd_factor=jnp.asarray(1.0, jnp.float32),
         motor_offset=jnp.zeros(12),
     )
 

@@ -26,6 +26,12 @@ class Progress:
     iteration: jnp.ndarray  # [] float, training iteration i
     control_steps: jnp.ndarray  # [] float, accumulated training control steps n_t (per env)
 
+    @classmethod
+    def at(cls, iteration=0.0, control_steps=0.0) -> Progress:
+        """Float32 scalars, never weak-typed: a state restored from disk then has exactly the types of a
+        fresh one, and the jitted training iteration is not compiled a second time for it."""
+        return cls(jnp.asarray(iteration, jnp.float32), jnp.asarray(control_steps, jnp.float32))
+
 
 @struct.dataclass
 class EnvParams:

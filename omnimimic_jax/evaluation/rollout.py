@@ -49,7 +49,7 @@ def export_actor(description: dict, arrays) -> Callable:
 def evaluation_params(num_envs: int, iteration: float = 1e9) -> EnvParams:
     """Nominal domain for every env; progress far past every schedule's end."""
     domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (num_envs, *x.shape)), nominal_domain())
-    return EnvParams(domain=domain, progress=Progress(jnp.asarray(iteration), jnp.asarray(1e9)))
+    return EnvParams(domain=domain, progress=Progress.at(iteration, 1e9))
 
 
 def basic_record(env: Go2Env, state: EnvState, nxt: EnvState) -> RolloutRecord:

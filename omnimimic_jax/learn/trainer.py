@@ -174,7 +174,7 @@ class Trainer:
             critic_task=self.critic.init(k_task, jnp.zeros((1, CRITIC_OBS_SIZE))),
             log_std=jnp.full(12, np.log(self.config.ppo.init_std), dtype=jnp.float32),
         )
-        progress = Progress(iteration=jnp.asarray(0.0), control_steps=jnp.asarray(0.0))
+        progress = Progress.at()
         env_params = env_batch.make_params(k_dr, self.num_envs, self.env.config.domain, progress)
         env_state = jax.jit(self._reset)(env_params, jax.random.split(k_env, self.num_envs))
         state = TrainState(
@@ -253,7 +253,7 @@ class Trainer:
     def _train_iteration(self, state: TrainState):
         cfg = self.config.ppo
         env_cfg = self.env.config
-        progress = Progress(iteration=state.iteration.astype(jnp.float32), control_steps=state.control_steps)
+        progress = Progress.at(state.iteration, state.control_steps)
         env_params = state.env_params.replace(progress=progress)
         env_state, key, traj = self._rollout(state, env_params)
         amp_state, amp_metrics = state.amp, None
