@@ -41,6 +41,7 @@ def record_one(source: Path, out: Path, starts: int, settle: int) -> dict:
         "policy": policy_dir,
         "policy_commit": description["commit"],
         "policy_iteration": description["iteration"],
+        "policy_budget": f"{cfg.iterations} iterations x {cfg.num_envs} envs",
         "commit": provenance.commit(),
         "device": jax.devices()[0].device_kind,
     }

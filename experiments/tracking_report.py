@@ -118,7 +118,16 @@ def markdown(report: dict) -> str:
         "torques). "
         "Backward: the completed reversed labels built from each seed source, compared on frames valid in "
         "both and reference stance feet (Force, Load) and on touchdown windows valid in both (TD).",
+        "",
+        "Seeds recorded from:",
     ]
+    for gait, r in report["gaits"].items():
+        m = r.get("seeds_from", {})
+        lines.append(
+            f"- {gait}: {m.get('policy', '?')} (iteration {m.get('policy_iteration', '?')} of "
+            f"{m.get('policy_budget', '?')}, commit {m.get('policy_commit', '?')}), recorded at commit "
+            f"{m.get('commit', '?')} on {m.get('device', '?')}"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -150,6 +159,10 @@ def main(argv: list[str] | None = None) -> dict:
                 f"'{id_bank['seed_source']}', expected 'tracked' and 'inverse_dynamics'"
             )
         report["gaits"][gait] = gait_report(seeds, id_bank, tracked)
+        # Which policy recorded the seeds, trained how far, where (record_tracking's meta_* fields).
+        report["gaits"][gait]["seeds_from"] = {
+            k[5:]: str(v) for k, v in seeds.items() if k.startswith("meta_")
+        }
     out = args.out or args.seed_dir
     out.mkdir(parents=True, exist_ok=True)
     (out / "tracking_report.json").write_text(json.dumps(report, indent=1))

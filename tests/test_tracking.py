@@ -125,6 +125,7 @@ def test_tracking_experiment_trains_and_records_on_the_cpu(tmp_path, bank_dir, c
     with np.load(out / "trot.npz") as npz:
         assert npz["force"].shape == (400, 4, 3) and npz["tau"].shape == (400, 12)
         assert str(npz["meta_policy_iteration"]) == "1"
+        assert str(npz["meta_policy_budget"]) == "1 iterations x 4 envs"
         assert np.all(npz["start_frame"] <= np.arange(400))  # each frame measured by an earlier start
     read = make_labels.read_tracked_seeds(out / "trot.npz", 400)  # the bank's reader accepts the file
     assert read.source == "tracked" and np.all(read.tracking_rmse >= 0)
@@ -169,4 +170,6 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
     assert r["backward"]["force_rmse_N"] == pytest.approx(1.0)
     assert r["backward"]["load_rmse"] == pytest.approx(0.01)
     assert r["backward"]["td_rmse_Ns"] == pytest.approx(0.1)
-    assert "| trot | 0.1000 / 0.2000 | 2.00 | 0.500 |" in (seed_dir / "tracking_report.md").read_text()
+    text = (seed_dir / "tracking_report.md").read_text()
+    assert "| trot | 0.1000 / 0.2000 | 2.00 | 0.500 |" in text
+    assert r["seeds_from"] == {"policy": "x"} and "- trot: x (iteration ? of ?" in text
