@@ -126,12 +126,14 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
     for x, y in zip(jax_leaves(restored.opt_state), jax_leaves(saved.opt_state), strict=True):
         np.testing.assert_array_equal(x, y)
     assert int(restored.iteration) == 2 and float(restored.control_steps) == 48
+
     # Both restores give exactly the types of a fresh state (no weak-typed scalar in it), so a resumed run
     # reuses the compiled iteration: one weak-typed leaf made every resume compile it again.
-    types = [(x.shape, x.dtype, jax.typeof(x).weak_type) for x in jax.tree.leaves(fresh)]
-    assert not any(weak for *_, weak in types)
-    for state in (restored, saved):
-        assert [(x.shape, x.dtype, jax.typeof(x).weak_type) for x in jax.tree.leaves(state)] == types
+    def types(state):
+        return [(x.shape, x.dtype, jax.typeof(x).weak_type) for x in jax.tree.leaves(state)]
+
+    assert not any(weak for *_, weak in types(fresh))
+    assert types(restored) == types(fresh) and types(saved) == types(fresh)
     np.testing.assert_array_equal(np.asarray(restored.critic_stats.var), np.asarray(saved.critic_stats.var))
     np.testing.assert_array_equal(np.asarray(restored.key), np.asarray(saved.key))
     capsys.readouterr()
