@@ -182,8 +182,10 @@ def test_config_overrides_are_checked():
     assert defaults.learner.actor == "smp" and defaults.env.command.sampler == "doce"
 
 
-def test_two_devices_shard_the_envs_and_match_one_device(bank_dir):
-    """Envs sharded over 2 (forced) CPU devices give the same iteration as 1 device."""
+def test_two_devices_shard_the_envs_and_match_one_device(bank_dir, tmp_path):
+    """Envs sharded over 2 (forced) CPU devices give the same iteration as 1 device; the scaling
+    benchmark runs in the same process (1 and 2 devices at 4 envs each) and resumes from its JSON."""
+    out_json, out_png = tmp_path / "scaling.json", tmp_path / "scaling.png"
     script = f"""
 import jax, numpy as np
 from experiments import configs, train
@@ -206,6 +208,11 @@ np.testing.assert_allclose(float(m1.style_reward), float(m2.style_reward), rtol=
 for a, b in zip(jax.tree.leaves(s1.params), jax.tree.leaves(s2.params)):
     np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=3e-4)
 print("OK", float(m1.style_reward), float(m2.style_reward))
+from benchmarks import scaling
+argv = ["--devices", "1", "2", "4", "--envs-per-device", "4", "--iterations", "3",
+        "--bank", {str(bank_dir)!r}, "--out", {str(out_json)!r}, "--plot", {str(out_png)!r}]
+scaling.main(argv)
+scaling.main([*argv, "--resume"])  # both sizes kept: nothing trained again
 """
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
     out = subprocess.run(
@@ -213,6 +220,21 @@ print("OK", float(m1.style_reward), float(m2.style_reward))
     )
     assert out.returncode == 0, out.stderr[-3000:]
     assert "OK" in out.stdout
+    assert "4 devices: skipped, this host has 2" in out.stdout
+    assert out.stdout.count("1 devices: kept from") == 1 and out.stdout.count("2 devices: kept from") == 1
+    result = json.loads(out_json.read_text())
+    assert (result["local_devices"], result["envs_per_device"]) == (2, 4) and result["commit"]
+    one, two = result["rows"]
+    assert (one["devices"], one["envs"], two["devices"], two["envs"]) == (1, 4, 2, 8)
+    for row in (one, two):
+        assert row["env_steps_per_s"] == pytest.approx(row["envs"] * 24 / row["iteration_s"])
+        assert row["per_device_steps_per_s"] == pytest.approx(row["env_steps_per_s"] / row["devices"])
+        assert row["budget_min"] == pytest.approx(2400 * row["iteration_s"] / 60)
+        assert row["sample_budget_steps"] == 2400 * 4 * 24 and len(row["curves"]["task_reward"]) == 3
+    assert one["efficiency"] == 1.0
+    assert two["efficiency"] == pytest.approx(two["per_device_steps_per_s"] / one["per_device_steps_per_s"])
+    assert one["learning"]["at_least_as_well"] and one["learning"]["task_reward"]["relative"] == 0.0
+    assert out_png.stat().st_size > 10_000
 
 
 def test_a_diverged_run_stops_and_saves_nothing(tmp_path, bank_dir, monkeypatch):
