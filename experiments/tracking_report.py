@@ -4,8 +4,12 @@ backward labels (Force / Load / TD of the reversed condition, each bank against 
 
     python -m experiments.tracking_report [--seed-dir motion_bank/tracked_seeds]
         [--id-bank motion_bank/labels] [--tracked-bank motion_bank/labels_tracked] [--out DIR]
+        [--runs RUN_DIR ...]
 
 Writes ``tracking_report.json`` and ``tracking_report.md`` into ``--out`` (default: the seed dir).
+``--runs`` names the tracking policies' run directories (``config.json`` and ``metrics.jsonl(.gz)``):
+their training curves go into ``tracking_curves.png``, one line per gait, and the means of their last
+tenth of iterations into the report.
 Force is compared on frames where both banks' labels are valid and the reference foot is in stance (N),
 Load on the same frames (share of total vertical force), TD on touchdown windows valid in both (N s).
 """
@@ -18,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.learning_report import final_training_summary, read_metrics
 from omnimimic_jax import robot
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.motion.sources import GAITS, REPO_ROOT
@@ -93,6 +98,52 @@ def gait_report(seeds: dict, id_bank: dict, tracked_bank: dict) -> dict:
     return out
 
 
+CURVES = (
+    ("style_reward", "style reward per step (imitation group)"),
+    ("style/joint_imitation", "joint imitation term per step"),
+    ("task_reward", "task reward per step"),
+    ("failures_per_100_steps", "failures per 100 env steps"),
+)
+
+
+def run_gait(run_dir: Path) -> str:
+    """The one gait a tracking run was trained on (its ``config.json``)."""
+    config = json.loads((run_dir / "config.json").read_text())
+    gaits = config["env"]["gaits"]
+    if len(gaits) != 1 or not config["env"]["reference_observation"]:
+        raise SystemExit(f"{run_dir}/config.json: env.gaits = {gaits}; expected one tracking run per clip")
+    return gaits[0]
+
+
+def training_curves(rows: list[dict]) -> dict[str, np.ndarray]:
+    """Per-iteration series of :data:`CURVES` from a run's metrics rows."""
+    out = {"iteration": np.array([r["iteration"] for r in rows])}
+    for key, _ in CURVES[:3]:
+        out[key] = np.array([r[key] for r in rows])
+    out["failures_per_100_steps"] = np.array([100 * r["terminations"] / r["env_steps"] for r in rows])
+    return out
+
+
+def plot_tracking_curves(curves: dict[str, dict], path: Path) -> None:
+    """One panel per entry of :data:`CURVES`, one line per gait, against the iteration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(CURVES), figsize=(4.2 * len(CURVES), 3.6))
+    for ax, (key, title) in zip(axes, CURVES, strict=True):
+        for gait, c in curves.items():
+            ax.plot(c["iteration"], c[key], label=gait, lw=1.2)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("iteration")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def markdown(report: dict) -> str:
     lines = [
         "| gait | tracking RMSE mean / max (rad) | fwd force diff (N) | fwd torque diff (N m) | "
@@ -128,6 +179,22 @@ def markdown(report: dict) -> str:
             f"{m.get('policy_budget', '?')}, commit {m.get('policy_commit', '?')}), recorded at commit "
             f"{m.get('commit', '?')} on {m.get('device', '?')}"
         )
+    if report.get("training"):
+        lines += [
+            "",
+            "Training of the tracking policies (mean of the last tenth of iterations; curves in "
+            "`tracking_curves.png`):",
+            "",
+            "| gait | iterations | style reward | joint imitation | task reward | run |",
+            "|---|---|---|---|---|---|",
+        ]
+        for gait, t in report["training"].items():
+            cells = [t["style_reward"], t["style/joint_imitation"]]
+            lines.append(
+                f"| {gait} | {t['iterations']} | "
+                + " | ".join(f"{x:.4f}" for x in cells)
+                + f" | {t['task_reward']:+.4f} | {t['run']} |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -138,6 +205,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--tracked-bank", type=Path, default=REPO_ROOT / "motion_bank" / "labels_tracked")
     parser.add_argument("--gaits", nargs="+", default=list(GAITS))
     parser.add_argument("--out", type=Path)
+    parser.add_argument("--runs", type=Path, nargs="*", default=[], help="tracking runs' directories")
     args = parser.parse_args(argv)
     report = {
         "seed_dir": str(args.seed_dir),
@@ -165,6 +233,14 @@ def main(argv: list[str] | None = None) -> dict:
         }
     out = args.out or args.seed_dir
     out.mkdir(parents=True, exist_ok=True)
+    curves = {}
+    for run in args.runs:
+        gait, rows = run_gait(run), read_metrics(run)
+        curves[gait] = training_curves(rows)
+        summary = final_training_summary(rows, last=max(1, len(rows) // 10))
+        report.setdefault("training", {})[gait] = {"run": str(run)} | summary
+    if curves:
+        plot_tracking_curves(curves, out / "tracking_curves.png")
     (out / "tracking_report.json").write_text(json.dumps(report, indent=1))
     text = markdown(report)
     (out / "tracking_report.md").write_text(text)

@@ -149,18 +149,27 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
         )
     seed_dir = tmp_path / "seeds"
     tracking.write_seeds(seed_dir, "trot", {"tracking_rmse": np.linspace(0.0, 0.2, 400)}, {"policy": "x"})
-    report = tracking_report.main(
-        [
-            "--seed-dir",
-            str(seed_dir),
-            "--id-bank",
-            str(tmp_path / "id"),
-            "--tracked-bank",
-            str(tmp_path / "tr"),
-            "--gaits",
-            "trot",
-        ]
-    )
+    # A tracking run of 20 iterations: rewards i / 100, 2 failures in 96 env steps from iteration 11 on.
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps(configs.to_dict(configs.get("tracking_trot"))))
+    rows = [
+        {
+            "iteration": i,
+            "env_steps": 96,
+            "terminations": 2 * (i > 10),
+            "style_reward": i / 100,
+            "task_reward": -i / 100,
+            "lin_vel_error": 0.0,
+            "yaw_rate_error": 0.0,
+            "action_std": 1.0,
+            "style/joint_imitation": i / 200,
+        }
+        for i in range(1, 21)
+    ]
+    (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    args = ["--seed-dir", str(seed_dir), "--id-bank", str(tmp_path / "id"), "--tracked-bank"]
+    report = tracking_report.main([*args, str(tmp_path / "tr"), "--gaits", "trot", "--runs", str(run)])
     r = report["gaits"]["trot"]
     assert r["tracking_rmse"]["mean"] == pytest.approx(0.1) and r["tracking_rmse"]["max"] == pytest.approx(
         0.2
@@ -173,3 +182,14 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
     text = (seed_dir / "tracking_report.md").read_text()
     assert "| trot | 0.1000 / 0.2000 | 2.00 | 0.500 |" in text
     assert r["seeds_from"] == {"policy": "x"} and "- trot: x (iteration ? of ?" in text
+    # The last tenth (iterations 19 and 20) of the run's curves, and its plot.
+    t = report["training"]["trot"]
+    assert (t["iterations"], t["last"], t["run"]) == (20, 2, str(run))
+    assert t["style_reward"] == pytest.approx(0.195) and t["style/joint_imitation"] == pytest.approx(0.0975)
+    assert "| trot | 20 | 0.1950 | 0.0975 | -0.1950 |" in text
+    curves = tracking_report.training_curves(rows)
+    np.testing.assert_allclose(curves["failures_per_100_steps"][[9, 10]], [0.0, 200 / 96])
+    assert (seed_dir / "tracking_curves.png").stat().st_size > 10_000
+    with pytest.raises(SystemExit, match=r"env\.gaits = \['trot', 'pace', 'canter', 'pronk'\]; expected one"):
+        (run / "config.json").write_text(json.dumps(configs.to_dict(configs.get("trot_pace_canter_pronk"))))
+        tracking_report.run_gait(run)

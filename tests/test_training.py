@@ -51,6 +51,10 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     (run_b,) = (tmp_path / "b" / "trot_pace_canter_pronk").iterdir()
     train.main(["trot_pace_canter_pronk", "--resume", str(run_b), "--iterations", "4"])
     assert "resumed" in capsys.readouterr().out
+    # Both runs and the resume went through one compiled iteration (a restored state has exactly a fresh
+    # one's types; one weak-typed leaf compiled it again on every resume).
+    cfg_b = configs.from_dict(json.loads((run_b / "config.json").read_text()))
+    assert train.build_trainer(cfg_b)._compiled._cache_size() == 1
     a, b = _final_state(run_a), _final_state(run_b)
     assert int(a.iteration) == int(b.iteration) == 4
     assert float(a.control_steps) == float(b.control_steps) == 4 * 24
