@@ -174,10 +174,11 @@ class _StopOnSignal:
         self.stop = True
 
 
-def export_policy(state, cfg: configs.ExperimentConfig, out_dir: Path) -> Path:
-    """Write the actor of ``state`` (with its observation normalizer) as an export into ``out_dir``."""
+def export_policy(state, cfg: configs.ExperimentConfig, out_dir: Path, commit: str | None = None) -> Path:
+    """Write the actor of ``state`` (with its observation normalizer) as an export into ``out_dir``;
+    ``commit`` is the code that trained it (default: the working tree's now)."""
     params, stats = jax.device_get((state.params, state.actor_stats))
-    description = export.policy_description(configs.to_dict(cfg), int(state.iteration))
+    description = export.policy_description(configs.to_dict(cfg), int(state.iteration), commit)
     return export.write_export(out_dir, params.actor, stats.mean, stats.var, params.log_std, description)
 
 
@@ -266,7 +267,8 @@ def train(
                 print(f"time limit {time_limit:.0f} s: checkpoint at {it + 1}, stopping", flush=True)
             if checkpoints.save(it + 1, state, config_dict, force=finished or stop.stop or out_of_time):
                 checkpoints.wait()
-                export_policy(state, cfg, run_dir / "policy")
+                # The session's commit: the tree may be committed to while a long run trains.
+                export_policy(state, cfg, run_dir / "policy", session["commit"])
                 write_portable(portable, state)
             if stop.stop or out_of_time:
                 break

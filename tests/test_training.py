@@ -11,7 +11,7 @@ import pytest
 
 from experiments import configs, train
 from experiments import export as export_cli
-from omnimimic_jax import export
+from omnimimic_jax import export, provenance
 from omnimimic_jax.learn.checkpoint import RunCheckpoints, read_portable, saved_iteration
 
 
@@ -79,15 +79,20 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     assert [x["start_iteration"] for x in sessions] == [0, 2] and all(x["commit"] for x in sessions)
 
 
-def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, bank_dir, capsys):
+def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, bank_dir, capsys, monkeypatch):
     common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path), "--continue"]
     chained = ["trot_pace_canter_pronk", *common, "--iterations", "2", "--time-limit", "0.01"]
+    # Every look at the working tree finds a new commit (as when one lands while a long run trains).
+    commits = iter(f"c{i}" for i in range(1000))
+    monkeypatch.setattr(provenance, "commit", lambda: next(commits))
     # --continue with no run yet starts one; the time limit stops it after one iteration.
     last = train.main(chained)
     assert last["iteration"] == 1 and "time limit" in capsys.readouterr().out
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 1
-    assert export.read_export(run / "policy")[0]["iteration"] == 1
+    description = export.read_export(run / "policy")[0]
+    session = json.loads((run / "sessions.jsonl").read_text().splitlines()[0])
+    assert description["iteration"] == 1 and description["commit"] == session["commit"]  # the trainer's
     # The same command line again continues that run (no second run directory) and ends it.
     last = train.main(chained)
     assert last["iteration"] == 2 and f"resumed {run} at iteration 1" in capsys.readouterr().out
