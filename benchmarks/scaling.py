@@ -15,7 +15,7 @@ its wall time, the metrics of each iteration fetched as the training CLI does). 
 - env steps/s end to end, per device, and the scaling efficiency (per-device throughput over the
   one-device throughput of the same run),
 - the wall-clock of the experiment's budget in iterations (``cfg.iterations``; each iteration then sees
-  n times the samples) and of its budget in env steps (``cfg.iterations x envs-per-device x unroll``),
+  n times the samples) and of its budget in env steps (``cfg.iterations x cfg.num_envs x unroll``),
 - the per-iteration style and task rewards, and whether n devices learn at least as well per iteration
   as one: the mean of each group's reward over the last quarter of the iterations is no more than
   ``--tolerance`` times the one-device curve's range (its progress over the run) below the one-device
@@ -102,7 +102,8 @@ def run_size(cfg, env, num_devices: int, envs_per_device: int, iterations: int, 
     steady = seconds[1:] or seconds
     iteration_s = statistics.median(steady)
     steps = num_envs * cfg.learner.ppo.steps_per_env
-    sample_budget = cfg.iterations * envs_per_device * cfg.learner.ppo.steps_per_env
+    # The experiment's own budget in env steps (2400 x 4096 x 24 for the full method), at this throughput.
+    sample_budget = cfg.iterations * cfg.num_envs * cfg.learner.ppo.steps_per_env
     return {
         "devices": num_devices,
         "envs": num_envs,

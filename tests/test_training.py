@@ -239,7 +239,7 @@ scaling.main([*argv, "--resume"])  # both sizes kept: nothing trained again
         assert row["env_steps_per_s"] == pytest.approx(row["envs"] * 24 / row["iteration_s"])
         assert row["per_device_steps_per_s"] == pytest.approx(row["env_steps_per_s"] / row["devices"])
         assert row["budget_min"] == pytest.approx(2400 * row["iteration_s"] / 60)
-        assert row["sample_budget_steps"] == 2400 * 4 * 24 and len(row["curves"]["task_reward"]) == 3
+        assert row["sample_budget_steps"] == 2400 * 4096 * 24 and len(row["curves"]["task_reward"]) == 3
     assert one["efficiency"] == 1.0
     assert two["efficiency"] == pytest.approx(two["per_device_steps_per_s"] / one["per_device_steps_per_s"])
     assert one["learning"]["at_least_as_well"] and one["learning"]["task_reward"]["relative"] == 0.0
