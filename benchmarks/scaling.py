@@ -47,6 +47,7 @@ import numpy as np
 from experiments import configs
 from experiments.train import build_env
 from omnimimic_jax import provenance
+from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.learn.trainer import Trainer
 
 GROUPS = ("style_reward", "task_reward")
@@ -139,16 +140,12 @@ def plot(result: dict, path: Path) -> None:
     axes[0].legend()
     fig.suptitle(f"{result['experiment']} on {result['device_kind']}, commit {result['commit']}", fontsize=9)
     fig.tight_layout()
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110))
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def write_json(result: dict, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(result, indent=1))
-    os.replace(tmp, path)
+    write_atomic(path, lambda fh: fh.write(json.dumps(result, indent=1).encode()))
 
 
 def main(argv=None) -> dict:

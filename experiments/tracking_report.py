@@ -24,6 +24,7 @@ import numpy as np
 
 from experiments.learning_report import final_training_summary, read_metrics
 from omnimimic_jax import robot
+from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.motion.sources import GAITS, REPO_ROOT
 
@@ -140,7 +141,7 @@ def plot_tracking_curves(curves: dict[str, dict], path: Path) -> None:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110))
     plt.close(fig)
 
 
@@ -241,9 +242,9 @@ def main(argv: list[str] | None = None) -> dict:
         report.setdefault("training", {})[gait] = {"run": str(run)} | summary
     if curves:
         plot_tracking_curves(curves, out / "tracking_curves.png")
-    (out / "tracking_report.json").write_text(json.dumps(report, indent=1))
+    write_atomic(out / "tracking_report.json", lambda fh: fh.write(json.dumps(report, indent=1).encode()))
     text = markdown(report)
-    (out / "tracking_report.md").write_text(text)
+    write_atomic(out / "tracking_report.md", lambda fh: fh.write(text.encode()))
     print(text)
     return report
 
