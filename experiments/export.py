@@ -3,8 +3,9 @@
     python -m experiments.export RUN_DIR OUT_DIR [--step N]
 
 Restores the run's latest (or ``--step``) checkpoint onto a freshly built train state of the run's saved
-config, then writes the export. Training already keeps the latest checkpoint's export in
-``RUN_DIR/policy/``; this re-exports any kept checkpoint.
+config, then writes the export, stamped with the commit of the training session that reached that step
+(from ``RUN_DIR/sessions.jsonl``; the working tree's only where the run has no session log). Training
+already keeps the latest checkpoint's export in ``RUN_DIR/policy/``; this re-exports any kept checkpoint.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 import jax
 
 from experiments import configs
-from experiments.train import build_trainer, export_policy
+from experiments.train import build_trainer, export_policy, session_commit
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
 
 
@@ -34,7 +35,7 @@ def main(argv: list[str] | None = None) -> Path:
     checkpoints = RunCheckpoints(args.run_dir / "checkpoints", cfg.keep_checkpoints, cfg.checkpoint_every)
     state, _ = checkpoints.restore(trainer.init(jax.random.PRNGKey(cfg.seed)), args.step)
     checkpoints.close()
-    out = export_policy(state, cfg, args.out_dir)
+    out = export_policy(state, cfg, args.out_dir, session_commit(args.run_dir, int(state.iteration)))
     print(f"exported iteration {int(state.iteration)} of {args.run_dir} to {out}")
     return out
 

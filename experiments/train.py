@@ -182,6 +182,17 @@ def export_policy(state, cfg: configs.ExperimentConfig, out_dir: Path, commit: s
     return export.write_export(out_dir, params.actor, stats.mean, stats.var, params.log_std, description)
 
 
+def session_commit(run_dir: Path, iteration: int) -> str | None:
+    """The commit of the training session that reached ``iteration`` in ``run_dir``: the last session in
+    ``sessions.jsonl`` that started before it (None for a run without a session log)."""
+    log = Path(run_dir) / "sessions.jsonl"
+    if not log.is_file():
+        return None
+    sessions = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    before = [s for s in sessions if s["start_iteration"] < iteration]
+    return before[-1]["commit"] if before else None
+
+
 def train(
     cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False, time_limit: float | None = None
 ) -> dict[str, float]:

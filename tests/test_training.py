@@ -77,6 +77,17 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
         np.testing.assert_array_equal(arrays2[k], arrays[k])
     sessions = [json.loads(x) for x in (run_b / "sessions.jsonl").read_text().splitlines()]
     assert [x["start_iteration"] for x in sessions] == [0, 2] and all(x["commit"] for x in sessions)
+    # A re-export names the session that trained to its step, not the tree it was exported from.
+    assert desc2["commit"] == sessions[1]["commit"]
+    log = run_b / "sessions.jsonl"
+    log.write_text(
+        json.dumps({**sessions[0], "commit": "first"})
+        + "\n"
+        + json.dumps({**sessions[1], "commit": "second"})
+        + "\n"
+    )
+    assert [train.session_commit(run_b, i) for i in (1, 2, 3, 4)] == ["first", "first", "second", "second"]
+    assert train.session_commit(tmp_path, 4) is None
 
 
 def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, bank_dir, capsys, monkeypatch):
