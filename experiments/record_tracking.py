@@ -4,7 +4,8 @@
                                           [--starts 8] [--settle 25]
 
 Each policy is rolled out deterministically in its own env with guidance, randomization and noise off
-(``omnimimic_jax.tracking.record_tracking``); the seeds are written to ``OUT/<gait>.npz``. Then
+and foot forces averaged over each step's substeps (``omnimimic_jax.tracking.record_tracking``); the
+seeds are written to ``OUT/<gait>.npz``. Then
 ``make labels SEEDS=tracked SEED_DIR=OUT OUT=motion_bank/labels_tracked`` builds the bank from them.
 """
 
@@ -20,7 +21,6 @@ import numpy as np
 from experiments.configs import find_config
 from experiments.train import REPO_ROOT, build_env
 from omnimimic_jax import export, provenance, tracking
-from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation.rollout import export_actor
 
 
@@ -35,7 +35,7 @@ def record_one(source: Path, out: Path, starts: int, settle: int) -> dict:
         )
     gait = cfg.env.gaits[0]
     t0 = time.perf_counter()
-    env = build_env(cfg, evaluation_config(cfg.env))
+    env = build_env(cfg, tracking.recording_config(cfg.env))
     seeds = tracking.record_tracking(env, export_actor(description, arrays), gait, starts, settle)
     meta = {
         "policy": policy_dir,

@@ -25,6 +25,7 @@ import numpy as np
 from experiments.learning_report import final_training_summary, read_metrics
 from omnimimic_jax import robot
 from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.labels import events
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.motion.sources import GAITS, REPO_ROOT
 
@@ -95,8 +96,26 @@ def gait_report(seeds: dict, id_bank: dict, tracked_bank: dict) -> dict:
             "inverse_dynamics": float(np.mean(id_bank["confidence"][c])),
             "tracked": float(np.mean(tracked_bank["confidence"][c])),
         },
+        # What the confidence is made of, on frames valid in both: the base and joint acceleration
+        # corrections' factors (the events' factors depend only on the reference's contacts and impulses).
+        "confidence_factors": {
+            name: dict(
+                zip(
+                    ("base", "joint"),
+                    (float(np.mean(f[both[1]])) for f in _correction_factors(bank, c)),
+                    strict=True,
+                )
+            )
+            for name, bank in (("inverse_dynamics", id_bank), ("tracked", tracked_bank))
+        },
     }
     return out
+
+
+def _correction_factors(bank: dict, condition: int) -> tuple[np.ndarray, np.ndarray]:
+    """The completed labels' acceleration factors [N] of ``condition`` (solved minus kinematic qacc)."""
+    correction = np.asarray(bank["qacc"][condition]) - np.asarray(bank["qacc_kinematic"][condition])
+    return events.correction_factors(correction)
 
 
 CURVES = (
@@ -171,8 +190,23 @@ def markdown(report: dict) -> str:
         "Backward: the completed reversed labels built from each seed source, compared on frames valid in "
         "both and reference stance feet (Force, Load) and on touchdown windows valid in both (TD).",
         "",
-        "Seeds recorded from:",
+        "Backward (reversed) confidence, mean over the condition's frames, and its acceleration factors "
+        "exp(-e_base / 0.5) and exp(-e_joint / 0.25) on frames valid in both (`omnimimic_jax.labels.events`; "
+        "the events' factors come from the reference and are the same for both seed sources):",
+        "",
+        "| gait | confidence (ID, tracked) | base factor (ID, tracked) | joint factor (ID, tracked) |",
+        "|---|---|---|---|",
     ]
+    for gait, r in report["gaits"].items():
+        b = r["backward"]
+        conf, fac = b["mean_confidence"], b["confidence_factors"]
+        pairs = [
+            (conf["inverse_dynamics"], conf["tracked"]),
+            (fac["inverse_dynamics"]["base"], fac["tracked"]["base"]),
+            (fac["inverse_dynamics"]["joint"], fac["tracked"]["joint"]),
+        ]
+        lines.append(f"| {gait} | " + " | ".join(f"{a:.3f}, {t:.3f}" for a, t in pairs) + " |")
+    lines += ["", "Seeds recorded from:"]
     for gait, r in report["gaits"].items():
         m = r.get("seeds_from", {})
         lines.append(

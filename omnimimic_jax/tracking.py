@@ -9,14 +9,18 @@ Their actor sees the robot state, the reference frame's motion features and l / 
 :func:`record_tracking` rolls a policy out deterministically (guidance, randomization and noise off) from
 ``starts`` evenly spaced frames, each to the clip's end, and keeps for every frame the measurement of the
 latest start at least ``settle`` frames earlier (the earliest start for the first frames), from a rollout
-still alive there. Per reference frame l (the frame the step tracked):
+still alive after that step (the step that ends an episode returns the next episode's reset state, so it
+is not measured). The env must be built with :func:`recording_config` (forces averaged over each step's
+substeps). Per reference frame l (the frame the step tracked):
 
 * ``qpos`` [N, 19], ``qvel`` [N, 18]: the robot state after the step; ``qacc`` [N, 18] = (qvel after -
   qvel before) / dt, MuJoCo convention (world linear, body angular);
 * ``tau`` [N, 12]: the applied actuator torque, mean over the step's substeps (N m);
-* ``force`` [N, 4, 3]: foot contact forces at the step's end, rotated from the robot's heading into the
-  reference frame's heading (the bank stores forces in the world frame of the reference states, N);
-  ``force_heading`` [N, 4, 3] the same in the heading frame; ``contact`` [N, 4] (fz > 1 N);
+* ``force`` [N, 4, 3]: foot contact forces, mean over the step's substeps (the step's contact impulse /
+  dt, so that ``qacc``, ``tau`` and ``force`` describe the same interval; a step-end sample over-read the
+  mean vertical force by 1.7-3.4 % on the four clips), rotated from the robot's heading at the step's end into
+  the reference frame's heading (the bank stores forces in the world frame of the reference states, N);
+  ``force_heading`` [N, 4, 3] the same in the heading frame; ``contact`` [N, 4] (mean fz > 1 N);
 * ``jacobian_heading`` [N, 4, 3, 12]: contact-point Jacobians w.r.t. the joints, heading frame (what the
   guidance's force feedback uses);
 * ``tracking_rmse`` [N]: joint-position tracking RMSE sqrt(mean_j (q_j - q^ref_j)^2) (rad), which sets the
@@ -27,6 +31,7 @@ still alive there. Per reference frame l (the frame the step tracked):
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import jax
@@ -36,11 +41,19 @@ from mujoco import mjx
 
 from omnimimic_jax import frames
 from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.env.config import EnvConfig, evaluation_config
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.state import EnvState, Reference
 from omnimimic_jax.evaluation.rollout import rollout
 
 SEED_KEYS = ("qacc", "force", "tau", "tracking_rmse")  # what the bank reads (experiments.make_labels)
+
+
+def recording_config(config: EnvConfig) -> EnvConfig:
+    """The env a tracking policy is recorded in: :func:`~omnimimic_jax.env.config.evaluation_config`
+    (guidance, randomization and noise off; the clip's frame wraps instead of timing out) with the foot
+    forces averaged over each control step's substeps."""
+    return dataclasses.replace(evaluation_config(config), step_mean_foot_force=True)
 
 
 def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> dict:
@@ -57,7 +70,13 @@ def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> dict:
         d = mjx.com_pos(env.model, mjx.kinematics(env.model, d))
         return env._foot_joint_jacobians(env.model, d, yaw)
 
-    force_heading = jax.vmap(frames.world_to_heading)(nxt.foot_force, robot_yaw)
+    if not env.config.step_mean_foot_force:
+        raise ValueError(
+            "tracking_record needs the step-mean foot forces: build the env with "
+            "omnimimic_jax.tracking.recording_config(config) (env.step_mean_foot_force = true)"
+        )
+    force_world = nxt.foot_force_step_mean
+    force_heading = jax.vmap(frames.world_to_heading)(force_world, robot_yaw)
     return {
         "frame": ref.frame,
         "done": nxt.done,
@@ -67,7 +86,7 @@ def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> dict:
         "tau": nxt.joint_torque,
         "force_heading": force_heading,
         "force": jax.vmap(frames.heading_to_world)(force_heading, ref_yaw),
-        "contact": (nxt.foot_force[..., 2] > env.config.physics_reward.contact_threshold).astype(jnp.float32),
+        "contact": (force_world[..., 2] > env.config.physics_reward.contact_threshold).astype(jnp.float32),
         "jacobian_heading": jax.vmap(jacobians)(data, robot_yaw),
         "tracking_rmse": jnp.sqrt(jnp.mean((data.qpos[:, 7:] - q_ref[:, 7:]) ** 2, axis=-1)),
     }
@@ -81,14 +100,15 @@ def start_frames(num_frames: int, starts: int) -> np.ndarray:
 def select_frames(records: dict, starts: np.ndarray, num_frames: int, settle: int) -> tuple[dict, np.ndarray]:
     """One measurement per reference frame from rollouts started at ``starts`` (records [T, K, ...], step
     s of rollout k tracks frame starts[k] + s). Frame l takes the latest start k with
-    starts[k] <= l - settle (the earliest start where none is that early) whose rollout is alive at l;
-    returns (arrays [N, ...], the start used per frame [N]). Raises if a frame has no live rollout."""
+    starts[k] <= l - settle (the earliest start where none is that early) whose rollout is alive after
+    tracking l (a done step's record is the reset state of the next episode: not a measurement); returns
+    (arrays [N, ...], the start used per frame [N]). Raises if a frame has no live rollout."""
     done = np.asarray(records["done"]) > 0  # [T, K]
-    first_done = np.where(done.any(0), done.argmax(0), done.shape[0])  # the done step is still measured
+    first_done = np.where(done.any(0), done.argmax(0), done.shape[0])
     chosen = np.full(num_frames, -1)
     for frame in range(num_frames):
         steps = frame - starts  # [K]
-        alive = (steps >= 0) & (steps <= first_done) & (steps < done.shape[0])
+        alive = (steps >= 0) & (steps < first_done)
         settled = alive & (steps >= settle)
         pool = np.flatnonzero(settled) if settled.any() else np.flatnonzero(alive)[:1]
         if pool.size:
@@ -108,8 +128,8 @@ def select_frames(records: dict, starts: np.ndarray, num_frames: int, settle: in
 
 def record_tracking(env: Go2Env, actor, gait: str, starts: int = 8, settle: int = 25) -> dict:
     """Forward seeds of ``gait`` from deterministic rollouts of ``actor`` (see the module docstring).
-    ``env`` must be the tracking policy's env with :func:`~omnimimic_jax.env.config.evaluation_config`
-    (the clip's frame then wraps instead of timing out; the wrapped steps are not used)."""
+    ``env`` must be the tracking policy's env with :func:`recording_config` (the clip's frame then wraps
+    instead of timing out; the wrapped steps are not used)."""
     g = env.config.gaits.index(gait)
     n = int(env.tables.num_frames[g])
     first = start_frames(n, starts)

@@ -7,6 +7,7 @@ import json
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 
@@ -25,24 +26,30 @@ def test_select_frames_takes_the_latest_settled_live_start():
     t, k, n = 12, 3, 12
     frame = starts[None, :] + np.arange(t)[:, None]
     done = np.zeros((t, k))
-    done[3, 1] = 1.0  # the rollout started at 4 ends at its step 3 (frame 7, still measured)
+    # The rollout started at 4 ends at its step 3 (frame 7): that step's record is the next episode's
+    # reset state, so frame 7 is not measured from it.
+    done[3, 1] = 1.0
     records = {"frame": frame, "done": done, "value": frame * 10 + np.arange(k)[None, :]}
     out, used = tracking.select_frames(records, starts, n, settle=2)
-    # Frames 0-5: only start 0 is settled (start 4 needs frame >= 6); frames 6-7: start 4 (alive up to
-    # frame 7); frames 8-9: start 4 is dead, start 8 unsettled -> start 0; frames 10-11: start 8.
-    np.testing.assert_array_equal(used, [0, 0, 0, 0, 0, 0, 4, 4, 0, 0, 8, 8])
-    np.testing.assert_array_equal(out["value"], np.arange(n) * 10 + np.array([0] * 6 + [1, 1, 0, 0, 2, 2]))
+    # Frames 0-5: only start 0 is settled (start 4 needs frame >= 6); frame 6: start 4; frames 7-9:
+    # start 4 has ended, start 8 is unsettled -> start 0; frames 10-11: start 8.
+    np.testing.assert_array_equal(used, [0, 0, 0, 0, 0, 0, 4, 0, 0, 0, 8, 8])
+    np.testing.assert_array_equal(out["value"], np.arange(n) * 10 + np.array([0] * 6 + [1, 0, 0, 0, 2, 2]))
     done[:, 0] = 0
-    done[2, 0] = 1.0  # start 0 ends at frame 2: frames 3 has no live rollout
-    with pytest.raises(RuntimeError, match=r"fell before frames \[3\]"):
+    done[2, 0] = 1.0  # start 0 ends at frame 2: frames 2, 3 and 7 have no live rollout
+    with pytest.raises(RuntimeError, match=r"fell before frames \[2, 3, 7\] \(3 of 12\)"):
         tracking.select_frames(records, starts, n, settle=2)
+
+
+def _recording_env(trot_env, start=None):
+    config = dataclasses.replace(evaluation_config(trot_env["config"], start), step_mean_foot_force=True)
+    return go2.Go2Env(config, trot_env["tables"])
 
 
 def test_recorder_shapes_units_and_a_standing_robot_carries_its_weight(trot_env):
     """From a standing start with zero actions (the PD holds the default pose), after 1.5 s the recorded
     vertical forces add up to m g within 2 % and the robot stays put; every array has the bank's shape."""
-    env0 = trot_env["env"]
-    env = go2.Go2Env(evaluation_config(env0.config, start="standing"), env0.tables)
+    env = _recording_env(trot_env, start="standing")
     n = 2
     refs = Reference(
         gait=jnp.zeros(n, jnp.int32), condition=jnp.zeros(n, jnp.int32), frame=jnp.zeros(n, jnp.int32)
@@ -80,6 +87,63 @@ def test_recorder_shapes_units_and_a_standing_robot_carries_its_weight(trot_env)
     assert np.abs(rec["tau"][-1]).max() < 10.0
     # A standing frame's heading-frame forces equal the world ones up to the yaw (zero here).
     np.testing.assert_allclose(rec["force_heading"][-1, :, :, 2], rec["force"][-1, :, :, 2], atol=1e-3)
+    # The training env keeps only the step-end force: recording in it is refused.
+    with pytest.raises(ValueError, match="recording_config"):
+        rollout(
+            trot_env["env"],
+            lambda obs: jnp.zeros((obs.shape[0], 12)),
+            refs,
+            jnp.zeros((n, 3)),
+            1,
+            record=tracking.tracking_record,
+        )
+
+
+def test_recorded_forces_are_the_steps_impulse(trot_env):
+    """The recorded foot forces are each control step's contact impulse / dt: with them the robot's
+    linear momentum P = (M(q) qdot)[:3] (MuJoCo's free joint: world-frame translation) obeys
+    P' - P = dt (sum_j f_j - m g e_z). Zero actions from four reference frames, 15 steps each (landings
+    and stumbles): the median vertical residual is below 0.005 N s (0.2 % of m g dt = 2.95 N s) and a
+    tenth of the step-end sample's (which misses touchdowns inside the step). The largest residuals
+    (up to 0.8 N s at a landing with fast joints) are the Euler step's discretization of P, not forces."""
+    env = _recording_env(trot_env)
+
+    def record(env, state, nxt):
+        out = tracking.tracking_record(env, state, nxt)
+        return {
+            **out,
+            "force_end": nxt.foot_force,
+            "qpos_before": state.data.qpos,
+            "qvel_before": state.data.qvel,
+        }
+
+    n = 4
+    refs = Reference(
+        gait=jnp.zeros(n, jnp.int32), condition=jnp.zeros(n, jnp.int32), frame=jnp.array([0, 50, 100, 150])
+    )
+    rec = jax.device_get(
+        rollout(env, lambda obs: jnp.zeros((obs.shape[0], 12)), refs, jnp.zeros((n, 3)), 16, record=record)
+    )
+    assert not rec["done"].any()
+    model, data = env.mj_model, mujoco.MjData(env.mj_model)
+
+    def momentum(qpos, qvel):
+        data.qpos[:], data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(model, data)
+        out = np.zeros(model.nv)
+        mujoco.mj_mulM(model, data, out, qvel)
+        return out[:3]
+
+    dt, weight = env.config.control_dt, env.total_mass * robot.GRAVITY
+    residual = {"force": [], "force_end": []}
+    for k in range(n):
+        for t in range(1, 16):
+            change = momentum(rec["qpos"][t, k], rec["qvel"][t, k])
+            change -= momentum(rec["qpos_before"][t, k], rec["qvel_before"][t, k])
+            for key, values in residual.items():
+                values.append(change[2] + weight * dt - rec[key][t, k, :, 2].sum() * dt)
+    median = {key: float(np.median(np.abs(values))) for key, values in residual.items()}
+    assert median["force"] < 0.005 and median["force_end"] > 10 * median["force"], median
 
 
 def test_tracked_forward_labels_are_valid_when_finite(default_set, default_bank, dynamics):
@@ -140,6 +204,14 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
     tracked["foot_force"][1, ..., 0] += 1.0  # backward: +1 N along x
     tracked["load_share"][1] += 0.01
     tracked["touchdown_impulse"][1, ..., 1] -= 0.1
+    # Reversed accelerations: none corrected in the ID bank; in the tracked one the base's x by
+    # 10 m/s^2 * 0.5 sqrt(6) (scaled RMS over the base's 6: e_base = 0.5 -> factor e^-1) and every joint
+    # by 80 rad/s^2 * 0.25 (e_joint = 0.25 -> factor e^-1).
+    id_arrays["qacc"] = np.array(ref["qacc"], copy=True)
+    id_arrays["qacc"][1] = ref["qacc_kinematic"][1]
+    tracked["qacc"][1] = ref["qacc_kinematic"][1]
+    tracked["qacc"][1, :, 0] += 10.0 * 0.5 * np.sqrt(6.0)
+    tracked["qacc"][1, :, 6:] += 80.0 * 0.25
     meta = label_io.bank_metadata(
         "trot", "trot_pace_canter_pronk", default_set.motion_set.fingerprint(), dynamics.model_hash()
     )
@@ -179,8 +251,12 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
     assert r["backward"]["force_rmse_N"] == pytest.approx(1.0)
     assert r["backward"]["load_rmse"] == pytest.approx(0.01)
     assert r["backward"]["td_rmse_Ns"] == pytest.approx(0.1)
+    factors = r["backward"]["confidence_factors"]
+    assert factors["inverse_dynamics"] == pytest.approx({"base": 1.0, "joint": 1.0})
+    assert factors["tracked"] == pytest.approx({"base": np.exp(-1.0), "joint": np.exp(-1.0)})
     text = (seed_dir / "tracking_report.md").read_text()
     assert "| trot | 0.1000 / 0.2000 | 2.00 | 0.500 |" in text
+    assert "| 1.000, 0.368 | 1.000, 0.368 |" in text
     assert r["seeds_from"] == {"policy": "x"} and "- trot: x (iteration ? of ?" in text
     # The last tenth (iterations 19 and 20) of the run's curves, and its plot.
     t = report["training"]["trot"]

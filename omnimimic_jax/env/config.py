@@ -139,6 +139,11 @@ class EnvConfig:
     # Tracking policies (label collection, never deployed): the actor also sees the reference frame's
     # motion features and l / (N - 1) (observation.REFERENCE_OBS_TERMS).
     reference_observation: bool = False
+    # Label recording (omnimimic_jax.tracking): also keep each foot's contact force averaged over the
+    # control step's substeps (its contact impulse / dt, consistent with the step-mean qacc and torque)
+    # in EnvState.foot_force_step_mean. Off in training, which reads only the step-end force: it costs a
+    # contact-force decode per substep.
+    step_mean_foot_force: bool = False
 
     @property
     def control_dt(self) -> float:

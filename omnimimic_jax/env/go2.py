@@ -171,6 +171,7 @@ class Go2Env:
             last_foot_vz=zeros4,
             last_contact=self._table("contact", ref) > 0.5,
             foot_force=zeros43,
+            foot_force_step_mean=zeros43,
             impulse_accum=zeros43,
             impulse_ref=zeros43,
             impulse_timer=jnp.zeros(4, dtype=jnp.int32),
@@ -316,7 +317,7 @@ class Go2Env:
         kd = cfg.kd * params.domain.kd_factor
         q_target = self.default_pose + cfg.action_scale * action
 
-        data, taus, guides = self.simulate(
+        data, taus, guides, substep_forces = self.simulate(
             model, data, q_target, kp, kd, params.domain.motor_offset, enabled * d_t, q_ref, residual
         )
         data = mjx.kinematics(model, data)
@@ -442,6 +443,7 @@ class Go2Env:
             last_foot_vz=foot_vel[:, 2],
             last_contact=contact,
             foot_force=foot_force,
+            foot_force_step_mean=jnp.mean(substep_forces, axis=0),
             impulse_accum=impulse[0],
             impulse_ref=impulse[1],
             impulse_timer=impulse[2],
@@ -475,6 +477,7 @@ class Go2Env:
             base_velocity=next_state.base_velocity,
             motion_transition=next_state.motion_transition,
             joint_torque=next_state.joint_torque,
+            foot_force_step_mean=next_state.foot_force_step_mean,
             style=next_state.style,
             task=next_state.task,
             physics=next_state.physics,
@@ -489,8 +492,10 @@ class Go2Env:
     def simulate(self, model, data, q_target, kp, kd, motor_offset, guide_scale, q_ref, residual):
         """The substeps of one control step. Per substep
         ``tau = clip(kp (q* - q + offset) - kd qdot + guide_scale (Kp (q_ref - q) + residual), +-tau_max)``
-        with the nominal Kp in the guide (APEX: the prior is not randomized). Returns the new data and the
-        torques and guidance torques of every substep ([S, 12] each)."""
+        with the nominal Kp in the guide (APEX: the prior is not randomized). Returns the new data, the
+        torques and guidance torques of every substep ([S, 12] each) and, with
+        ``config.step_mean_foot_force``, the world-frame foot contact forces of every substep ([S, 4, 3],
+        N; zeros otherwise)."""
         cfg = self.config
 
         def substep(d, _):
@@ -498,12 +503,16 @@ class Go2Env:
             pd = kp * (q_target - qj + motor_offset) - kd * qdj
             guide = guide_scale * (cfg.kp * (q_ref - qj) + residual)
             tau = jnp.clip(pd + guide, -self.effort_limit, self.effort_limit)
-            return mjx.step(model, d.replace(ctrl=tau)), (tau, guide)
+            d = mjx.step(model, d.replace(ctrl=tau))
+            # efc_force after mjx.step is the force this substep applied (its constraints were made at
+            # the substep's start), so the mean over substeps is the step's contact impulse / dt.
+            force = self.foot_forces(model, d) if cfg.step_mean_foot_force else jnp.zeros((4, 3))
+            return d, (tau, guide, force)
 
-        data, (taus, guides) = jax.lax.scan(
+        data, (taus, guides, forces) = jax.lax.scan(
             substep, data, None, length=cfg.substeps, unroll=cfg.solver.substep_unroll
         )
-        return data, taus, guides
+        return data, taus, guides, forces
 
     def _foot_joint_jacobians(self, model, data, yaw) -> jnp.ndarray:
         """Contact-point Jacobians w.r.t. the 12 joints, in the robot's heading frame [4, 3, 12]."""

@@ -93,6 +93,8 @@ class EnvState:
     last_foot_vz: jnp.ndarray  # [4]
     last_contact: jnp.ndarray  # [4] bool
     foot_force: jnp.ndarray  # [4, 3] world, measured at the end of the last step
+    # [4, 3] world, mean over the last step's substeps (N); zeros unless env.step_mean_foot_force
+    foot_force_step_mean: jnp.ndarray
     impulse_accum: jnp.ndarray  # [4, 3] robot heading frame (N s)
     impulse_ref: jnp.ndarray  # [4, 3]
     impulse_timer: jnp.ndarray  # [4] int, frames left in the touchdown window (0: none)

@@ -82,6 +82,17 @@ def forward_confidence(tracking_rmse: np.ndarray, contact: np.ndarray) -> np.nda
     return np.where(transition_frames(contact), TRANSITION_FACTOR * c, c)
 
 
+def correction_factors(acc_correction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two acceleration factors of the completed-label confidence, ``exp(-e_base / SIGMA_BASE)`` and
+    ``exp(-e_joint / SIGMA_JOINT)`` [N] each, from the solved minus the target acceleration [N, 18] (SI)."""
+    from omnimimic_jax.labels.qp import ACC_SCALE
+
+    scaled = acc_correction / ACC_SCALE
+    e_base = np.sqrt(np.mean(scaled[:, :6] ** 2, axis=1))
+    e_joint = np.sqrt(np.mean(scaled[:, 6:] ** 2, axis=1))
+    return np.exp(-e_base / SIGMA_BASE), np.exp(-e_joint / SIGMA_JOINT)
+
+
 def completed_confidence(
     acc_correction: np.ndarray,
     contact: np.ndarray,
@@ -95,12 +106,8 @@ def completed_confidence(
     ``acc_correction`` [N, 18] is the solved minus the target acceleration (SI); ``forward_envelope``
     [4] the largest forward touchdown-impulse norm per foot (N s).
     """
-    from omnimimic_jax.labels.qp import ACC_SCALE
-
-    scaled = acc_correction / ACC_SCALE
-    e_base = np.sqrt(np.mean(scaled[:, :6] ** 2, axis=1))
-    e_joint = np.sqrt(np.mean(scaled[:, 6:] ** 2, axis=1))
-    c = np.exp(-e_base / SIGMA_BASE) * np.exp(-e_joint / SIGMA_JOINT)
+    base, joint = correction_factors(acc_correction)
+    c = base * joint
     c = np.where(transition_frames(contact), TRANSITION_FACTOR * c, c)
     n, w = contact.shape[0], window_frames(fps)
     touch = contact_changes(contact) == 1
