@@ -97,7 +97,7 @@ def gait_report(seeds: dict, id_bank: dict, tracked_bank: dict) -> dict:
             "tracked": float(np.mean(tracked_bank["confidence"][c])),
         },
         # What the confidence is made of, on frames valid in both: the base and joint acceleration
-        # corrections' factors (the events' factors depend only on the reference's contacts and impulses).
+        # corrections' factors (the rest: contact transitions of the reference, touchdown-impulse checks).
         "confidence_factors": {
             name: dict(
                 zip(
@@ -192,7 +192,8 @@ def markdown(report: dict) -> str:
         "",
         "Backward (reversed) confidence, mean over the condition's frames, and its acceleration factors "
         "exp(-e_base / 0.5) and exp(-e_joint / 0.25) on frames valid in both (`omnimimic_jax.labels.events`; "
-        "the events' factors come from the reference and are the same for both seed sources):",
+        "the rest is the events' factors: contact transitions, which come from the reference, and the "
+        "touchdown-impulse checks):",
         "",
         "| gait | confidence (ID, tracked) | base factor (ID, tracked) | joint factor (ID, tracked) |",
         "|---|---|---|---|",
