@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# One time-limited machine call's worth of the GPU queue: the four tracking policies (#8) until they have
+# finished, then each experiment of $EXPERIMENTS in turn (#7: train, then evaluate), all within BUDGET_S
+# seconds. Every step resumes where the last call stopped; after each step its runs are packed as
+# OUT/<name>.tgz (config, metrics, sessions, policy export and portable.npz: no Orbax checkpoints, so a
+# pack stays under 16 MB and continues on another machine). Packs found in STATE_DIR are unpacked first,
+# so a fresh machine picks up where a lost one stopped.
+#
+#   experiments/jobs/gpu_queue.sh BUDGET_S [RUNS_DIR=runs]
+#   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline", PYTHON=python3; TRAIN_ARGS are
+#   added to every train command, e.g. TRAIN_ARGS="--num-envs 8 --iterations 2" for a CPU smoke run)
+#
+# On the device machine (wheels from ../shared/tools/device-wheels.sh, carried as .whl/, with the label
+# bank and the clips in motion_bank/): install the wheels into /tmp/site, export
+# PYTHONPATH=/tmp/site:$PWD OMNIMIMIC_COMMIT=<commit> OUT=$OUT, then run this script.
+set -u
+t0=$(date +%s)
+budget=${1:?usage: gpu_queue.sh BUDGET_S [RUNS_DIR]}
+runs=${2:-runs}
+out=${OUT:-$runs/packed}
+python=${PYTHON:-python3}
+export PYTHON=$python PYTHONUNBUFFERED=1 NCCL_NVLS_ENABLE=${NCCL_NVLS_ENABLE:-0}
+export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}  # a warm machine's resumes skip the compile
+jobs=$(dirname "$0")
+left() { echo $((budget - ($(date +%s) - t0))); }
+log() { echo "[$(date -u +%H:%M:%S) +$(($(date +%s) - t0)) s] $*"; }
+mkdir -p "$runs/logs" "$out"
+for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
+  [ -f "$pack" ] || continue
+  name=$(basename "$pack" .tgz)
+  [ -d "$runs/$name" ] || { tar xzf "$pack" -C "$runs"; log "restored $name from $pack"; }
+done
+# Exit status 0 when the latest run of every NAME has reached its config's iterations.
+finished='import json, sys, pathlib
+from omnimimic_jax.learn.checkpoint import saved_iteration
+for name in sys.argv[2:]:
+    runs = sorted(pathlib.Path(sys.argv[1], name).glob("*/config.json"), key=lambda p: p.stat().st_mtime)
+    if not runs or (saved_iteration(runs[-1].parent) or 0) < json.load(open(runs[-1]))["iterations"]:
+        sys.exit(1)'
+pack() {
+  for name in "$@"; do
+    tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "$name" "logs/$name.log" 2>/dev/null
+  done
+}
+log "budget $budget s, runs in $runs, packs in $out, commit ${OMNIMIMIC_COMMIT:-(from git)}"
+tracking="tracking_trot tracking_pace tracking_canter tracking_pronk"
+if ! "$python" -c "$finished" "$runs" $tracking; then
+  # 75 s: the last iteration, the final checkpoint and the pack.
+  log "tracking_one_gpu.sh $(($(left) - 75))"
+  "$jobs/tracking_one_gpu.sh" "$(($(left) - 75))" "$runs"
+  pack $tracking
+  "$python" -c "$finished" "$runs" $tracking || { log "tracking not finished: call again"; exit 0; }
+  log "tracking finished"
+fi
+for name in ${EXPERIMENTS-apex_baseline}; do
+  if "$python" -c "$finished" "$runs" "$name" && ls "$runs/$name"/*/evaluation/results.json >/dev/null 2>&1; then
+    continue  # trained and evaluated by an earlier call
+  fi
+  # 170 s: an evaluation (Grid-9^3 and the reference protocol, with their compiles) after the training.
+  if [ "$(left)" -lt 240 ]; then log "$(left) s left: $name waits for the next call"; exit 0; fi
+  log "train_and_evaluate.sh $name $(($(left) - 170))"
+  "$jobs/train_and_evaluate.sh" "$name" "$(($(left) - 170))" "$runs" 2>&1 | tee -a "$runs/logs/$name.log" |
+    awk '!/^it / || NR % 100 == 0' | tail -n 40
+  pack "$name"
+  "$python" -c "$finished" "$runs" "$name" || { log "$name not finished: call again"; exit 0; }
+done
+log "queue done"
