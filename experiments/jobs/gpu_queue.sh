@@ -12,7 +12,9 @@
 #
 # On the device machine (wheels from ../shared/tools/device-wheels.sh, carried as .whl/, with the label
 # bank and the clips in motion_bank/): install the wheels into /tmp/site, export
-# PYTHONPATH=/tmp/site:$PWD OMNIMIMIC_COMMIT=<commit> OUT=$OUT, then run this script.
+# PYTHONPATH=/tmp/site:$PWD OMNIMIMIC_COMMIT=<commit> (no .git travels), then run this script with the
+# call's $OUT: a device call brings back at most 8 files of 16 MB, so keep to the four tracking packs and
+# at most four experiments per call, and carry the packs back as STATE_DIR if the machine was lost.
 set -u
 t0=$(date +%s)
 budget=${1:?usage: gpu_queue.sh BUDGET_S [RUNS_DIR]}
