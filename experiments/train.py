@@ -352,6 +352,19 @@ def latest_run(experiment_dir: Path) -> Path | None:
     return max(runs, key=lambda d: (d / "config.json").stat().st_mtime_ns) if runs else None
 
 
+def finished(runs_dir: Path | str, *names: str) -> bool:
+    """True when the latest run (:func:`latest_run`) of every experiment in ``names`` under ``runs_dir``
+    has reached the iterations of its own ``config.json`` (what the jobs in ``experiments/jobs`` ask)."""
+    for name in names:
+        run = latest_run(Path(runs_dir) / name)
+        if run is None:
+            return False
+        target = json.loads((run / "config.json").read_text())["iterations"]
+        if (saved_iteration(run) or 0) < target:
+            return False
+    return True
+
+
 # Fields a resumed or continued run may change: the total iterations and where the bank is read from.
 RESUME_MAY_CHANGE = ("iterations", "bank_dir")
 

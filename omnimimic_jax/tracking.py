@@ -18,7 +18,7 @@ substeps). Per reference frame l (the frame the step tracked):
 * ``tau`` [N, 12]: the applied actuator torque, mean over the step's substeps (N m);
 * ``force`` [N, 4, 3]: foot contact forces, mean over the step's substeps (the step's contact impulse /
   dt, so that ``qacc``, ``tau`` and ``force`` describe the same interval; a step-end sample over-read the
-  mean vertical force by 1.7-3.4 % on the four clips), rotated from the robot's heading at the step's end into
+  mean vertical force by 1.5-3.4 % on the four clips), rotated from the robot's heading at the step's end into
   the reference frame's heading (the bank stores forces in the world frame of the reference states, N);
   ``force_heading`` [N, 4, 3] the same in the heading frame; ``contact`` [N, 4] (mean fz > 1 N);
 * ``jacobian_heading`` [N, 4, 3, 12]: contact-point Jacobians w.r.t. the joints, heading frame (what the

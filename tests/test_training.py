@@ -97,8 +97,10 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     commits = iter(f"c{i}" for i in range(1000))
     monkeypatch.setattr(provenance, "commit", lambda: next(commits))
     # --continue with no run yet starts one; the time limit stops it after one iteration.
+    assert not train.finished(tmp_path, "trot_pace_canter_pronk")  # no run yet
     last = train.main(chained)
     assert last["iteration"] == 1 and "time limit" in capsys.readouterr().out
+    assert not train.finished(tmp_path, "trot_pace_canter_pronk")  # 1 of 2
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 1
     description = export.read_export(run / "policy")[0]
@@ -110,6 +112,8 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]
     assert RunCheckpoints(run / "checkpoints").latest_step() == 2
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
+    assert train.finished(tmp_path, "trot_pace_canter_pronk")
+    assert not train.finished(tmp_path, "trot_pace_canter_pronk", "apex_baseline")  # one has no run
     # Once it has ended, the same command line says so and trains nothing.
     last = train.main(chained)
     assert last["iteration"] == 2 and "has finished: iteration 2 of 2" in capsys.readouterr().out

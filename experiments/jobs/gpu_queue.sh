@@ -33,12 +33,7 @@ for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
   [ -d "$runs/$name" ] || { tar xzf "$pack" -C "$runs"; log "restored $name from $pack"; }
 done
 # Exit status 0 when the latest run of every NAME has reached its config's iterations.
-finished='import json, sys, pathlib
-from omnimimic_jax.learn.checkpoint import saved_iteration
-for name in sys.argv[2:]:
-    runs = sorted(pathlib.Path(sys.argv[1], name).glob("*/config.json"), key=lambda p: p.stat().st_mtime)
-    if not runs or (saved_iteration(runs[-1].parent) or 0) < json.load(open(runs[-1]))["iterations"]:
-        sys.exit(1)'
+finished='import sys; from experiments.train import finished; sys.exit(0 if finished(*sys.argv[1:]) else 1)'
 pack() {
   for name in "$@"; do
     tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "$name" "logs/$name.log" 2>/dev/null

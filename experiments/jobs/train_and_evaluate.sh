@@ -14,11 +14,8 @@ python=${PYTHON:-python3}
 "$python" -m experiments.train "$name" --runs-dir "$runs" --continue --time-limit "$limit" ${TRAIN_ARGS:-}
 # The run trained last, as experiments.train.latest_run picks it (newest config.json).
 run=$(dirname "$(ls -t "$runs/$name"/*/config.json | head -n 1)")
-finished='import json, sys
-from omnimimic_jax.learn.checkpoint import saved_iteration
-target = json.load(open(sys.argv[1] + "/config.json"))["iterations"]
-sys.exit(0 if (saved_iteration(sys.argv[1]) or 0) >= target else 1)'
-if "$python" -c "$finished" "$run"; then
+finished='import sys; from experiments.train import finished; sys.exit(0 if finished(*sys.argv[1:]) else 1)'
+if "$python" -c "$finished" "$runs" "$name"; then
   "$python" -m experiments.evaluate "$run" --protocols grid9 reference --out "$run/evaluation"
 else
   echo "$run has not finished: run this command again"
