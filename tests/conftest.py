@@ -9,6 +9,11 @@ import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering tests; read when mujoco is imported
+# Tests run a few envs for a few steps, so their time is XLA's compile, not the programs': at LLVM's
+# optimization level 0 a training iteration compiles in 44 s instead of 78 s (2 cores) and runs 3x
+# slower, a second at 8 envs; the whole suite took 11 min instead of 24. Subprocesses inherit it.
+if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_backend_optimization_level=0".strip()
 # One persistent compilation cache per test session, shared with the tests' subprocesses (they inherit
 # the environment): a program compiled again (a resumed run rebuilds its trainer, a subprocess trains
 # the same config) is loaded instead of recompiled, which is most of a CPU training test's time. It is

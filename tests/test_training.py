@@ -238,7 +238,8 @@ argv = ["--devices", "1", "2", "4", "--envs-per-device", "4", "--iterations", "3
 scaling.main(argv)
 scaling.main([*argv, "--resume"])  # both sizes kept: nothing trained again
 """
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
+    xla_flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=2"
+    env = dict(os.environ, XLA_FLAGS=xla_flags, JAX_PLATFORMS="cpu")
     out = subprocess.run(
         [sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=1200
     )
