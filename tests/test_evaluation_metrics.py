@@ -1,14 +1,19 @@
 """Evaluation metrics against hand-computed values, and the reference-aligned record on the env."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
+from omnimimic_jax import frames
 from omnimimic_jax.env import batch, go2
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation import metrics
 from omnimimic_jax.evaluation.reference_tracking import (
     TrackingRecord,
+    evaluate_reference_tracking,
     reference_tracking_config,
     scores,
     start_frames,
@@ -92,6 +97,17 @@ def test_tracking_record_is_zero_on_the_reference_state(trot_env):
     r = tracking_record(env, state, state)
     np.testing.assert_allclose(np.asarray(r.q), 0.0, atol=1e-12)
     np.testing.assert_allclose(np.asarray(r.h), 0.0, atol=1e-12)
+    # Force reads the step-mean force: equal to the label it scores zero, whatever the step-end sample.
+    idx = (zeros, jnp.array([0, 1]), jnp.array([30, 200]))
+    yaw = frames.quat_yaw(state.data.qpos[:, 3:7])[:, None]
+    label_world = frames.heading_to_world(trot_env["tables"].force_heading[idx], yaw)
+    nxt = state.replace(foot_force_step_mean=label_world, foot_force=label_world + 50.0)
+    np.testing.assert_allclose(np.asarray(tracking_record(env, state, nxt).force), 0.0, atol=1e-6)
+    # Without step means the same record reads the step-end force: |(50, 50, 50) N|^2 per foot.
+    step_end = go2.Go2Env(dataclasses.replace(env.config, step_mean_foot_force=False), trot_env["tables"])
+    np.testing.assert_allclose(np.asarray(tracking_record(step_end, state, nxt).force), 7500.0, rtol=1e-5)
+    with pytest.raises(ValueError, match="step-mean foot forces"):
+        evaluate_reference_tracking(step_end, None)
 
 
 def test_marginal_agreement_averages_the_other_axes():

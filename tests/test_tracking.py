@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from experiments import configs, make_labels, record_tracking, tracking_report, train
-from omnimimic_jax import robot, tracking
+from omnimimic_jax import frames, robot, tracking
 from omnimimic_jax.env import go2
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
@@ -115,6 +115,11 @@ def test_recorded_forces_are_the_steps_impulse(trot_env):
             "force_end": nxt.foot_force,
             "qpos_before": state.data.qpos,
             "qvel_before": state.data.qvel,
+            "impulse_before": state.impulse_accum,
+            "impulse": nxt.impulse_accum,
+            "timer_before": state.impulse_timer,
+            "window_start": env.tables.touchdown_valid[state.ref.gait, state.ref.condition, state.ref.frame],
+            "yaw": frames.quat_yaw(nxt.data.qpos[:, 3:7]),
         }
 
     n = 4
@@ -144,6 +149,15 @@ def test_recorded_forces_are_the_steps_impulse(trot_env):
                 values.append(change[2] + weight * dt - rec[key][t, k, :, 2].sum() * dt)
     median = {key: float(np.median(np.abs(values))) for key, values in residual.items()}
     assert median["force"] < 0.005 and median["force_end"] > 10 * median["force"], median
+    # The touchdown impulse (the TD metric's, the physics reward's) adds up these forces: a window starts
+    # at f dt and adds f dt per step while open (heading frame of the robot after the step).
+    start = rec["window_start"][..., None] > 0.5
+    open_ = rec["timer_before"][..., None] > 0
+    step_end_heading = frames.world_to_heading(rec["force_end"], rec["yaw"][..., None])
+    for force_heading, expect_equal in ((rec["force_heading"], True), (step_end_heading, False)):
+        f_dt = force_heading * dt
+        expected = np.where(start, f_dt, rec["impulse_before"] + f_dt * open_)
+        assert start.any() and np.allclose(rec["impulse"], expected, atol=1e-4) == expect_equal
 
 
 def test_tracked_forward_labels_are_valid_when_finite(default_set, default_bank, dynamics):

@@ -139,10 +139,13 @@ class EnvConfig:
     # Tracking policies (label collection, never deployed): the actor also sees the reference frame's
     # motion features and l / (N - 1) (observation.REFERENCE_OBS_TERMS).
     reference_observation: bool = False
-    # Label recording (omnimimic_jax.tracking): also keep each foot's contact force averaged over the
-    # control step's substeps (its contact impulse / dt, consistent with the step-mean qacc and torque)
-    # in EnvState.foot_force_step_mean. Off in training, which reads only the step-end force: it costs a
-    # contact-force decode per substep.
+    # Measure contact forces over the whole control step: keep each foot's force averaged over the
+    # step's substeps (its contact impulse / dt, consistent with the step-mean qacc and torque) in
+    # EnvState.foot_force_step_mean, and let the physics terms read it instead of the last substep's
+    # sample, which misses or over-reads touchdowns inside the step: load shares, foot forces and
+    # touchdown impulses of the physics reward, the guidance's force feedback and the evaluation's
+    # Force / Load / TD. On in label recording and the reference-aligned evaluation; off in training
+    # (a contact-force decode per substep). Contact flags stay the step-end force's (the foot's state).
     step_mean_foot_force: bool = False
 
     @property

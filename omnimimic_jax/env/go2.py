@@ -292,7 +292,8 @@ class Go2Env:
             jac = self._foot_joint_jacobians(model, data, robot_yaw)
             eta = valid * conf * ref_contact * (1.0 - self._table("transition", ref))
             eta = eta * (state.episode_step > 0)  # no measured force yet after a reset
-            force_actual_h = frames.world_to_heading(state.foot_force, robot_yaw)
+            measured = self.measured_foot_force(state.foot_force, state.foot_force_step_mean)
+            force_actual_h = frames.world_to_heading(measured, robot_yaw)
             feedback = guidance.force_feedback(jac, self._table("force_heading", ref), force_actual_h, eta)
             dtau_phy = guidance.physical_residual(
                 weights,
@@ -337,12 +338,14 @@ class Go2Env:
         feet = data.site_xpos[self.foot_sites]
         feet_heading = frames.world_to_heading(feet - qpos[:3], yaw)
         foot_vel = (feet - last_foot_pos) / cfg.control_dt
-        fz = foot_force[:, 2]
-        contact = fz > cfg.physics_reward.contact_threshold
+        contact = foot_force[:, 2] > cfg.physics_reward.contact_threshold
+        foot_force_step_mean = jnp.mean(substep_forces, axis=0)
+        measured = self.measured_foot_force(foot_force, foot_force_step_mean)
+        fz = measured[:, 2]
         total_fz = jnp.sum(fz)
         loaded = total_fz > 0.05 * self.total_mass * robot.GRAVITY
         load_share = jnp.where(loaded, fz / jnp.where(loaded, total_fz, 1.0), 0.0)
-        force_h = frames.world_to_heading(foot_force, yaw)
+        force_h = frames.world_to_heading(measured, yaw)
 
         # Style rewards.
         stand = jnp.linalg.norm(state.command[:2]) < cfg.command.stand_threshold
@@ -443,7 +446,7 @@ class Go2Env:
             last_foot_vz=foot_vel[:, 2],
             last_contact=contact,
             foot_force=foot_force,
-            foot_force_step_mean=jnp.mean(substep_forces, axis=0),
+            foot_force_step_mean=foot_force_step_mean,
             impulse_accum=impulse[0],
             impulse_ref=impulse[1],
             impulse_timer=impulse[2],
@@ -488,6 +491,11 @@ class Go2Env:
             terminal_critic_obs=next_state.terminal_critic_obs,
         )
         return jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, next_state)
+
+    def measured_foot_force(self, step_end: jnp.ndarray, step_mean: jnp.ndarray) -> jnp.ndarray:
+        """The contact forces [4, 3] (world, N) the physics terms read: the step's mean (its impulse / dt)
+        with ``config.step_mean_foot_force``, else the step-end sample."""
+        return step_mean if self.config.step_mean_foot_force else step_end
 
     def simulate(self, model, data, q_target, kp, kd, motor_offset, guide_scale, q_ref, residual):
         """The substeps of one control step. Per substep

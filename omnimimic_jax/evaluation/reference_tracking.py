@@ -12,7 +12,9 @@ count. Metrics (RMSE):
   components pooled without normalization;
 * Force: heading-frame contact force against the label (N, per-foot Euclidean error) on stance feet of
   stable-support, valid frames; Load: vertical load share on the same feet; TD: 3-D touchdown impulse
-  (N s) over the 0.1 s windows of valid reference touchdowns.
+  (N s) over the 0.1 s windows of valid reference touchdowns. The simulated forces are each control
+  step's mean over its substeps (``EnvConfig.step_mean_foot_force``), so a window's impulse is the
+  contact impulse the robot received, touchdowns inside a step included.
 """
 
 from __future__ import annotations
@@ -34,11 +36,15 @@ from omnimimic_jax.evaluation.rollout import rollout
 DIRECTIONS = {"forward": 0, "backward": 1}  # condition index of each direction
 KINEMATIC = ("q", "h", "x_ee", "cmd")
 PHYSICAL = ("force", "load", "td")
+# How Force, Load and TD sample the simulated contact forces, saved with the results (evaluations
+# without it, before this was introduced, used the step-end sample).
+FORCE_SAMPLE = "step_mean"
 
 
 def reference_tracking_config(config: EnvConfig) -> EnvConfig:
     cfg = evaluation_config(config, start="reference")
-    return dataclasses.replace(cfg, command=dataclasses.replace(cfg.command, follow_reference=True))
+    command = dataclasses.replace(cfg.command, follow_reference=True)
+    return dataclasses.replace(cfg, command=command, step_mean_foot_force=True)
 
 
 @struct.dataclass
@@ -64,8 +70,9 @@ def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> TrackingReco
     qpos, ref_qpos = nxt.data.qpos, t.qpos[idx]
     yaw = frames.quat_yaw(qpos[:, 3:7])[:, None]
     feet = frames.world_to_heading(nxt.last_foot_pos - qpos[:, None, :3], yaw)
-    force = frames.world_to_heading(nxt.foot_force, yaw)
-    fz = jnp.maximum(nxt.foot_force[..., 2], 0.0)
+    measured = env.measured_foot_force(nxt.foot_force, nxt.foot_force_step_mean)
+    force = frames.world_to_heading(measured, yaw)
+    fz = jnp.maximum(measured[..., 2], 0.0)
     total = fz.sum(-1, keepdims=True)
     share = jnp.where(total > 0, fz / jnp.maximum(total, 1e-9), 0.0)
     support = t.contact[idx] * (t.stable_support[idx] * t.valid[idx])[:, None]
@@ -117,8 +124,11 @@ def evaluate_reference_tracking(
     """``{gait: {direction: scores}}`` plus per-gait and all-gait means (directions, then gaits), from
     one batched rollout of every (gait, direction, start frame). ``env`` must be built with
     :func:`reference_tracking_config`; ``steps`` defaults to each clip's length (one clip duration)."""
-    if not env.config.command.follow_reference:
-        raise ValueError("the env must follow the reference command: build it with reference_tracking_config")
+    if not (env.config.command.follow_reference and env.config.step_mean_foot_force):
+        raise ValueError(
+            "the env must follow the reference command and measure step-mean foot forces: build it with "
+            "reference_tracking_config"
+        )
     groups = [(g, d) for g in range(len(env.config.gaits)) for d in DIRECTIONS]
     lengths = {g: steps or int(env.tables.num_frames[g]) for g, _ in groups}
     gait = np.repeat([g for g, _ in groups], trajectories)
@@ -139,4 +149,5 @@ def evaluate_reference_tracking(
             gait: {k: float(np.mean(list(by_metric[k][gait].values()))) for k in names} for gait in per_gait
         },
         "mean": {k: metrics.mean_directions_then_gaits(by_metric[k]) for k in names},
+        "force_sample": FORCE_SAMPLE,
     }
