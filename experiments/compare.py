@@ -18,7 +18,7 @@ import json
 from pathlib import Path
 
 from experiments.evaluate import PAPER_PER_GAIT
-from omnimimic_jax.evaluation.reference_tracking import FORCE_SAMPLE
+from omnimimic_jax.evaluation.reference_tracking import FORCE_SAMPLE, RMSE_POOLING
 
 FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
 TABLE2_ROWS = {"AMP": ("amp_baseline",), "APEX": ("apex_baseline", "ablation_a"), "OmniMimic": FULL}
@@ -88,6 +88,8 @@ def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
         evaluated = "; ".join(where) if where else f"evaluated on {r['device']} at commit {r['commit']}"
         if "reference" in r and r["reference"].get("force_sample") != FORCE_SAMPLE:
             evaluated += "; Force / Load / TD from step-end force samples (an evaluation before step means)"
+        if "reference" in r and r["reference"].get("rmse_pooling") != RMSE_POOLING:
+            evaluated += "; x_ee / Force / TD as per-foot Euclidean RMSEs (sqrt(3) x component-pooled)"
         lines.append(
             f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "
             f"{r.get('budget_iterations', '?')}-iteration budget, seed {r.get('seed', '?')}, policy commit "

@@ -33,6 +33,8 @@ FORWARD, REVERSED = 0, 1
 
 
 def _rmse(x, mask=None) -> float:
+    """RMSE of ``x``'s entries (the x, y, z of a force or impulse pooled as samples, the convention of
+    :mod:`omnimimic_jax.evaluation.metrics`), over the leading positions where ``mask`` is true."""
     x = np.asarray(x, np.float64)
     if mask is not None:
         x = x[mask]
@@ -58,7 +60,7 @@ def gait_report(seeds: dict, id_bank: dict, tracked_bank: dict) -> dict:
     f_id, f_tr = (np.asarray(b["foot_force"][FORWARD]) for b in (id_bank, tracked_bank))
     t_id, t_tr = (np.asarray(b["tau"][FORWARD]) for b in (id_bank, tracked_bank))
     out["forward"] = {
-        "force_rmse_N": _rmse(np.linalg.norm(f_tr - f_id, axis=-1)),  # per foot, 3-D
+        "force_rmse_N": _rmse(f_tr - f_id),
         "torque_rmse_Nm": _rmse(t_tr - t_id),
         "mean_total_fz_over_mg": {
             "inverse_dynamics": float(f_id[..., 2].sum(-1).mean() / mg),
@@ -71,17 +73,12 @@ def gait_report(seeds: dict, id_bank: dict, tracked_bank: dict) -> dict:
     }
     c = REVERSED
     stance = np.asarray(id_bank["contact"][c]).astype(bool) & both[1][:, None]  # [N, 4]
-    f_diff = np.linalg.norm(
-        np.asarray(tracked_bank["foot_force"][c]) - np.asarray(id_bank["foot_force"][c]), axis=-1
-    )
+    f_diff = np.asarray(tracked_bank["foot_force"][c]) - np.asarray(id_bank["foot_force"][c])
     load_diff = np.asarray(tracked_bank["load_share"][c]) - np.asarray(id_bank["load_share"][c])
     td = np.asarray(id_bank["touchdown_valid"][c]).astype(bool) & np.asarray(
         tracked_bank["touchdown_valid"][c]
     ).astype(bool)
-    td_diff = np.linalg.norm(
-        np.asarray(tracked_bank["touchdown_impulse"][c]) - np.asarray(id_bank["touchdown_impulse"][c]),
-        axis=-1,
-    )
+    td_diff = np.asarray(tracked_bank["touchdown_impulse"][c]) - np.asarray(id_bank["touchdown_impulse"][c])
     out["backward"] = {
         "force_rmse_N": _rmse(f_diff, stance),
         "load_rmse": _rmse(load_diff, stance),
@@ -185,8 +182,8 @@ def markdown(report: dict) -> str:
         lines.append(f"| {gait} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        "Forward: tracked minus inverse-dynamics labels on every frame (per-foot force vector, joint "
-        "torques). "
+        "Forward: tracked minus inverse-dynamics labels on every frame (foot forces, joint torques). "
+        "Every RMSE pools the x, y, z of a force or impulse as samples. "
         "Backward: the completed reversed labels built from each seed source, compared on frames valid in "
         "both and reference stance feet (Force, Load) and on touchdown windows valid in both (TD).",
         "",

@@ -20,7 +20,12 @@ def _results(name, scale=1.0):
         "policy_commit": "abc1234",
         "commit": "def5678",
         "device": "NVIDIA H100 80GB HBM3",
-        "reference": {"mean": ref, "gait_mean": {g: ref for g in gaits}, "force_sample": "step_mean"},
+        "reference": {
+            "mean": ref,
+            "gait_mean": {g: ref for g in gaits},
+            "force_sample": "step_mean",
+            "rmse_pooling": "components",
+        },
         "grid9": {"mean": 0.3 * scale, "per_gait": {g: 0.3 * scale for g in gaits}},
     }
 
@@ -57,12 +62,17 @@ def test_runs_are_placed_in_their_tables(tmp_path):
     (tmp_path / "trot_pace_canter_pronk" / "results.json").write_text(json.dumps(r))
     text = compare.main([dirs[0]])
     assert "policy commit abc1234; reference at aaa on GPU-1; grid9 at bbb on GPU-2 (runs/" in text
-    assert "step-end" not in text
-    # An evaluation from before the step-mean forces is marked under every table it appears in.
+    assert "step-end" not in text and "per-foot Euclidean" not in text
+    # An evaluation from before the step-mean forces is marked under every table it appears in, and
+    # one from before component pooling as well.
     del r["reference"]["force_sample"]
     (tmp_path / "trot_pace_canter_pronk" / "results.json").write_text(json.dumps(r))
     text = compare.main([dirs[0]])
-    assert text.count("grid9 at bbb on GPU-2; Force / Load / TD from step-end force samples") == 3
+    assert text.count("grid9 at bbb on GPU-2; Force / Load / TD from step-end force samples (") == 3
+    del r["reference"]["rmse_pooling"]
+    (tmp_path / "trot_pace_canter_pronk" / "results.json").write_text(json.dumps(r))
+    text = compare.main([dirs[0]])
+    assert text.count("samples (an evaluation before step means); x_ee / Force / TD as per-foot") == 3
 
 
 def test_results_without_an_experiment_are_refused(tmp_path):

@@ -66,15 +66,21 @@ def test_scores_count_only_steps_before_termination():
     support[0, 0, :2] = 1.0
     td_window = np.zeros((t, b, 4))
     td_window[1, 0, 3] = 1.0
+    # Force and impulse errors along one axis only: the RMSE pools x, y, z as samples, so a foot's
+    # squared error 75 N^2 in z (x, y exact) scores sqrt(75 / 3) = 5 N, not its Euclidean sqrt(75).
+    force_sq = np.zeros((t, b, 4, 3))
+    force_sq[..., 2] = 75.0
+    td_sq = np.zeros((t, b, 4, 3))
+    td_sq[..., 0] = 0.75
     rec = TrackingRecord(
         q=q,
         h=np.array([[0.0], [0.0004], [1.0]]),
-        x_ee=np.full((t, b, 4), 0.0009),
+        x_ee=np.full((t, b, 4, 3), 0.0009),
         cmd=np.zeros((t, b, 3)),
-        force=np.full((t, b, 4), 25.0),
+        force=force_sq,
         load=np.full((t, b, 4), 0.01),
         support=support,
-        td=np.full((t, b, 4), 0.25),
+        td=td_sq,
         td_window=td_window,
         done=np.array([[0.0], [0.0], [1.0]]),
     )
@@ -101,11 +107,17 @@ def test_tracking_record_is_zero_on_the_reference_state(trot_env):
     idx = (zeros, jnp.array([0, 1]), jnp.array([30, 200]))
     yaw = frames.quat_yaw(state.data.qpos[:, 3:7])[:, None]
     label_world = frames.heading_to_world(trot_env["tables"].force_heading[idx], yaw)
-    nxt = state.replace(foot_force_step_mean=label_world, foot_force=label_world + 50.0)
+    nxt = state.replace(
+        foot_force_step_mean=label_world, foot_force=label_world + jnp.array([30.0, 0.0, 50.0])
+    )
     np.testing.assert_allclose(np.asarray(tracking_record(env, state, nxt).force), 0.0, atol=1e-6)
-    # Without step means the same record reads the step-end force: |(50, 50, 50) N|^2 per foot.
+    # Without step means the same record reads the step-end force, 30 N off in world x and 50 N in z:
+    # per heading-frame axis, x^2 + y^2 = 900 N^2 (a yaw rotation mixes them) and z^2 = 2500 N^2.
     step_end = go2.Go2Env(dataclasses.replace(env.config, step_mean_foot_force=False), trot_env["tables"])
-    np.testing.assert_allclose(np.asarray(tracking_record(step_end, state, nxt).force), 7500.0, rtol=1e-5)
+    force_sq = np.asarray(tracking_record(step_end, state, nxt).force)
+    assert force_sq.shape == (2, 4, 3)
+    np.testing.assert_allclose(force_sq[..., :2].sum(-1), 900.0, rtol=1e-4)
+    np.testing.assert_allclose(force_sq[..., 2], 2500.0, rtol=1e-5)
     with pytest.raises(ValueError, match="step-mean foot forces"):
         evaluate_reference_tracking(step_end, None)
 

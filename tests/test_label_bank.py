@@ -142,3 +142,38 @@ def test_files_round_trip_and_refuse_other_inputs(tmp_path, default_bank, defaul
     np.testing.assert_allclose(
         np.asarray(last.tau), default_bank["trot"]["tau"][0, 399], rtol=1e-6, atol=1e-5
     )
+
+
+def test_label_differences_pool_the_components_on_backward_stance_feet():
+    """R2-vs-R3 label differences by hand: 2 frames, yaw 0 (heading = world), stance on feet 0 and 1,
+    one touchdown valid in both banks; the forward conditions (0, 2) differ wildly and must not count."""
+    from omnimimic_jax.labels.compare import label_differences
+
+    c, n = 4, 2
+    qpos = np.zeros((c, n, 19))
+    qpos[..., 3] = 1.0  # identity orientation (w, x, y, z)
+    contact = np.zeros((c, n, 4), bool)
+    contact[..., :2] = True
+    a = {
+        "qpos": qpos,
+        "valid": np.ones((c, n), bool),
+        "contact": contact,
+        "foot_force": np.zeros((c, n, 4, 3)),
+        "load_share": np.full((c, n, 4), 0.25),
+        "touchdown_valid": np.zeros((c, n, 4), bool),
+        "touchdown_impulse": np.zeros((c, n, 4, 3)),
+    }
+    b = {k: np.array(v, copy=True) for k, v in a.items()}
+    b["foot_force"][..., 0] = 3.0  # +3 N along x on every foot
+    b["foot_force"][[0, 2]] = 1e3
+    b["load_share"][..., :2] = [0.35, 0.15]  # stance feet off by 0.1; the swing feet are not scored
+    b["load_share"][..., 2:] = 0.9
+    a["touchdown_valid"][:, 0, 0] = True
+    b["touchdown_valid"][:, 0, 0] = True
+    b["touchdown_impulse"][:, 0, 0] = [0.0, 0.3, 0.4]  # |.| = 0.5 N s
+    b["touchdown_impulse"][[0, 2]] = 9.0
+    d = label_differences(a, b)
+    # x, y, z pooled as samples: sqrt(mean(9, 0, 0)) = sqrt(3) N and sqrt(0.25 / 3) N s, not 3 and 0.5.
+    assert d["force_rmse"] == pytest.approx(np.sqrt(3.0))
+    assert d["load_rmse"] == pytest.approx(0.1)
+    assert d["td_rmse"] == pytest.approx(np.sqrt(0.25 / 3.0))

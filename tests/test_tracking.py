@@ -213,7 +213,7 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
     ref = default_bank["trot"]
     id_arrays = dict(ref)
     tracked = {k: np.array(v, copy=True) for k, v in ref.items()}
-    tracked["foot_force"][0, ..., 2] += 2.0  # forward: +2 N on every foot and frame
+    tracked["foot_force"][0, ..., 2] += 2.0  # forward: +2 N in z on every foot and frame
     tracked["tau"][0] += 0.5
     tracked["foot_force"][1, ..., 0] += 1.0  # backward: +1 N along x
     tracked["load_share"][1] += 0.01
@@ -260,16 +260,17 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
     assert r["tracking_rmse"]["mean"] == pytest.approx(0.1) and r["tracking_rmse"]["max"] == pytest.approx(
         0.2
     )
-    assert r["forward"]["force_rmse_N"] == pytest.approx(2.0)
+    # Force and TD pool x, y, z as samples: an error on one axis only is divided by sqrt(3).
+    assert r["forward"]["force_rmse_N"] == pytest.approx(2.0 / np.sqrt(3.0))
     assert r["forward"]["torque_rmse_Nm"] == pytest.approx(0.5)
-    assert r["backward"]["force_rmse_N"] == pytest.approx(1.0)
+    assert r["backward"]["force_rmse_N"] == pytest.approx(1.0 / np.sqrt(3.0))
     assert r["backward"]["load_rmse"] == pytest.approx(0.01)
-    assert r["backward"]["td_rmse_Ns"] == pytest.approx(0.1)
+    assert r["backward"]["td_rmse_Ns"] == pytest.approx(0.1 / np.sqrt(3.0))
     factors = r["backward"]["confidence_factors"]
     assert factors["inverse_dynamics"] == pytest.approx({"base": 1.0, "joint": 1.0})
     assert factors["tracked"] == pytest.approx({"base": np.exp(-1.0), "joint": np.exp(-1.0)})
     text = (seed_dir / "tracking_report.md").read_text()
-    assert "| trot | 0.1000 / 0.2000 | 2.00 | 0.500 |" in text
+    assert "| trot | 0.1000 / 0.2000 | 1.15 | 0.500 |" in text
     assert "| 1.000, 0.368 | 1.000, 0.368 |" in text
     assert r["seeds_from"] == {"policy": "x"} and "- trot: x (iteration ? of ?" in text
     # The last tenth (iterations 19 and 20) of the run's curves, and its plot.

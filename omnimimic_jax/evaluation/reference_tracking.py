@@ -7,12 +7,18 @@ deterministic and guidance, randomization and noise are off. Every step is compa
 frame it was taken against (APEX's reward convention); only steps before an env's first termination
 count. Metrics (RMSE):
 
-* q: the 12 joint angles (rad); h: base height (m); x_ee: the four feet, base-relative in the heading
-  frame, per-foot Euclidean error (m); Cmd: base-frame (vx, vy, wz) minus the command, the three
-  components pooled without normalization;
-* Force: heading-frame contact force against the label (N, per-foot Euclidean error) on stance feet of
-  stable-support, valid frames; Load: vertical load share on the same feet; TD: 3-D touchdown impulse
-  (N s) over the 0.1 s windows of valid reference touchdowns. The simulated forces are each control
+* q: the 12 joint angles (rad); h: base height (m); x_ee: the four feet's 12 coordinates, base-relative
+  in the heading frame (m); Cmd: base-frame (vx, vy, wz) minus the command, the three components pooled
+  without normalization;
+* Force: heading-frame contact force against the label (N) on stance feet of stable-support, valid
+  frames; Load: vertical load share on the same feet; TD: 3-D touchdown impulse (N s) over the 0.1 s
+  windows of valid reference touchdowns.
+
+Every RMSE pools the components of a vector quantity as samples (:mod:`~omnimimic_jax.evaluation.metrics`),
+as the paper's Cmd does explicitly and its q does over the 12 angles: x_ee is the RMSE of 12 coordinates,
+Force and TD of the 3 components of each scored foot. The per-foot Euclidean RMSE (the norm of a foot's
+3-D error as one sample), which evaluations before ``RMSE_POOLING`` reported, is exactly sqrt(3) times
+these (the masks are per foot). The simulated forces are each control
   step's mean over its substeps (``EnvConfig.step_mean_foot_force``), so a window's impulse is the
   contact impulse the robot received, touchdowns inside a step included.
 """
@@ -39,6 +45,9 @@ PHYSICAL = ("force", "load", "td")
 # How Force, Load and TD sample the simulated contact forces, saved with the results (evaluations
 # without it, before this was introduced, used the step-end sample).
 FORCE_SAMPLE = "step_mean"
+# How the RMSEs treat the x, y, z of a foot's position, force and impulse error, saved likewise
+# (earlier evaluations took each foot's Euclidean error as one sample: sqrt(3) times these).
+RMSE_POOLING = "components"
 
 
 def reference_tracking_config(config: EnvConfig) -> EnvConfig:
@@ -53,12 +62,12 @@ class TrackingRecord:
 
     q: jnp.ndarray  # [T, B, 12] rad^2
     h: jnp.ndarray  # [T, B] m^2
-    x_ee: jnp.ndarray  # [T, B, 4] m^2 (per-foot squared norm)
+    x_ee: jnp.ndarray  # [T, B, 4, 3] m^2
     cmd: jnp.ndarray  # [T, B, 3]
-    force: jnp.ndarray  # [T, B, 4] N^2
+    force: jnp.ndarray  # [T, B, 4, 3] N^2
     load: jnp.ndarray  # [T, B, 4]
     support: jnp.ndarray  # [T, B, 4] feet scored by Force and Load
-    td: jnp.ndarray  # [T, B, 4] (N s)^2
+    td: jnp.ndarray  # [T, B, 4, 3] (N s)^2
     td_window: jnp.ndarray  # [T, B, 4] a valid touchdown window ended at this step
     done: jnp.ndarray  # [T, B]
 
@@ -82,12 +91,12 @@ def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> TrackingReco
     return TrackingRecord(
         q=(qpos[:, 7:] - ref_qpos[:, 7:]) ** 2,
         h=(qpos[:, 2] - ref_qpos[:, 2]) ** 2,
-        x_ee=jnp.sum((feet - t.feet_heading[idx]) ** 2, axis=-1),
+        x_ee=(feet - t.feet_heading[idx]) ** 2,
         cmd=(nxt.base_velocity - state.command) ** 2,
-        force=jnp.sum((force - t.force_heading[idx]) ** 2, axis=-1),
+        force=(force - t.force_heading[idx]) ** 2,
         load=(share - t.load_share[idx]) ** 2,
         support=support,
-        td=jnp.sum((nxt.impulse_accum - nxt.impulse_ref) ** 2, axis=-1),
+        td=(nxt.impulse_accum - nxt.impulse_ref) ** 2,
         td_window=ended.astype(jnp.float32),
         done=nxt.done,
     )
@@ -150,4 +159,5 @@ def evaluate_reference_tracking(
         },
         "mean": {k: metrics.mean_directions_then_gaits(by_metric[k]) for k in names},
         "force_sample": FORCE_SAMPLE,
+        "rmse_pooling": RMSE_POOLING,
     }

@@ -1,0 +1,301 @@
+"""The training loop on the CPU: CLI smoke run, exact resume, config overrides, two devices."""
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from experiments import configs, train
+from experiments import export as export_cli
+from omnimimic_jax import export, provenance
+from omnimimic_jax.learn.checkpoint import RunCheckpoints, read_portable, saved_iteration
+
+
+def _final_state(run_dir):
+    cfg = configs.from_dict(json.loads((run_dir / "config.json").read_text()))
+    trainer = train.build_trainer(cfg)
+    like = trainer.init(np.zeros(2, dtype=np.uint32))
+    state, saved_cfg = RunCheckpoints(run_dir / "checkpoints").restore(like)
+    assert saved_cfg["name"] == "trot_pace_canter_pronk"
+    return state
+
+
+def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
+    def args(runs_dir, *extra):
+        return [
+            "trot_pace_canter_pronk",
+            "--num-envs",
+            "8",
+            "--bank",
+            str(bank_dir),
+            "--runs-dir",
+            str(runs_dir),
+            *extra,
+        ]
+
+    # 4 iterations in one go ...
+    last = train.main(args(tmp_path, "--iterations", "4", "--set", "checkpoint_every=2"))
+    out = capsys.readouterr().out
+    assert "it     4/4" in out and "steps/s" in out and "ETA" in out and "p 0.001" in out
+    assert np.isfinite(last["style_reward"]) and last["iteration"] == 4
+    (run_a,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    lines = (run_a / "metrics.jsonl").read_text().splitlines()
+    assert len(lines) == 4 and "task/lin_vel_tracking" in json.loads(lines[0])
+    assert (run_a / "config.json").is_file() and list((run_a / "tb").iterdir())
+    # ... equal 2 iterations plus a resume for 2.
+    train.main(args(tmp_path / "b", "--iterations", "2", "--set", "checkpoint_every=2"))
+    (run_b,) = (tmp_path / "b" / "trot_pace_canter_pronk").iterdir()
+    train.main(["trot_pace_canter_pronk", "--resume", str(run_b), "--iterations", "4"])
+    assert "resumed" in capsys.readouterr().out
+    # Both runs and the resume went through one compiled iteration (a restored state has exactly a fresh
+    # one's types; one weak-typed leaf compiled it again on every resume).
+    cfg_b = configs.from_dict(json.loads((run_b / "config.json").read_text()))
+    assert train.build_trainer(cfg_b)._compiled._cache_size() == 1
+    a, b = _final_state(run_a), _final_state(run_b)
+    assert int(a.iteration) == int(b.iteration) == 4
+    assert float(a.control_steps) == float(b.control_steps) == 4 * 24
+    for x, y in zip(jax_leaves(a.params), jax_leaves(b.params), strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(np.asarray(a.actor_stats.mean), np.asarray(b.actor_stats.mean))
+    np.testing.assert_array_equal(np.asarray(a.env_state.data.qpos), np.asarray(b.env_state.data.qpos))
+    # The latest checkpoint's actor is kept as an export; every invocation is logged with its commit.
+    desc, arrays = export.read_export(run_b / "policy")
+    assert desc["iteration"] == 4 and desc["network"]["kind"] == "smp"
+    exported = export.actor_params(arrays)
+    for x, y in zip(jax_leaves(exported), jax_leaves(b.params.actor), strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(arrays["obs_mean"], np.asarray(b.actor_stats.mean, dtype=np.float32))
+    # experiments.export re-exports a kept checkpoint: the same arrays.
+    export_cli.main([str(run_b), str(tmp_path / "exported"), "--step", "4"])
+    desc2, arrays2 = export.read_export(tmp_path / "exported")
+    assert desc2["iteration"] == 4 and sorted(arrays2) == sorted(arrays)
+    for k in arrays:
+        np.testing.assert_array_equal(arrays2[k], arrays[k])
+    sessions = [json.loads(x) for x in (run_b / "sessions.jsonl").read_text().splitlines()]
+    assert [x["start_iteration"] for x in sessions] == [0, 2] and all(x["commit"] for x in sessions)
+    # A re-export names the session that trained to its step, not the tree it was exported from.
+    assert desc2["commit"] == sessions[1]["commit"]
+    log = run_b / "sessions.jsonl"
+    log.write_text(
+        json.dumps({**sessions[0], "commit": "first"})
+        + "\n"
+        + json.dumps({**sessions[1], "commit": "second"})
+        + "\n"
+    )
+    assert [train.session_commit(run_b, i) for i in (1, 2, 3, 4)] == ["first", "first", "second", "second"]
+    assert train.session_commit(tmp_path, 4) is None
+
+
+def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, bank_dir, capsys, monkeypatch):
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path), "--continue"]
+    chained = ["trot_pace_canter_pronk", *common, "--iterations", "2", "--time-limit", "0.01"]
+    # Every look at the working tree finds a new commit (as when one lands while a long run trains).
+    commits = iter(f"c{i}" for i in range(1000))
+    monkeypatch.setattr(provenance, "commit", lambda: next(commits))
+    # --continue with no run yet starts one; the time limit stops it after one iteration.
+    assert not train.finished(tmp_path, "trot_pace_canter_pronk")  # no run yet
+    last = train.main(chained)
+    assert last["iteration"] == 1 and "time limit" in capsys.readouterr().out
+    assert not train.finished(tmp_path, "trot_pace_canter_pronk")  # 1 of 2
+    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    assert RunCheckpoints(run / "checkpoints").latest_step() == 1
+    description = export.read_export(run / "policy")[0]
+    session = json.loads((run / "sessions.jsonl").read_text().splitlines()[0])
+    assert description["iteration"] == 1 and description["commit"] == session["commit"]  # the trainer's
+    # The same command line again continues that run (no second run directory) and ends it.
+    last = train.main(chained)
+    assert last["iteration"] == 2 and f"resumed {run} at iteration 1" in capsys.readouterr().out
+    assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]
+    assert RunCheckpoints(run / "checkpoints").latest_step() == 2
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
+    assert train.finished(tmp_path, "trot_pace_canter_pronk")
+    assert not train.finished(tmp_path, "trot_pace_canter_pronk", "apex_baseline")  # one has no run
+    # Once it has ended, the same command line says so and trains nothing.
+    last = train.main(chained)
+    assert last["iteration"] == 2 and "has finished: iteration 2 of 2" in capsys.readouterr().out
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
+    # Settings unlike the run's are refused with the field named, before anything is trained.
+    with pytest.raises(SystemExit, match=r"learner\.ppo\.learning_rate \(run: 0\.001, asked: 0\.0005\)"):
+        train.main([*chained, "--set", "learner.ppo.learning_rate=0.0005"])
+    with pytest.raises(SystemExit, match="not both"):
+        train.main([*chained, "--resume", str(run)])
+    assert train.latest_run(tmp_path / "nothing_here") is None
+
+
+def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, capsys):
+    """Only config, logs and portable.npz travel: --resume continues from them (fresh env states)."""
+    import shutil
+
+    import jax
+
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
+    train.main(["trot_pace_canter_pronk", *common, "--iterations", "2", "--set", "checkpoint_every=2"])
+    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    saved = _final_state(run)
+    carried = tmp_path / "carried"
+    carried.mkdir()
+    for name in ("config.json", "metrics.jsonl", "sessions.jsonl", "portable.npz"):
+        shutil.copy(run / name, carried / name)
+    assert (run / "portable.npz").stat().st_size < 16 * 2**20
+    assert [saved_iteration(d) for d in (run, carried, tmp_path / "empty")] == [2, 2, None]
+    trainer = train.build_trainer(configs.from_dict(json.loads((run / "config.json").read_text())))
+    fresh = trainer.init(np.zeros(2, dtype=np.uint32))
+    restored = read_portable(carried / "portable.npz", fresh)
+    for x, y in zip(jax_leaves(restored.params), jax_leaves(saved.params), strict=True):
+        np.testing.assert_array_equal(x, y)
+    for x, y in zip(jax_leaves(restored.opt_state), jax_leaves(saved.opt_state), strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert int(restored.iteration) == 2 and float(restored.control_steps) == 48
+
+    # Both restores give exactly the types of a fresh state (no weak-typed scalar in it), so a resumed run
+    # reuses the compiled iteration: one weak-typed leaf made every resume compile it again.
+    def types(state):
+        return [(x.shape, x.dtype, jax.typeof(x).weak_type) for x in jax.tree.leaves(state)]
+
+    assert not any(weak for *_, weak in types(fresh))
+    assert types(restored) == types(fresh) and types(saved) == types(fresh)
+    np.testing.assert_array_equal(np.asarray(restored.critic_stats.var), np.asarray(saved.critic_stats.var))
+    np.testing.assert_array_equal(np.asarray(restored.key), np.asarray(saved.key))
+    capsys.readouterr()
+    last = train.main(["trot_pace_canter_pronk", "--resume", str(carried), "--iterations", "3"])
+    assert "from portable.npz" in capsys.readouterr().out and last["iteration"] == 3
+    with pytest.raises(ValueError, match="portable state lacks"):
+        amp_like = train.build_trainer(
+            dataclasses.replace(configs.get("amp_baseline"), num_envs=8, bank_dir=str(bank_dir))
+        ).init(np.zeros(2, dtype=np.uint32))
+        read_portable(carried / "portable.npz", amp_like)
+
+
+def jax_leaves(tree):
+    import jax
+
+    return [np.asarray(x) for x in jax.tree.leaves(tree)]
+
+
+def test_config_overrides_are_checked():
+    cfg = configs.apply_overrides(
+        configs.get("trot_pace_canter_pronk"),
+        [
+            "env.command.sampler=uniform",
+            "learner.ppo.learning_rate=5e-4",
+            "num_envs=16",
+            "env.command.c_max=1,1,1",
+        ],
+    )
+    assert (
+        cfg.env.command.sampler == "uniform" and cfg.learner.ppo.learning_rate == 5e-4 and cfg.num_envs == 16
+    )
+    assert cfg.env.command.c_max == (1.0, 1.0, 1.0)
+    with pytest.raises(SystemExit, match=r"unknown key; valid keys:(.|\n)*env\.command\.sampler"):
+        configs.apply_overrides(cfg, ["env.command.smapler=uniform"])
+    with pytest.raises(SystemExit, match="expected a value of type <class 'int'>"):
+        configs.apply_overrides(cfg, ["num_envs=lots"])
+    assert configs.from_dict(configs.to_dict(cfg)) == cfg
+    with pytest.raises(SystemExit, match="unknown experiment 'nope'"):
+        configs.get("nope")
+    defaults = configs.get("trot_pace_canter_pronk")
+    assert (defaults.num_envs, defaults.iterations) == (4096, 2400)
+    # What a command line asks for: overrides, then the fields given (None leaves the experiment's own).
+    asked = configs.requested("tracking_trot", ["learner.ppo.learning_rate=5e-4"], num_envs=64, seed=None)
+    assert (asked.num_envs, asked.seed, asked.iterations) == (64, 0, 1000)
+    assert asked.learner.ppo.learning_rate == 5e-4 and asked.env.gaits == ("trot",)
+    assert defaults.learner.actor == "smp" and defaults.env.command.sampler == "doce"
+
+
+def test_two_devices_shard_the_envs_and_match_one_device(bank_dir, tmp_path):
+    """Envs sharded over 2 (forced) CPU devices give the same iteration as 1 device; the scaling
+    benchmark runs in the same process (1 and 2 devices at 4 envs each) and resumes from its JSON."""
+    out_json, out_png = tmp_path / "scaling.json", tmp_path / "scaling.png"
+    script = f"""
+import time; T0 = time.time()
+def T(msg): print("TIME", msg, round(time.time() - T0, 1), flush=True)
+import jax, numpy as np
+from experiments import configs, train
+from experiments import export as export_cli
+from omnimimic_jax.learn.trainer import Trainer
+cfg = configs.get("trot_pace_canter_pronk")
+import dataclasses
+cfg = dataclasses.replace(cfg, num_envs=8, bank_dir={str(bank_dir)!r})
+two = train.build_trainer(cfg)
+assert len(two.devices) == 2, two.devices
+one = Trainer(two.env, cfg.learner, 8, devices=jax.devices()[:1])
+s2, m2 = two.train_iteration(two.init(jax.random.PRNGKey(0)))
+T("two")
+shards = {{d.id for d in s2.env_state.data.qpos.sharding.device_set}}
+assert len(s2.env_state.data.qpos.addressable_shards) == 2 and shards == {{0, 1}}
+s1, m1 = one.train_iteration(one.init(jax.random.PRNGKey(0)))
+T("one")
+# Same rollout (the env step is per env); the update differs only by float32 reassociation of the
+# cross-device means, which Adam's per-parameter scaling amplifies for tiny gradients: weights of
+# size ~0.3 agree to 3e-4 after 20 minibatch steps.
+np.testing.assert_allclose(float(m1.style_reward), float(m2.style_reward), rtol=1e-5)
+for a, b in zip(jax.tree.leaves(s1.params), jax.tree.leaves(s2.params)):
+    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=3e-4)
+print("OK", float(m1.style_reward), float(m2.style_reward))
+from benchmarks import scaling
+argv = ["--devices", "1", "2", "4", "--envs-per-device", "4", "--iterations", "3",
+        "--bank", {str(bank_dir)!r}, "--out", {str(out_json)!r}, "--plot", {str(out_png)!r}]
+scaling.main(argv)
+T("scaling")
+scaling.main([*argv, "--resume"])  # both sizes kept: nothing trained again
+"""
+    xla_flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=2"
+    env = dict(os.environ, XLA_FLAGS=xla_flags, JAX_PLATFORMS="cpu")
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=1200
+    )
+    print(out.stdout)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "OK" in out.stdout
+    assert "4 devices: skipped, this host has 2" in out.stdout
+    assert out.stdout.count("1 devices: kept from") == 1 and out.stdout.count("2 devices: kept from") == 1
+    result = json.loads(out_json.read_text())
+    assert (result["local_devices"], result["envs_per_device"]) == (2, 4) and result["commit"]
+    one, two = result["rows"]
+    assert (one["devices"], one["envs"], two["devices"], two["envs"]) == (1, 4, 2, 8)
+    for row in (one, two):
+        assert row["env_steps_per_s"] == pytest.approx(row["envs"] * 24 / row["iteration_s"])
+        assert row["per_device_steps_per_s"] == pytest.approx(row["env_steps_per_s"] / row["devices"])
+        assert row["budget_min"] == pytest.approx(2400 * row["iteration_s"] / 60)
+        assert row["sample_budget_steps"] == 2400 * 4096 * 24 and len(row["curves"]["task_reward"]) == 3
+    assert one["efficiency"] == 1.0
+    assert two["efficiency"] == pytest.approx(two["per_device_steps_per_s"] / one["per_device_steps_per_s"])
+    assert one["learning"]["at_least_as_well"] and one["learning"]["task_reward"]["relative"] == 0.0
+    assert out_png.stat().st_size > 10_000
+
+
+def test_a_diverged_run_stops_and_saves_nothing(tmp_path, bank_dir, monkeypatch):
+    """NaN parameters at iteration 3: the run stops there with a message naming the last good
+    checkpoint (step 2), and no checkpoint or export of the NaN state is written."""
+    import jax
+
+    from omnimimic_jax.learn import checkpoint as ckpt
+    from omnimimic_jax.learn.trainer import Trainer
+
+    real = Trainer.train_iteration
+
+    def diverging(self, state):
+        state, metrics = real(self, state)
+        if int(state.iteration) >= 3:
+            state = state.replace(params=jax.tree.map(lambda x: x * np.nan, state.params))
+        return state, metrics
+
+    monkeypatch.setattr(Trainer, "train_iteration", diverging)
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
+    with pytest.raises(SystemExit, match=r"iteration 3: .*not finite.*latest checkpoint is step 2"):
+        train.main(["trot_pace_canter_pronk", *common, "--iterations", "6", "--set", "checkpoint_every=2"])
+    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    assert RunCheckpoints(run / "checkpoints").latest_step() == 2
+    assert export.read_export(run / "policy")[0]["iteration"] == 2
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 3  # the diverged iteration is logged
+    # The checkpoint manager refuses such a state on its own, too.
+    state = _final_state(run)
+    assert ckpt.learner_is_finite(state)
+    bad = state.replace(opt_state=jax.tree.map(lambda x: x * np.inf, state.opt_state))
+    with pytest.raises(ckpt.NonFiniteStateError, match="not saving step 4"):
+        RunCheckpoints(run / "checkpoints", save_interval=2).save(4, bad, {}, force=True)
+    assert RunCheckpoints(run / "checkpoints").latest_step() == 2
