@@ -208,30 +208,25 @@ def test_config_overrides_are_checked():
 
 def test_two_devices_shard_the_envs_and_match_one_device(bank_dir, tmp_path):
     """Envs sharded over 2 (forced) CPU devices give the same iteration as 1 device; the scaling
-    benchmark runs in the same process (1 and 2 devices at 4 envs each) and resumes from its JSON."""
+    benchmark runs in the same process (1 and 2 devices at 4 envs each) and resumes from its JSON.
+    The one-device iteration runs here, in the test process: its trainer is the CLI smoke test's
+    (``train.build_trainer`` keeps one per setting), so it compiles nothing again."""
     out_json, out_png = tmp_path / "scaling.json", tmp_path / "scaling.png"
+    two_npz = tmp_path / "two.npz"
     script = f"""
 import jax, numpy as np
 from experiments import configs, train
-from experiments import export as export_cli
-from omnimimic_jax.learn.trainer import Trainer
 cfg = configs.get("trot_pace_canter_pronk")
 import dataclasses
 cfg = dataclasses.replace(cfg, num_envs=8, bank_dir={str(bank_dir)!r})
 two = train.build_trainer(cfg)
 assert len(two.devices) == 2, two.devices
-one = Trainer(two.env, cfg.learner, 8, devices=jax.devices()[:1])
 s2, m2 = two.train_iteration(two.init(jax.random.PRNGKey(0)))
 shards = {{d.id for d in s2.env_state.data.qpos.sharding.device_set}}
 assert len(s2.env_state.data.qpos.addressable_shards) == 2 and shards == {{0, 1}}
-s1, m1 = one.train_iteration(one.init(jax.random.PRNGKey(0)))
-# Same rollout (the env step is per env); the update differs only by float32 reassociation of the
-# cross-device means, which Adam's per-parameter scaling amplifies for tiny gradients: weights of
-# size ~0.3 agree to 3e-4 after 20 minibatch steps.
-np.testing.assert_allclose(float(m1.style_reward), float(m2.style_reward), rtol=1e-5)
-for a, b in zip(jax.tree.leaves(s1.params), jax.tree.leaves(s2.params)):
-    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=3e-4)
-print("OK", float(m1.style_reward), float(m2.style_reward))
+leaves = [np.asarray(x) for x in jax.tree.leaves(s2.params)]
+np.savez({str(two_npz)!r}, float(m2.style_reward), *leaves)
+print("OK", float(m2.style_reward))
 from benchmarks import scaling
 argv = ["--devices", "1", "2", "4", "--envs-per-device", "4", "--iterations", "3",
         "--bank", {str(bank_dir)!r}, "--out", {str(out_json)!r}, "--plot", {str(out_png)!r}]
@@ -245,6 +240,22 @@ scaling.main([*argv, "--resume"])  # both sizes kept: nothing trained again
     )
     assert out.returncode == 0, out.stderr[-3000:]
     assert "OK" in out.stdout
+    import jax
+
+    cfg = dataclasses.replace(configs.get("trot_pace_canter_pronk"), num_envs=8, bank_dir=str(bank_dir))
+    one_device = train.build_trainer(cfg)
+    assert len(one_device.devices) == 1
+    s1, m1 = one_device.train_iteration(one_device.init(jax.random.PRNGKey(0)))
+    with np.load(two_npz) as npz:
+        style_two, *two_leaves = (npz[f"arr_{i}"] for i in range(len(npz.files)))
+    # Same rollout (the env step is per env); the update differs only by float32 reassociation of the
+    # cross-device means, which Adam's per-parameter scaling amplifies for tiny gradients: weights of
+    # size ~0.3 agree to 3e-4 after 20 minibatch steps.
+    np.testing.assert_allclose(float(m1.style_reward), float(style_two), rtol=1e-5)
+    one_leaves = jax.tree.leaves(s1.params)
+    assert len(one_leaves) == len(two_leaves)
+    for a, b in zip(one_leaves, two_leaves, strict=True):
+        np.testing.assert_allclose(np.asarray(a), b, rtol=0, atol=3e-4)
     assert "4 devices: skipped, this host has 2" in out.stdout
     assert out.stdout.count("1 devices: kept from") == 1 and out.stdout.count("2 devices: kept from") == 1
     result = json.loads(out_json.read_text())
