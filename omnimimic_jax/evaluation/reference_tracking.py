@@ -18,9 +18,10 @@ Every RMSE pools the components of a vector quantity as samples (:mod:`~omnimimi
 as the paper's Cmd does explicitly and its q does over the 12 angles: x_ee is the RMSE of 12 coordinates,
 Force and TD of the 3 components of each scored foot. The per-foot Euclidean RMSE (the norm of a foot's
 3-D error as one sample), which evaluations before ``RMSE_POOLING`` reported, is exactly sqrt(3) times
-these (the masks are per foot). The simulated forces are each control
-  step's mean over its substeps (``EnvConfig.step_mean_foot_force``), so a window's impulse is the
-  contact impulse the robot received, touchdowns inside a step included.
+these (the masks are per foot).
+
+The simulated forces are each control step's mean over its substeps (``EnvConfig.step_mean_foot_force``),
+so a window's impulse is the contact impulse the robot received, touchdowns inside a step included.
 """
 
 from __future__ import annotations
