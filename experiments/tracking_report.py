@@ -25,6 +25,7 @@ import numpy as np
 from experiments.learning_report import final_training_summary, read_metrics
 from omnimimic_jax import robot
 from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.evaluation import metrics
 from omnimimic_jax.labels import events
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.motion.sources import GAITS, REPO_ROOT
@@ -33,12 +34,10 @@ FORWARD, REVERSED = 0, 1
 
 
 def _rmse(x, mask=None) -> float:
-    """RMSE of ``x``'s entries (the x, y, z of a force or impulse pooled as samples, the convention of
-    :mod:`omnimimic_jax.evaluation.metrics`), over the leading positions where ``mask`` is true."""
+    """RMSE of the differences ``x`` over the leading positions where ``mask`` is true (all by default),
+    the x, y, z of a force or impulse pooled as samples (:func:`metrics.masked_rmse`)."""
     x = np.asarray(x, np.float64)
-    if mask is not None:
-        x = x[mask]
-    return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+    return metrics.masked_rmse(x**2, np.ones(x.shape[:1]) if mask is None else mask)
 
 
 def gait_report(seeds: dict, id_bank: dict, tracked_bank: dict) -> dict:
