@@ -74,6 +74,20 @@ def pick(by_experiment: dict[str, dict], names: tuple[str, ...]) -> dict | None:
 
 
 TABLE_PROTOCOLS = ("reference", "grid9")  # the protocols behind the tables' columns
+# The reference protocol's conventions, as saved with its results: (key, current value, the mark under a
+# table for an evaluation made before it).
+OLDER_REFERENCE = (
+    (
+        "force_sample",
+        FORCE_SAMPLE,
+        "Force / Load / TD from step-end force samples (an evaluation before step means)",
+    ),
+    (
+        "rmse_pooling",
+        RMSE_POOLING,
+        "x_ee / Force / TD as per-foot Euclidean RMSEs (sqrt(3) x component-pooled)",
+    ),
+)
 
 
 def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
@@ -86,10 +100,10 @@ def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
         at = r.get("evaluated_at", {})
         where = [f"{p} at {at[p]}" for p in TABLE_PROTOCOLS if p in at and p in r]
         evaluated = "; ".join(where) if where else f"evaluated on {r['device']} at commit {r['commit']}"
-        if "reference" in r and r["reference"].get("force_sample") != FORCE_SAMPLE:
-            evaluated += "; Force / Load / TD from step-end force samples (an evaluation before step means)"
-        if "reference" in r and r["reference"].get("rmse_pooling") != RMSE_POOLING:
-            evaluated += "; x_ee / Force / TD as per-foot Euclidean RMSEs (sqrt(3) x component-pooled)"
+        if "reference" in r:
+            evaluated += "".join(
+                f"; {marker}" for key, now, marker in OLDER_REFERENCE if r["reference"].get(key) != now
+            )
         lines.append(
             f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "
             f"{r.get('budget_iterations', '?')}-iteration budget, seed {r.get('seed', '?')}, policy commit "
