@@ -50,6 +50,7 @@ from omnimimic_jax.learn.checkpoint import (
     saved_iteration,
     write_portable,
 )
+from omnimimic_jax.learn.stacked import StackedTrainer
 from omnimimic_jax.learn.trainer import Trainer
 from omnimimic_jax.motion.sources import REPO_ROOT, load_motion_set
 
@@ -193,108 +194,198 @@ def session_commit(run_dir: Path, iteration: int) -> str | None:
     return before[-1]["commit"] if before else None
 
 
+class _Run:
+    """One run directory's files (see the module docstring): config, checkpoints, policy export, portable
+    state and the session, metrics and TensorBoard logs."""
+
+    def __init__(self, cfg: configs.ExperimentConfig, run_dir: Path):
+        run_dir.mkdir(parents=True, exist_ok=True)
+        self.cfg = cfg
+        self.dir = run_dir
+        self.config_dict = configs.to_dict(cfg)
+        (run_dir / "config.json").write_text(json.dumps(self.config_dict, indent=1))
+        self.checkpoints = RunCheckpoints(run_dir / "checkpoints", cfg.keep_checkpoints, cfg.checkpoint_every)
+        self.portable = run_dir / PORTABLE_FILE
+        self.session: dict = {}
+        self._log = None
+        self._writer = None
+
+    def restore(self, trainer: Trainer, fresh):
+        """``fresh`` (a new state) continued from the latest checkpoint, else (a run carried from another
+        machine) from the portable state."""
+        if self.checkpoints.latest_step() is None and self.portable.is_file():
+            state = trainer.shard(read_portable(self.portable, fresh))
+            print(
+                f"resumed {self.dir} at iteration {int(state.iteration)} from {PORTABLE_FILE}: parameters, "
+                "optimizer, normalizers and schedules continue; env states (and an AMP replay buffer) start "
+                "fresh, so this continues the run but not bit for bit",
+                flush=True,
+            )
+            return state
+        state, _ = self.checkpoints.restore(fresh)
+        print(f"resumed {self.dir} at iteration {int(state.iteration)}", flush=True)
+        return state
+
+    def open(self, device: str, start: int) -> None:
+        """Log this invocation in ``sessions.jsonl`` and open the metrics and TensorBoard logs."""
+        from tensorboardX import SummaryWriter
+
+        self.session = {
+            "commit": provenance.commit(),
+            "device": device,
+            "start_iteration": start,
+            "target_iterations": self.cfg.iterations,
+            "started": datetime.datetime.now().isoformat(timespec="seconds"),
+        }
+        with open(self.dir / "sessions.jsonl", "a") as fh:
+            fh.write(json.dumps(self.session) + "\n")
+        self._writer = SummaryWriter(str(self.dir / "tb"))
+        self._log = open(self.dir / "metrics.jsonl", "a")  # closed by close()
+
+    def record(self, iteration: int, row: dict[str, float]) -> None:
+        self._log.write(json.dumps(row) + "\n")
+        self._log.flush()
+        for key, value in row.items():
+            self._writer.add_scalar(key, value, iteration)
+
+    def save(self, iteration: int, state, force: bool) -> None:
+        """A checkpoint at ``iteration`` (on the interval, or with ``force``), then the policy export (with
+        the session's commit: the tree may be committed to while a long run trains) and the portable
+        state."""
+        if self.checkpoints.save(iteration, state, self.config_dict, force=force):
+            self.checkpoints.wait()
+            export_policy(state, self.cfg, self.dir / "policy", self.session["commit"])
+            write_portable(self.portable, state)
+
+    def close(self) -> None:
+        self.checkpoints.close()  # a save still in flight completes
+        if self._writer is not None:
+            self._writer.close()
+            self._log.close()
+
+
 def train(
     cfg: configs.ExperimentConfig, run_dir: Path, resume: bool = False, time_limit: float | None = None
 ) -> dict[str, float]:
     """Run (or continue) ``cfg`` in ``run_dir``; returns the last iteration's metrics. With
     ``time_limit`` (s, counted from the call), stop with a checkpoint before the next iteration would end
     past it."""
-    started = time.perf_counter()
-    run_dir.mkdir(parents=True, exist_ok=True)
-    config_dict = configs.to_dict(cfg)
-    (run_dir / "config.json").write_text(json.dumps(config_dict, indent=1))
-    trainer = build_trainer(cfg)
-    checkpoints = RunCheckpoints(run_dir / "checkpoints", cfg.keep_checkpoints, cfg.checkpoint_every)
-    state = trainer.init(jax.random.PRNGKey(cfg.seed))
-    portable = run_dir / PORTABLE_FILE
-    if resume and checkpoints.latest_step() is None and portable.is_file():
-        # A run carried from another machine: only its portable state came along.
-        state = trainer.shard(read_portable(portable, state))
-        print(
-            f"resumed {run_dir} at iteration {int(state.iteration)} from {PORTABLE_FILE}: parameters, "
-            "optimizer, normalizers and schedules continue; env states (and an AMP replay buffer) start "
-            "fresh, so this continues the run but not bit for bit",
-            flush=True,
-        )
-    elif resume:
-        state, _ = checkpoints.restore(state)
-        print(f"resumed {run_dir} at iteration {int(state.iteration)}", flush=True)
-    from tensorboardX import SummaryWriter
-
-    writer = SummaryWriter(str(run_dir / "tb"))
-    last: dict[str, float] = {}
-    times = []
-    start = int(state.iteration)
-    print(
-        f"{cfg.name}: {cfg.num_envs} envs on {len(trainer.devices)} {jax.devices()[0].device_kind} "
-        "device(s), "
-        f"iterations {start} -> {cfg.iterations}, run dir {run_dir}",
-        flush=True,
-    )
-    session = {
-        "commit": provenance.commit(),
-        "device": f"{len(trainer.devices)} x {jax.devices()[0].device_kind}",
-        "start_iteration": start,
-        "target_iterations": cfg.iterations,
-        "started": datetime.datetime.now().isoformat(timespec="seconds"),
-    }
-    with open(run_dir / "sessions.jsonl", "a") as fh:
-        fh.write(json.dumps(session) + "\n")
-    with open(run_dir / "metrics.jsonl", "a") as log, _StopOnSignal() as stop:
-        for it in range(start, cfg.iterations):
-            t0 = time.perf_counter()
-            state, metrics = trainer.train_iteration(state)
-            last = flatten_metrics(jax.device_get(metrics))
-            elapsed = time.perf_counter() - t0
-            times.append(elapsed)
-            steady = np.mean(times[1:]) if len(times) > 1 else elapsed
-            last["iteration_s"] = elapsed
-            last["env_steps_per_s"] = last["env_steps"] / elapsed
-            print(
-                progress_line(
-                    last, cfg.iterations, last["env_steps_per_s"], steady * (cfg.iterations - it - 1)
-                ),
-                flush=True,
-            )
-            log.write(json.dumps(last) + "\n")
-            log.flush()
-            if not learner_is_finite(state):
-                # Stop at once: iterating on NaN parameters only wastes the machine, and nothing is saved.
-                checkpoints.close()  # an earlier, finite save still in flight completes
-                writer.close()
-                raise SystemExit(
-                    f"iteration {it + 1}: the learner's parameters, optimizer state or normalizers are "
-                    f"not finite (the run diverged). Nothing was saved; the latest checkpoint is step "
-                    f"{checkpoints.latest_step()} in {run_dir / 'checkpoints'}. Start again with other "
-                    "settings (e.g. --set learner.ppo.learning_rate=...), since a resume repeats the run."
-                )
-            for key, value in last.items():
-                writer.add_scalar(key, value, it + 1)
-            finished = it + 1 == cfg.iterations
-            out_of_time = time_limit is not None and (
-                time.perf_counter() - started + 1.5 * max(times[-3:]) > time_limit
-            )
-            if out_of_time and not finished:
-                print(f"time limit {time_limit:.0f} s: checkpoint at {it + 1}, stopping", flush=True)
-            if checkpoints.save(it + 1, state, config_dict, force=finished or stop.stop or out_of_time):
-                checkpoints.wait()
-                # The session's commit: the tree may be committed to while a long run trains.
-                export_policy(state, cfg, run_dir / "policy", session["commit"])
-                write_portable(portable, state)
-            if stop.stop or out_of_time:
-                break
-    checkpoints.close()
-    writer.close()
+    (last,) = train_together([cfg], [run_dir], [resume], time_limit)
     return last
 
 
-def main(argv: list[str] | None = None) -> dict[str, float]:
+def train_together(
+    cfgs: list[configs.ExperimentConfig],
+    run_dirs: list[Path],
+    resume: list[bool],
+    time_limit: float | None = None,
+) -> list[dict[str, float]]:
+    """:func:`train` for several experiments that differ only in their clips (the ``tracking_<gait>``
+    runs), as one vmapped program on one device (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`):
+    each keeps its own run directory and follows the run it would make alone. They advance in lockstep,
+    so a continued set must stand at one iteration. Returns each run's last metrics."""
+    started = time.perf_counter()
+    runs = [_Run(cfg, run_dir) for cfg, run_dir in zip(cfgs, run_dirs, strict=True)]
+    trainers = [build_trainer(cfg) for cfg in cfgs]
+    states = []
+    for run, trainer, again in zip(runs, trainers, resume, strict=True):
+        fresh = trainer.init(jax.random.PRNGKey(run.cfg.seed))
+        states.append(run.restore(trainer, fresh) if again else fresh)
+    start = _lockstep_start(runs, states)
+    total = cfgs[0].iterations
+    if len(runs) == 1:
+        program, state = trainers[0], states[0]
+        split = lambda tree: [tree]  # noqa: E731
+    else:
+        try:
+            program = StackedTrainer(trainers)
+        except ValueError as err:
+            raise SystemExit(f"{', '.join(c.name for c in cfgs)}: cannot train together: {err}") from None
+        state, split = program.stack(states), program.unstack
+    del states  # the stacked state holds its own copy
+    device = f"{len(program.devices)} x {jax.devices()[0].device_kind}"
+    print(
+        f"{', '.join(c.name for c in cfgs)}: {cfgs[0].num_envs} envs{' each' if len(runs) > 1 else ''} on "
+        f"{len(program.devices)} {jax.devices()[0].device_kind} device(s), iterations {start} -> {total}, "
+        f"run dir{'s' if len(runs) > 1 else ''} {', '.join(str(r.dir) for r in runs)}",
+        flush=True,
+    )
+    last: list[dict[str, float]] = [{} for _ in runs]
+    times = []
+    with _StopOnSignal() as stop:
+        try:
+            for run in runs:
+                run.open(device, start)
+            for it in range(start, total):
+                t0 = time.perf_counter()
+                state, metrics = program.train_iteration(state)
+                last = [flatten_metrics(m) for m in split(jax.device_get(metrics))]
+                elapsed = time.perf_counter() - t0
+                times.append(elapsed)
+                steady = np.mean(times[1:]) if len(times) > 1 else elapsed
+                for run, row in zip(runs, last, strict=True):
+                    row["iteration_s"] = elapsed
+                    row["env_steps_per_s"] = row["env_steps"] / elapsed  # this run's own steps
+                    line = progress_line(row, total, row["env_steps_per_s"], steady * (total - it - 1))
+                    print(line if len(runs) == 1 else f"{run.cfg.name} {line}", flush=True)
+                    run.record(it + 1, row)
+                if not learner_is_finite(state):
+                    # Stop at once: iterating on NaN parameters only wastes the machine, and nothing is saved.
+                    bad = [r for r, s in zip(runs, split(state), strict=True) if not learner_is_finite(s)]
+                    raise SystemExit(
+                        f"iteration {it + 1}: the learner's parameters, optimizer state or normalizers are "
+                        f"not finite (the run diverged): {', '.join(str(r.dir) for r in bad)}. Nothing was "
+                        "saved; the latest checkpoint is step "
+                        f"{bad[0].checkpoints.latest_step()} in {bad[0].dir / 'checkpoints'}. Start again "
+                        "with other settings (e.g. --set learner.ppo.learning_rate=...), since a resume "
+                        "repeats the run."
+                    )
+                finished = it + 1 == total
+                out_of_time = time_limit is not None and (
+                    time.perf_counter() - started + 1.5 * max(times[-3:]) > time_limit
+                )
+                if out_of_time and not finished:
+                    print(f"time limit {time_limit:.0f} s: checkpoint at {it + 1}, stopping", flush=True)
+                force = finished or stop.stop or out_of_time
+                if force or any(run.checkpoints.due(it + 1) for run in runs):
+                    for run, single in zip(runs, split(state), strict=True):
+                        run.save(it + 1, single, force)
+                if stop.stop or out_of_time:
+                    break
+        finally:
+            for run in runs:
+                run.close()
+    return last
+
+
+def _lockstep_start(runs: list[_Run], states) -> int:
+    """The iteration every run continues from; runs trained together must agree on it and on the total."""
+    starts = {str(run.dir): int(state.iteration) for run, state in zip(runs, states, strict=True)}
+    totals = {str(run.dir): run.cfg.iterations for run in runs}
+    if len(set(starts.values())) > 1 or len(set(totals.values())) > 1:
+        shown = ", ".join(f"{d} (at {starts[d]} of {totals[d]})" for d in starts)
+        raise SystemExit(
+            f"runs trained together advance in lockstep, but these stand at different iterations or "
+            f"targets: {shown}. Continue them one at a time (one NAME per command)."
+        )
+    return next(iter(starts.values()))
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """The command line (see the module docstring). Returns the last metrics of the run; with several
+    NAMEs, a dict of them by name."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("name", help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}")
+    parser.add_argument(
+        "names",
+        nargs="+",
+        metavar="NAME",
+        help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}; several NAMEs that differ only in "
+        "their clips (tracking_trot tracking_pace ...) train together as one program on one device",
+    )
     parser.add_argument("--iterations", type=int)
     parser.add_argument("--num-envs", type=int)
     parser.add_argument("--seed", type=int)
-    parser.add_argument("--resume", type=Path, help="run directory to continue")
+    parser.add_argument("--resume", type=Path, help="run directory to continue (one NAME)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--bank", help="label-bank directory (default: the config's bank_dir)")
     parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "runs")
@@ -307,42 +398,63 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         "line then chains a run over several time-limited jobs",
     )
     args = parser.parse_args(argv)
+    if args.continue_latest and args.resume is not None:
+        raise SystemExit("--continue picks the run itself: give it or --resume RUN_DIR, not both")
+    if len(args.names) > 1 and args.resume is not None:
+        raise SystemExit("--resume continues one run: with several NAMEs use --continue")
+    if len(set(args.names)) < len(args.names):
+        raise SystemExit(f"a NAME is given twice: {' '.join(args.names)}")
+    plans = [_plan(name, args) for name in args.names]
+    results = {p.cfg.name: p.finished for p in plans if p.finished is not None}
+    todo = [p for p in plans if p.finished is None]
+    if todo:
+        trained = train_together(
+            [p.cfg for p in todo], [p.run_dir for p in todo], [p.resume for p in todo], args.time_limit
+        )
+        results |= {p.cfg.name: metrics for p, metrics in zip(todo, trained, strict=True)}
+    return results[args.names[0]] if len(args.names) == 1 else results
 
+
+@dataclasses.dataclass(frozen=True)
+class _Plan:
+    cfg: configs.ExperimentConfig
+    run_dir: Path
+    resume: bool
+    finished: dict | None  # the last metrics of a run that has already ended (nothing to train)
+
+
+def _plan(name: str, args: argparse.Namespace) -> _Plan:
+    """What the command line asks of experiment ``name``: a new run, or the continuation of one."""
     updates = {
         "iterations": args.iterations,
         "num_envs": args.num_envs,
         "seed": args.seed,
         "bank_dir": args.bank,
     }
-    if args.continue_latest and args.resume is not None:
-        raise SystemExit("--continue picks the run itself: give it or --resume RUN_DIR, not both")
-    resume_dir = latest_run(args.runs_dir / args.name) if args.continue_latest else args.resume
+    resume_dir = latest_run(args.runs_dir / name) if args.continue_latest else args.resume
     requested = None
     if resume_dir is None or args.continue_latest:
-        requested = configs.requested(args.name, args.set, **updates)
-    if resume_dir is not None:
-        saved = json.loads((resume_dir / "config.json").read_text())
-        cfg = configs.from_dict(saved)
-        if cfg.name != args.name:
-            raise SystemExit(f"{resume_dir} is a run of '{cfg.name}', not '{args.name}'")
-        if requested is not None:
-            _check_continued_config(resume_dir, saved, requested)
-        elif args.set or args.num_envs or args.seed is not None:
-            raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
-        changes = {k: updates[k] for k in RESUME_MAY_CHANGE if updates[k] is not None}
-        cfg = dataclasses.replace(cfg, **changes)
-        run_dir = resume_dir
-        done = saved_iteration(run_dir)
-        if done is not None and done >= cfg.iterations:
-            # A run that has ended (a job's --continue line repeated): nothing to build or compile.
-            print(f"{run_dir} has finished: iteration {done} of {cfg.iterations} (--iterations to go on)")
-            lines = (run_dir / "metrics.jsonl").read_text().splitlines()
-            return json.loads(lines[-1]) if lines else {"iteration": float(done)}
-    else:
-        cfg = requested
+        requested = configs.requested(name, args.set, **updates)
+    if resume_dir is None:
         stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-        run_dir = args.runs_dir / args.name / stamp
-    return train(cfg, run_dir, resume=resume_dir is not None, time_limit=args.time_limit)
+        return _Plan(requested, args.runs_dir / name / stamp, resume=False, finished=None)
+    saved = json.loads((resume_dir / "config.json").read_text())
+    cfg = configs.from_dict(saved)
+    if cfg.name != name:
+        raise SystemExit(f"{resume_dir} is a run of '{cfg.name}', not '{name}'")
+    if requested is not None:
+        _check_continued_config(resume_dir, saved, requested)
+    elif args.set or args.num_envs or args.seed is not None:
+        raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
+    changes = {k: updates[k] for k in RESUME_MAY_CHANGE if updates[k] is not None}
+    cfg = dataclasses.replace(cfg, **changes)
+    done = saved_iteration(resume_dir)
+    if done is not None and done >= cfg.iterations:
+        # A run that has ended (a job's --continue line repeated): nothing to build or compile.
+        print(f"{resume_dir} has finished: iteration {done} of {cfg.iterations} (--iterations to go on)")
+        lines = (resume_dir / "metrics.jsonl").read_text().splitlines()
+        return _Plan(cfg, resume_dir, True, json.loads(lines[-1]) if lines else {"iteration": float(done)})
+    return _Plan(cfg, resume_dir, resume=True, finished=None)
 
 
 def latest_run(experiment_dir: Path) -> Path | None:

@@ -34,9 +34,12 @@ for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
 done
 # Exit status 0 when the latest run of every NAME has reached its config's iterations.
 finished='import sys; from experiments.train import finished; sys.exit(0 if finished(*sys.argv[1:]) else 1)'
+# pack LOG NAME...: each run NAME as OUT/NAME.tgz, with RUNS/logs/LOG.log
 pack() {
+  local log=$1
+  shift
   for name in "$@"; do
-    tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "$name" "logs/$name.log" 2>/dev/null
+    tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "$name" "logs/$log.log" 2>/dev/null
   done
 }
 log "budget $budget s, runs in $runs, packs in $out, commit ${OMNIMIMIC_COMMIT:-(from git)}"
@@ -45,7 +48,7 @@ if ! "$python" -c "$finished" "$runs" $tracking; then
   # 75 s: the last iteration, the final checkpoint and the pack.
   log "tracking_one_gpu.sh $(($(left) - 75))"
   "$jobs/tracking_one_gpu.sh" "$(($(left) - 75))" "$runs"
-  pack $tracking
+  pack tracking $tracking
   "$python" -c "$finished" "$runs" $tracking || { log "tracking not finished: call again"; exit 0; }
   log "tracking finished"
 fi
@@ -58,7 +61,7 @@ for name in ${EXPERIMENTS-apex_baseline}; do
   log "train_and_evaluate.sh $name $(($(left) - 170))"
   "$jobs/train_and_evaluate.sh" "$name" "$(($(left) - 170))" "$runs" 2>&1 | tee -a "$runs/logs/$name.log" |
     awk '!/^it / || NR % 100 == 0' | tail -n 40
-  pack "$name"
+  pack "$name" "$name"
   "$python" -c "$finished" "$runs" "$name" || { log "$name not finished: call again"; exit 0; }
 done
 log "queue done"

@@ -16,6 +16,8 @@ One control step (50 Hz):
 
 from __future__ import annotations
 
+import copy
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -88,6 +90,13 @@ class Go2Env:
         self.command_sampler = doce.SAMPLERS[config.command.sampler]
         self.total_mass = float(m.body_mass.sum())
         self.touchdown_window = round(0.1 / config.control_dt)
+
+    def on_tables(self, tables: ReferenceTables) -> Go2Env:
+        """This env reading ``tables`` instead (the same fields; inside a ``vmap`` over policies, one
+        policy's slice of stacked tables): the MJX model and config are shared, not rebuilt."""
+        env = copy.copy(self)
+        env.tables = tables
+        return env
 
     # --- model and references -----------------------------------------------------------------
 

@@ -6,6 +6,9 @@ Every array is indexed ``[gait, condition, frame, ...]`` like the bank (see ``mo
 
 from __future__ import annotations
 
+import dataclasses
+
+import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
@@ -168,3 +171,51 @@ def build_reference_tables(
         reset_counts=jnp.asarray(reset_counts),
         gaits=tuple(bank.gaits),
     )
+
+
+# The fields indexed [G, 4, N, ...]; the rest are per gait or per cycle-progress bin.
+PER_FRAME_FIELDS = tuple(
+    f.name
+    for f in dataclasses.fields(ReferenceTables)
+    if f.name
+    not in {
+        "num_frames",
+        "gait_code",
+        "force_norm",
+        "impulse_norm",
+        "is_change_gait",
+        "reset_frames",
+        "reset_counts",
+        "gaits",
+    }
+)
+
+
+def stack_tables(tables: list[ReferenceTables]) -> ReferenceTables:
+    """Tables of envs that differ only in their clips, stacked along a new leading axis [P] (one per
+    policy of a stacked trainer). Each is padded to the longest clip N (the last frame repeated, b_t = 0)
+    and to the most frames K of a cycle-progress bin (zeros): the env reads frames below ``num_frames``
+    and reset slots below ``reset_counts`` only, so the padding changes no result. ``gaits`` of the stack
+    is every table's gaits in order. The gait count G must agree."""
+    counts = {t.num_frames.shape[0] for t in tables}
+    if len(counts) > 1:
+        raise ValueError(f"stack_tables: the tables hold different gait counts {sorted(counts)}")
+    n_max = max(t.qpos.shape[2] for t in tables)
+    k_max = max(t.reset_frames.shape[3] for t in tables)
+
+    def pad(t: ReferenceTables) -> ReferenceTables:
+        def frames_to(x, mode):
+            widths = [(0, 0)] * x.ndim
+            widths[2] = (0, n_max - x.shape[2])
+            return jnp.pad(x, widths, mode=mode)
+
+        per_frame = {
+            name: frames_to(getattr(t, name), "constant" if name == "valid" else "edge")
+            for name in PER_FRAME_FIELDS
+        }
+        slots = [(0, 0)] * 3 + [(0, k_max - t.reset_frames.shape[3])]
+        return t.replace(**per_frame, reset_frames=jnp.pad(t.reset_frames, slots), gaits=())
+
+    padded = [pad(t) for t in tables]
+    stacked = jax.tree.map(lambda *x: jnp.stack(x), *padded)
+    return stacked.replace(gaits=tuple(g for t in tables for g in t.gaits))

@@ -61,6 +61,10 @@ class RunCheckpoints:
     def latest_step(self) -> int | None:
         return self.manager.latest_step()
 
+    def due(self, step: int) -> bool:
+        """Whether ``step`` is on the save interval (a save there without ``force`` writes)."""
+        return bool(self.manager.should_save(step))
+
     def save(self, step: int, state, config: dict, force: bool = False) -> bool:
         """Save ``state`` and ``config`` at ``step`` (on the interval, or always with ``force``); a state
         that is not :func:`learner_is_finite` raises :class:`NonFiniteStateError` and nothing is written."""

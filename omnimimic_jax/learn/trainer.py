@@ -10,6 +10,7 @@ gradients and statistics are averaged across devices by XLA.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import jax
@@ -154,6 +155,16 @@ class Trainer:
         if config.style_reward == "amp":
             reference = amp.reference_transitions(env.tables, env.config.episode.conditions)
             self.amp = amp.AMP(config.amp, reference, rollout_size=batch_size)
+
+    def on_tables(self, tables) -> Trainer:
+        """This trainer on its env reading ``tables`` (:meth:`Go2Env.on_tables`): networks, optimizer and
+        config shared. :class:`~omnimimic_jax.learn.stacked.StackedTrainer` calls it inside its ``vmap``."""
+        trainer = copy.copy(self)
+        trainer.env = self.env.on_tables(tables)
+        trainer._reset = env_batch.batched_reset(trainer.env)
+        trainer._step = env_batch.batched_step(trainer.env)
+        trainer._compiled = None
+        return trainer
 
     def train_iteration(self, state: TrainState):
         """One iteration: ``(state, metrics)``; ``state``'s buffers are donated."""
