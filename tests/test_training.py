@@ -304,3 +304,81 @@ def test_a_diverged_run_stops_and_saves_nothing(tmp_path, bank_dir, monkeypatch)
     with pytest.raises(ckpt.NonFiniteStateError, match="not saving step 4"):
         RunCheckpoints(run / "checkpoints", save_interval=2).save(4, bad, {}, force=True)
     assert RunCheckpoints(run / "checkpoints").latest_step() == 2
+
+
+def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir, capsys):
+    """``train tracking_trot tracking_pace``: one vmapped program (StackedTrainer), two run directories
+    that chain with --continue in lockstep; policy 0 ends where tracking_trot trained alone ends (up to
+    float rounding), and policy 1's observations read pace's clip, not trot's."""
+    import jax
+
+    from omnimimic_jax.env.reference import stack_tables
+    from omnimimic_jax.learn.stacked import StackedTrainer
+    from omnimimic_jax.learn.trainer import Trainer
+    from omnimimic_jax.observation import ACTOR_OBS_SIZE, motion_features
+
+    names = ["tracking_trot", "tracking_pace"]
+    common = ["--num-envs", "4", "--bank", str(bank_dir), "--runs-dir", str(tmp_path), "--continue"]
+    last = train.main([*names, *common, "--iterations", "1"])
+    assert sorted(last) == sorted(names) and all(m["iteration"] == 1 for m in last.values())
+    out = capsys.readouterr().out
+    assert "4 envs each on 1 cpu device(s)" in out
+    assert "tracking_trot it     1/1" in out and "tracking_pace it     1/1" in out
+    last = train.main([*names, *common, "--iterations", "2"])  # both resume at 1
+    assert all(m["iteration"] == 2 for m in last.values()) and train.finished(tmp_path, *names)
+    assert capsys.readouterr().out.count("resumed") == 2
+    train.main([*names, *common, "--iterations", "2"])
+    assert capsys.readouterr().out.count("has finished") == 2
+    runs = {name: train.latest_run(tmp_path / name) for name in names}
+    for name, run in runs.items():
+        assert json.loads((run / "config.json").read_text())["name"] == name
+        assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
+        assert export.read_export(run / "policy")[0]["iteration"] == 2 and (run / "portable.npz").is_file()
+        assert [s["start_iteration"] for s in map(json.loads, (run / "sessions.jsonl").open())] == [0, 1]
+
+    def restored(name):
+        cfg = configs.from_dict(json.loads((runs[name] / "config.json").read_text()))
+        trainer = train.build_trainer(cfg)
+        fresh = trainer.init(jax.random.PRNGKey(cfg.seed))
+        return trainer, fresh, RunCheckpoints(runs[name] / "checkpoints").restore(fresh)[0]
+
+    trot, state, together = restored("tracking_trot")
+    for _ in range(2):
+        state, _ = trot.train_iteration(state)
+    for a, b in zip(jax.tree.leaves(state.params), jax.tree.leaves(together.params), strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-4)
+    np.testing.assert_allclose(together.learning_rate, state.learning_rate, rtol=1e-4)
+
+    pace, _, pace_state = restored("tracking_pace")
+    ref = pace_state.env_state.ref
+
+    def features(env):
+        return jax.vmap(
+            lambda r: motion_features(
+                env._table("qpos", r), env._table("qvel", r), env._table("feet_heading", r).reshape(-1)
+            )
+        )(ref)
+
+    seen = np.asarray(pace_state.env_state.obs[:, ACTOR_OBS_SIZE:-1])  # no observation noise here
+    np.testing.assert_allclose(seen, features(pace.env), atol=1e-5)
+    assert not np.allclose(seen, features(trot.env), atol=1e-2)
+
+    # Stacked tables: padded to the longer clip (last frame repeated, b_t = 0 there), gaits in order.
+    stacked = stack_tables([trot.env.tables, pace.env.tables])
+    n = [int(t.num_frames[0]) for t in (trot.env.tables, pace.env.tables)]
+    short = int(np.argmin(n))
+    assert stacked.qpos.shape[:3] == (2, 1, 4) and stacked.qpos.shape[3] == max(n)
+    assert stacked.gaits == ("trot", "pace")
+    np.testing.assert_array_equal(
+        stacked.qpos[short, :, :, n[short] :],
+        stacked.qpos[short, :, :, -1:].repeat(max(n) - n[short], axis=2),
+    )
+    assert float(np.abs(stacked.valid[short, :, :, n[short] :]).sum()) == 0.0
+
+    # Runs at different iterations do not train together; trainers that differ beyond their clips either.
+    train.main(["tracking_trot", *common, "--iterations", "3"])
+    with pytest.raises(SystemExit, match=r"lockstep.*at 3 of 4.*at 2 of 4"):
+        train.main([*names, *common, "--iterations", "4"])
+    other = Trainer(pace.env, dataclasses.replace(pace.config, gamma_r=0.5), 4)
+    with pytest.raises(ValueError, match="trainer 1 differs from trainer 0 in learner config"):
+        StackedTrainer([trot, other])
