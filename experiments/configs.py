@@ -109,9 +109,10 @@ def _tracking(gait: str) -> dict:
         "env.noise.level": 0.0,
         "learner.actor": "dense",
         # One clip needs fewer samples than the four-gait omnidirectional task: 2048 envs x 24 steps per
-        # iteration (49k) keep the 1000 iterations (d_t = 0.99^240 = 0.09 at the end) and let the four
-        # runs share one GPU command (an iteration at 2048 envs: about 0.74x the time of one at 4096,
-        # estimated from the 4096- and 8192-env timings in benchmarks/RESULTS.md).
+        # iteration (49k) keep the 1000 iterations (d_t = 0.99^240 = 0.09 at the end), and the four runs
+        # trained together (experiments.train with four NAMEs) are one program of 8192 envs: about
+        # 0.31 s per iteration on an H100 if it costs what the full method's 8192-env iteration does
+        # (benchmarks/RESULTS.md), so the 1000 iterations fit one GPU command (estimated, unmeasured).
         "num_envs": 2048,
         "iterations": 1000,
     }

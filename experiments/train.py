@@ -1,8 +1,8 @@
 """Train a named experiment.
 
-    python -m experiments.train NAME [--iterations N] [--num-envs N] [--seed S] [--resume RUN_DIR]
-                                [--set key=value ...] [--bank DIR] [--runs-dir DIR] [--continue]
-                                [--time-limit SECONDS]
+    python -m experiments.train NAME [NAME ...] [--iterations N] [--num-envs N] [--seed S]
+                                [--resume RUN_DIR] [--set key=value ...] [--bank DIR] [--runs-dir DIR]
+                                [--continue] [--time-limit SECONDS]
 
 A new run writes ``runs/NAME/<YYYY-mm-dd_HH-MM-SS>/``: ``config.json``, ``metrics.jsonl`` (one line per
 iteration), TensorBoard events under ``tb/`` and Orbax checkpoints under ``checkpoints/`` (every
@@ -21,6 +21,11 @@ replay buffer (under 16 MB), for runs longer than one machine's lease. Copy ``co
 ``metrics.jsonl``, ``sessions.jsonl`` and ``portable.npz`` to the next machine and ``--resume`` the
 directory: with no Orbax checkpoint there the run continues from the portable state, with fresh env
 states (so not bit for bit).
+
+Several NAMEs that differ only in their clips (``tracking_trot tracking_pace tracking_canter
+tracking_pronk``) train together as one vmapped program on one device
+(:class:`~omnimimic_jax.learn.stacked.StackedTrainer`), each in its own run directory as above; they
+advance in lockstep, so ``--continue`` chains them as one.
 """
 
 from __future__ import annotations
@@ -286,6 +291,16 @@ def train_together(
     so a continued set must stand at one iteration. Returns each run's last metrics."""
     started = time.perf_counter()
     runs = [_Run(cfg, run_dir) for cfg, run_dir in zip(cfgs, run_dirs, strict=True)]
+    try:
+        return _train_runs(runs, resume, started, time_limit)
+    finally:
+        for run in runs:
+            run.close()
+
+
+def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit: float | None):
+    """The body of :func:`train_together`, which closes the runs' files however this ends."""
+    cfgs = [run.cfg for run in runs]
     trainers = [build_trainer(cfg) for cfg in cfgs]
     states = []
     for run, trainer, again in zip(runs, trainers, resume, strict=True):
@@ -313,48 +328,44 @@ def train_together(
     last: list[dict[str, float]] = [{} for _ in runs]
     times = []
     with _StopOnSignal() as stop:
-        try:
-            for run in runs:
-                run.open(device, start)
-            for it in range(start, total):
-                t0 = time.perf_counter()
-                state, metrics = program.train_iteration(state)
-                last = [flatten_metrics(m) for m in split(jax.device_get(metrics))]
-                elapsed = time.perf_counter() - t0
-                times.append(elapsed)
-                steady = np.mean(times[1:]) if len(times) > 1 else elapsed
-                for run, row in zip(runs, last, strict=True):
-                    row["iteration_s"] = elapsed
-                    row["env_steps_per_s"] = row["env_steps"] / elapsed  # this run's own steps
-                    line = progress_line(row, total, row["env_steps_per_s"], steady * (total - it - 1))
-                    print(line if len(runs) == 1 else f"{run.cfg.name} {line}", flush=True)
-                    run.record(it + 1, row)
-                if not learner_is_finite(state):
-                    # Stop at once: iterating on NaN parameters only wastes the machine, and nothing is saved.
-                    bad = [r for r, s in zip(runs, split(state), strict=True) if not learner_is_finite(s)]
-                    raise SystemExit(
-                        f"iteration {it + 1}: the learner's parameters, optimizer state or normalizers are "
-                        f"not finite (the run diverged): {', '.join(str(r.dir) for r in bad)}. Nothing was "
-                        "saved; the latest checkpoint is step "
-                        f"{bad[0].checkpoints.latest_step()} in {bad[0].dir / 'checkpoints'}. Start again "
-                        "with other settings (e.g. --set learner.ppo.learning_rate=...), since a resume "
-                        "repeats the run."
-                    )
-                finished = it + 1 == total
-                out_of_time = time_limit is not None and (
-                    time.perf_counter() - started + 1.5 * max(times[-3:]) > time_limit
+        for run in runs:
+            run.open(device, start)
+        for it in range(start, total):
+            t0 = time.perf_counter()
+            state, metrics = program.train_iteration(state)
+            last = [flatten_metrics(m) for m in split(jax.device_get(metrics))]
+            elapsed = time.perf_counter() - t0
+            times.append(elapsed)
+            steady = np.mean(times[1:]) if len(times) > 1 else elapsed
+            for run, row in zip(runs, last, strict=True):
+                row["iteration_s"] = elapsed
+                row["env_steps_per_s"] = row["env_steps"] / elapsed  # this run's own steps
+                line = progress_line(row, total, row["env_steps_per_s"], steady * (total - it - 1))
+                print(line if len(runs) == 1 else f"{run.cfg.name} {line}", flush=True)
+                run.record(it + 1, row)
+            if not learner_is_finite(state):
+                # Stop at once: iterating on NaN parameters only wastes the machine, and nothing is saved.
+                bad = [r for r, s in zip(runs, split(state), strict=True) if not learner_is_finite(s)]
+                raise SystemExit(
+                    f"iteration {it + 1}: the learner's parameters, optimizer state or normalizers are "
+                    f"not finite (the run diverged): {', '.join(str(r.dir) for r in bad)}. Nothing was "
+                    "saved; the latest checkpoint is step "
+                    f"{bad[0].checkpoints.latest_step()} in {bad[0].dir / 'checkpoints'}. Start again "
+                    "with other settings (e.g. --set learner.ppo.learning_rate=...), since a resume "
+                    "repeats the run."
                 )
-                if out_of_time and not finished:
-                    print(f"time limit {time_limit:.0f} s: checkpoint at {it + 1}, stopping", flush=True)
-                force = finished or stop.stop or out_of_time
-                if force or any(run.checkpoints.due(it + 1) for run in runs):
-                    for run, single in zip(runs, split(state), strict=True):
-                        run.save(it + 1, single, force)
-                if stop.stop or out_of_time:
-                    break
-        finally:
-            for run in runs:
-                run.close()
+            finished = it + 1 == total
+            out_of_time = time_limit is not None and (
+                time.perf_counter() - started + 1.5 * max(times[-3:]) > time_limit
+            )
+            if out_of_time and not finished:
+                print(f"time limit {time_limit:.0f} s: checkpoint at {it + 1}, stopping", flush=True)
+            force = finished or stop.stop or out_of_time
+            if force or any(run.checkpoints.due(it + 1) for run in runs):
+                for run, single in zip(runs, split(state), strict=True):
+                    run.save(it + 1, single, force)
+            if stop.stop or out_of_time:
+                break
     return last
 
 
