@@ -318,10 +318,11 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
             raise SystemExit(f"{', '.join(c.name for c in cfgs)}: cannot train together: {err}") from None
         state, split = program.stack(states), program.unstack
     del states  # the stacked state holds its own copy
-    device = f"{len(program.devices)} x {jax.devices()[0].device_kind}"
+    count, kind = len(program.devices), jax.devices()[0].device_kind
+    device = f"{count} x {kind}"
     print(
         f"{', '.join(c.name for c in cfgs)}: {cfgs[0].num_envs} envs{' each' if len(runs) > 1 else ''} on "
-        f"{len(program.devices)} {jax.devices()[0].device_kind} device(s), iterations {start} -> {total}, "
+        f"{count} {kind} device(s), iterations {start} -> {total}, "
         f"run dir{'s' if len(runs) > 1 else ''} {', '.join(str(r.dir) for r in runs)}",
         flush=True,
     )

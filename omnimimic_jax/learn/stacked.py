@@ -62,10 +62,6 @@ class StackedTrainer:
     def num_policies(self) -> int:
         return len(self.trainers)
 
-    def init(self, keys) -> TrainState:
-        """Each trainer's :meth:`Trainer.init` with its key, stacked."""
-        return self.stack([t.init(k) for t, k in zip(self.trainers, keys, strict=True)])
-
     @staticmethod
     def stack(states: Sequence[TrainState]) -> TrainState:
         """States of the P policies (one trainer's layout each) as one state with a leading axis [P]."""
