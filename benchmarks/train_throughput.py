@@ -2,8 +2,8 @@
 (collection and update together), with per-phase times (rollout, advantage, update).
 
     python -m benchmarks.train_throughput [--envs 4096 8192] [--iterations 5] [--brax-iterations 30]
-                                          [--experiment NAME] [--bank DIR] [--out FILE]
-                                          [--set key=value ...]
+                                          [--experiment NAME | --stack NAME NAME ...] [--bank DIR]
+                                          [--out FILE] [--set key=value ...]
 
 Each size: one compile call, then ``--iterations`` timed iterations of the named experiment's config
 (default the full method; ``--set`` overrides it as in ``experiments.train``). Per-phase times come
@@ -11,6 +11,10 @@ from the same computations jitted separately on the same state. Then, in the sam
 same batch, networks and unroll, Brax's own PPO trainer on a thin Brax ``Env`` adapter over this env
 (:mod:`benchmarks.brax_ppo`; it installs a ``jax.device_put_replicated`` shim, which Brax 0.14.2 needs
 on JAX >= 0.10); ``--brax-iterations 0`` skips it.
+
+``--stack`` times several experiments that differ only in their clips (the ``tracking_<gait>`` runs)
+trained as one vmapped program (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`, as
+``experiments.train NAME NAME ...`` does), ``--envs`` each: compile and iteration time only.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from experiments.train import build_trainer
 from omnimimic_jax import provenance
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.learn import ppo
+from omnimimic_jax.learn.stacked import StackedTrainer
 
 
 def time_call(fn, *args, repeats=3):
@@ -40,21 +45,49 @@ def time_call(fn, *args, repeats=3):
     return (time.perf_counter() - t0) / repeats
 
 
+def _time_iterations(program, state, iterations: int):
+    """``(state, compile s, s per iteration)``: the first call of ``program.train_iteration`` (its
+    compile and one iteration), then the mean of ``iterations`` more; ``state`` is donated."""
+    t0 = time.perf_counter()
+    state, m = program.train_iteration(state)
+    jax.block_until_ready(m)
+    compile_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(iterations):
+        state, m = program.train_iteration(state)
+    jax.block_until_ready(m)
+    return state, compile_s, (time.perf_counter() - t0) / iterations
+
+
+def measure_stacked(names, num_envs: int, iterations: int, bank: str | None, overrides=()) -> dict:
+    """Time one iteration of ``names`` (``num_envs`` envs each) trained together."""
+    cfgs = [configs.requested(name, overrides, num_envs=num_envs, bank_dir=bank) for name in names]
+    trainers = [build_trainer(cfg) for cfg in cfgs]
+    program = StackedTrainer(trainers)
+    state = program.stack(
+        [t.init(jax.random.PRNGKey(cfg.seed)) for t, cfg in zip(trainers, cfgs, strict=True)]
+    )
+    _, compile_s, per_iter = _time_iterations(program, state, iterations)
+    steps = len(names) * num_envs * cfgs[0].learner.ppo.steps_per_env
+    return {
+        "envs": num_envs,
+        "policies": len(names),
+        "total_envs": len(names) * num_envs,
+        "env_steps_per_s": steps / per_iter,  # all policies together
+        "iteration_s": per_iter,
+        "compile_s": compile_s,
+        "budget_iterations": cfgs[0].iterations,
+        "budget_min": cfgs[0].iterations * per_iter / 60.0,
+    }
+
+
 def measure(
     num_envs: int, iterations: int, bank: str | None, overrides=(), experiment: str = "trot_pace_canter_pronk"
 ) -> dict:
     cfg = configs.requested(experiment, overrides, num_envs=num_envs, bank_dir=bank)
     trainer = build_trainer(cfg)
     state = trainer.init(jax.random.PRNGKey(0))
-    t0 = time.perf_counter()
-    state, m = trainer.train_iteration(state)
-    jax.block_until_ready(m)
-    compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for _ in range(iterations):
-        state, m = trainer.train_iteration(state)
-    jax.block_until_ready(m)
-    per_iter = (time.perf_counter() - t0) / iterations
+    state, compile_s, per_iter = _time_iterations(trainer, state, iterations)
     steps = num_envs * cfg.learner.ppo.steps_per_env
 
     env_params = state.env_params.replace(progress=Progress.at(state.iteration, state.control_steps))
@@ -109,30 +142,52 @@ def main(argv=None):
     parser.add_argument("--envs", type=int, nargs="+", default=[4096, 8192])
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--experiment", default="trot_pace_canter_pronk", choices=sorted(configs.EXPERIMENTS))
+    parser.add_argument(
+        "--stack",
+        nargs="+",
+        default=None,
+        choices=sorted(configs.EXPERIMENTS),
+        metavar="NAME",
+        help="time these experiments trained together (--envs each) instead of --experiment",
+    )
     parser.add_argument("--bank", default=None)
     parser.add_argument("--brax-iterations", type=int, default=30)
     parser.add_argument("--out", default=None)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args(argv)
+    if args.stack is not None and len(args.stack) < 2:
+        parser.error(f"--stack: expected two or more experiment names, got {args.stack}")
     commit = provenance.commit()
+    experiment = " + ".join(args.stack) if args.stack else args.experiment
     print(
         f"device {jax.devices()[0].device_kind}, jax {jax.__version__}, commit {commit}, "
-        f"experiment {args.experiment}, overrides {args.set}",
+        f"experiment {experiment}, overrides {args.set}",
         flush=True,
     )
     rows = []
     for n in args.envs:
-        r = measure(n, args.iterations, args.bank, args.set, args.experiment)
+        if args.stack:
+            r = measure_stacked(args.stack, n, args.iterations, args.bank, args.set)
+            print(
+                f"{r['policies']} x {n} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end "
+                "(all policies) | "
+                f"iteration {r['iteration_s']:.3f} s | {r['budget_iterations']} iterations: "
+                f"{r['budget_min']:.1f} min | compile {r['compile_s']:.0f} s",
+                flush=True,
+            )
+        else:
+            r = measure(n, args.iterations, args.bank, args.set, args.experiment)
+            print(
+                f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
+                f"iteration {r['iteration_s']:.3f} s "
+                f"(rollout {r['rollout_s']:.3f}, advantage {r['advantage_s']:.4f}, "
+                f"update {r['update_s']:.3f}) | "
+                f"{r['budget_iterations']} iterations: {r['budget_min']:.1f} min | "
+                f"compile {r['compile_s']:.0f} s",
+                flush=True,
+            )
         rows.append(r)
-        print(
-            f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
-            f"iteration {r['iteration_s']:.3f} s "
-            f"(rollout {r['rollout_s']:.3f}, advantage {r['advantage_s']:.4f}, update {r['update_s']:.3f}) | "
-            f"{r['budget_iterations']} iterations: {r['budget_min']:.1f} min | "
-            f"compile {r['compile_s']:.0f} s",
-            flush=True,
-        )
-        if args.brax_iterations > 0:
+        if args.brax_iterations > 0 and not args.stack:
             b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set, args.experiment)
             r.update(b)
             r["ours_over_brax"] = r["env_steps_per_s"] / b["brax_env_steps_per_s"]
@@ -147,7 +202,7 @@ def main(argv=None):
                     {
                         "device": jax.devices()[0].device_kind,
                         "commit": commit,
-                        "experiment": args.experiment,
+                        "experiment": experiment,
                         "overrides": args.set,
                         "rows": rows,
                     },
