@@ -124,7 +124,7 @@ class IterationMetrics:
 
 class Trainer:
     def __init__(self, env: Go2Env, config: LearnerConfig, num_envs: int, devices=None):
-        self.env = env
+        self._use_env(env)
         self.config = config
         self.num_envs = num_envs
         self.devices = list(devices or jax.local_devices())
@@ -139,9 +139,6 @@ class Trainer:
         self.optimizer = optax.chain(
             optax.clip_by_global_norm(config.ppo.max_grad_norm), optax.scale_by_adam()
         )
-        self._reset = env_batch.batched_reset(env)
-        self._step = env_batch.batched_step(env)
-        self._compiled = None
         if env.config.reference_observation and config.actor == "smp":
             raise ValueError(
                 "env.reference_observation: the SMP actor reads the gait code at the end of the 49-dim "
@@ -160,11 +157,15 @@ class Trainer:
         """This trainer on its env reading ``tables`` (:meth:`Go2Env.on_tables`): networks, optimizer and
         config shared. :class:`~omnimimic_jax.learn.stacked.StackedTrainer` calls it inside its ``vmap``."""
         trainer = copy.copy(self)
-        trainer.env = self.env.on_tables(tables)
-        trainer._reset = env_batch.batched_reset(trainer.env)
-        trainer._step = env_batch.batched_step(trainer.env)
-        trainer._compiled = None
+        trainer._use_env(self.env.on_tables(tables))
         return trainer
+
+    def _use_env(self, env: Go2Env) -> None:
+        """Step ``env``: its batched reset and step, and a fresh compile of the iteration."""
+        self.env = env
+        self._reset = env_batch.batched_reset(env)
+        self._step = env_batch.batched_step(env)
+        self._compiled = None
 
     def train_iteration(self, state: TrainState):
         """One iteration: ``(state, metrics)``; ``state``'s buffers are donated."""
