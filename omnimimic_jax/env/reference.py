@@ -14,7 +14,7 @@ import numpy as np
 from flax import struct
 
 from omnimimic_jax import frames, robot
-from omnimimic_jax.labels.io import LabelBank
+from omnimimic_jax.labels.io import LabelBank, pad_frames
 from omnimimic_jax.motion.sources import GAITS
 
 
@@ -204,13 +204,8 @@ def stack_tables(tables: list[ReferenceTables]) -> ReferenceTables:
     k_max = max(t.reset_frames.shape[3] for t in tables)
 
     def pad(t: ReferenceTables) -> ReferenceTables:
-        def frames_to(x, mode):
-            widths = [(0, 0)] * x.ndim
-            widths[2] = (0, n_max - x.shape[2])
-            return jnp.pad(x, widths, mode=mode)
-
         per_frame = {
-            name: frames_to(getattr(t, name), "constant" if name == "valid" else "edge")
+            name: pad_frames(getattr(t, name), n_max, axis=2, is_valid=name == "valid")
             for name in PER_FRAME_FIELDS
         }
         slots = [(0, 0)] * 3 + [(0, k_max - t.reset_frames.shape[3])]

@@ -157,6 +157,15 @@ class LabelBank:
     variant: str = struct.field(pytree_node=False, default="R3")
 
 
+def pad_frames(a, length: int, axis: int, is_valid: bool) -> np.ndarray:
+    """``a`` padded along its frame ``axis`` to ``length`` frames, so clips of different lengths stack:
+    the last frame repeated, except the validity mask b_t (``is_valid``), padded with 0 so that no padded
+    frame is ever a valid label."""
+    widths = [(0, 0)] * np.ndim(a)
+    widths[axis] = (0, length - np.shape(a)[axis])
+    return np.pad(a, widths, mode="constant" if is_valid else "edge")
+
+
 def load_device_bank(
     gaits: tuple[str, ...],
     directory: Path | str = DEFAULT_DIR,
@@ -176,12 +185,7 @@ def load_device_bank(
     n_max = max(lengths)
 
     def stacked(key):
-        out = []
-        for b in banks:
-            a = b[key]
-            pad = [(0, 0), (0, n_max - a.shape[1])] + [(0, 0)] * (a.ndim - 2)
-            out.append(np.pad(a, pad, mode="edge" if key != "valid" else "constant"))
-        arr = np.stack(out)
+        arr = np.stack([pad_frames(b[key], n_max, axis=1, is_valid=key == "valid") for b in banks])
         if arr.dtype == np.float64:
             arr = arr.astype(np.float32)
         return jnp.asarray(arr)
