@@ -59,6 +59,22 @@ def _time_iterations(program, state, iterations: int):
     return state, compile_s, (time.perf_counter() - t0) / iterations
 
 
+def _row(
+    num_envs: int, steps: int, per_iter: float, compile_s: float, budget_iterations: int, **extra
+) -> dict:
+    """One JSON row: ``steps`` env steps per iteration of ``per_iter`` s, and the time of the config's
+    ``budget_iterations`` at that rate; ``extra`` (per-phase times, policy count) follows ``envs``."""
+    return {
+        "envs": num_envs,
+        **extra,
+        "env_steps_per_s": steps / per_iter,
+        "iteration_s": per_iter,
+        "compile_s": compile_s,
+        "budget_iterations": budget_iterations,
+        "budget_min": budget_iterations * per_iter / 60.0,
+    }
+
+
 def measure_stacked(names, num_envs: int, iterations: int, bank: str | None, overrides=()) -> dict:
     """Time one iteration of ``names`` (``num_envs`` envs each) trained together."""
     cfgs = [configs.requested(name, overrides, num_envs=num_envs, bank_dir=bank) for name in names]
@@ -68,17 +84,16 @@ def measure_stacked(names, num_envs: int, iterations: int, bank: str | None, ove
         [t.init(jax.random.PRNGKey(cfg.seed)) for t, cfg in zip(trainers, cfgs, strict=True)]
     )
     _, compile_s, per_iter = _time_iterations(program, state, iterations)
-    steps = len(names) * num_envs * cfgs[0].learner.ppo.steps_per_env
-    return {
-        "envs": num_envs,
-        "policies": len(names),
-        "total_envs": len(names) * num_envs,
-        "env_steps_per_s": steps / per_iter,  # all policies together
-        "iteration_s": per_iter,
-        "compile_s": compile_s,
-        "budget_iterations": cfgs[0].iterations,
-        "budget_min": cfgs[0].iterations * per_iter / 60.0,
-    }
+    steps = len(names) * num_envs * cfgs[0].learner.ppo.steps_per_env  # all policies together
+    return _row(
+        num_envs,
+        steps,
+        per_iter,
+        compile_s,
+        cfgs[0].iterations,
+        policies=len(names),
+        total_envs=len(names) * num_envs,
+    )
 
 
 def measure(
@@ -124,17 +139,17 @@ def measure(
         )[0]
     )
     t_update = time_call(update, state, mb)
-    return {
-        "envs": num_envs,
-        "env_steps_per_s": steps / per_iter,
-        "iteration_s": per_iter,
-        "compile_s": compile_s,
-        "rollout_s": t_rollout,
-        "advantage_s": t_adv,
-        "update_s": t_update,
-        "budget_iterations": cfg.iterations,  # the experiment's own (2400 for the full method)
-        "budget_min": cfg.iterations * per_iter / 60.0,
-    }
+    # the experiment's own budget (2400 iterations for the full method)
+    return _row(
+        num_envs,
+        steps,
+        per_iter,
+        compile_s,
+        cfg.iterations,
+        rollout_s=t_rollout,
+        advantage_s=t_adv,
+        update_s=t_update,
+    )
 
 
 def main(argv=None):
@@ -168,24 +183,22 @@ def main(argv=None):
     for n in args.envs:
         if args.stack:
             r = measure_stacked(args.stack, n, args.iterations, args.bank, args.set)
-            print(
+            head = (
                 f"{r['policies']} x {n} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end "
-                "(all policies) | "
-                f"iteration {r['iteration_s']:.3f} s | {r['budget_iterations']} iterations: "
-                f"{r['budget_min']:.1f} min | compile {r['compile_s']:.0f} s",
-                flush=True,
+                f"(all policies) | iteration {r['iteration_s']:.3f} s"
             )
         else:
             r = measure(n, args.iterations, args.bank, args.set, args.experiment)
-            print(
+            head = (
                 f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
-                f"iteration {r['iteration_s']:.3f} s "
-                f"(rollout {r['rollout_s']:.3f}, advantage {r['advantage_s']:.4f}, "
-                f"update {r['update_s']:.3f}) | "
-                f"{r['budget_iterations']} iterations: {r['budget_min']:.1f} min | "
-                f"compile {r['compile_s']:.0f} s",
-                flush=True,
+                f"iteration {r['iteration_s']:.3f} s (rollout {r['rollout_s']:.3f}, "
+                f"advantage {r['advantage_s']:.4f}, update {r['update_s']:.3f})"
             )
+        print(
+            f"{head} | {r['budget_iterations']} iterations: {r['budget_min']:.1f} min | "
+            f"compile {r['compile_s']:.0f} s",
+            flush=True,
+        )
         rows.append(r)
         if args.brax_iterations > 0 and not args.stack:
             b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set, args.experiment)
