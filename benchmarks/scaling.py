@@ -44,6 +44,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from benchmarks.train_throughput import timing_row
 from experiments import configs
 from experiments.train import build_env
 from omnimimic_jax import provenance
@@ -105,17 +106,14 @@ def run_size(cfg, env, num_devices: int, envs_per_device: int, iterations: int, 
     steps = num_envs * cfg.learner.ppo.steps_per_env
     # The experiment's own budget in env steps (2400 x 4096 x 24 for the full method), at this throughput.
     sample_budget = cfg.iterations * cfg.num_envs * cfg.learner.ppo.steps_per_env
+    row = timing_row(
+        num_envs, steps, iteration_s, seconds[0] - iteration_s, cfg.iterations, devices=num_devices
+    )
     return {
-        "devices": num_devices,
-        "envs": num_envs,
-        "env_steps_per_s": steps / iteration_s,
-        "per_device_steps_per_s": steps / iteration_s / num_devices,
-        "iteration_s": iteration_s,
-        "compile_s": seconds[0] - iteration_s,
-        "budget_iterations": cfg.iterations,
-        "budget_min": cfg.iterations * iteration_s / 60.0,
+        **row,
+        "per_device_steps_per_s": row["env_steps_per_s"] / num_devices,
         "sample_budget_steps": sample_budget,
-        "sample_budget_min": sample_budget / (steps / iteration_s) / 60.0,
+        "sample_budget_min": sample_budget / row["env_steps_per_s"] / 60.0,
         "curves": curves,
     }
 

@@ -59,11 +59,12 @@ def _time_iterations(program, state, iterations: int):
     return state, compile_s, (time.perf_counter() - t0) / iterations
 
 
-def _row(
+def timing_row(
     num_envs: int, steps: int, per_iter: float, compile_s: float, budget_iterations: int, **extra
 ) -> dict:
     """One JSON row: ``steps`` env steps per iteration of ``per_iter`` s, and the time of the config's
-    ``budget_iterations`` at that rate; ``extra`` (per-phase times, policy count) follows ``envs``."""
+    ``budget_iterations`` at that rate; ``extra`` (per-phase times, policy or device count) follows
+    ``envs``. The row of this benchmark and of :mod:`benchmarks.scaling`."""
     return {
         "envs": num_envs,
         **extra,
@@ -85,7 +86,7 @@ def measure_stacked(names, num_envs: int, iterations: int, bank: str | None, ove
     )
     _, compile_s, per_iter = _time_iterations(program, state, iterations)
     steps = len(names) * num_envs * cfgs[0].learner.ppo.steps_per_env  # all policies together
-    return _row(
+    return timing_row(
         num_envs,
         steps,
         per_iter,
@@ -140,7 +141,7 @@ def measure(
     )
     t_update = time_call(update, state, mb)
     # the experiment's own budget (2400 iterations for the full method)
-    return _row(
+    return timing_row(
         num_envs,
         steps,
         per_iter,
