@@ -6,11 +6,12 @@ unroll.
 
 The adapter wraps one env (``Go2Env.reset/step``, nominal domain parameters, fixed progress); Brax
 applies its own vmap, episode and auto-reset wrappers (our env resets itself; its episodes are shorter
-than the 1000-step episode_length given to Brax). Observations go in as a dict (``state``: actor 49,
-``privileged_state``: critic 81, Brax's asymmetric actor-critic) and the reward is the 0.5 / 0.5 sum of
-the two groups (Brax has one critic). Brax 0.14.2 still calls ``jax.device_put_replicated``, which
-JAX >= 0.10 removed: this script installs a shim (stack on a leading device axis, then ``device_put``
-with a sharding over the local devices), the only change to Brax's code path.
+than the 1000-step episode_length given to Brax). Observations go in as a dict, Brax's asymmetric
+actor-critic: ``state`` is the actor's (49, plus the reference features where the experiment has
+them) and ``privileged_state`` the critic's 81. The reward is the 0.5 / 0.5 sum of the two groups
+(Brax has one critic). Brax 0.14.2 still calls ``jax.device_put_replicated``, which JAX >= 0.10
+removed: this script installs a shim (stack on a leading device axis, then ``device_put`` with a
+sharding over the local devices), the only change to Brax's code path.
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ def install_device_put_replicated_shim() -> bool:
 def make_brax_env(go2_env):
     from brax.envs.base import Env, State
 
+    from omnimimic_jax import robot
+    from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE
     from omnimimic_jax.env.randomize import nominal_domain
     from omnimimic_jax.env.state import EnvParams, Progress
 
@@ -64,11 +67,11 @@ def make_brax_env(go2_env):
 
         @property
         def observation_size(self):
-            return {"state": (49,), "privileged_state": (81,)}
+            return {"state": (go2_env.actor_obs_size,), "privileged_state": (CRITIC_OBS_SIZE,)}
 
         @property
         def action_size(self):
-            return 12
+            return robot.NUM_JOINTS
 
         @property
         def backend(self):

@@ -1,12 +1,14 @@
 """The training-throughput benchmark on the CPU: its row arithmetic against hand-computed numbers, and
 its single-experiment and ``--stack`` paths end to end at four envs, so that a broken benchmark shows
-here and not in a GPU call (the figures themselves are measured on the GPU)."""
+here and not in a GPU call; and the pieces of the Brax comparison it runs: the
+``device_put_replicated`` shim and the Brax ``Env`` adapter (the figures are measured on the GPU)."""
 
 import json
 
+import numpy as np
 import pytest
 
-from benchmarks import train_throughput
+from benchmarks import brax_ppo, train_throughput
 from experiments import configs
 
 
@@ -64,3 +66,37 @@ def test_single_experiment_row_has_its_phases(bank_dir, capsys):
     assert row["env_steps_per_s"] == pytest.approx(4 * cfg.learner.ppo.steps_per_env / row["iteration_s"])
     assert all(row[k] > 0 for k in ("rollout_s", "advantage_s", "update_s", "compile_s"))
     assert "policies" not in row and "brax_env_steps_per_s" not in row
+
+
+def test_device_put_replicated_shim_stacks_on_a_device_axis():
+    import jax
+    import jax.numpy as jnp
+
+    had = hasattr(jax, "device_put_replicated")  # JAX >= 0.10 removed it; Brax 0.14.2 calls it
+    try:
+        assert brax_ppo.install_device_put_replicated_shim() is (not had)
+        assert brax_ppo.install_device_put_replicated_shim() is False  # there now
+        devices = jax.local_devices()
+        out = jax.device_put_replicated({"w": jnp.arange(3.0), "b": jnp.float32(2.0)}, devices)
+        assert out["w"].shape == (len(devices), 3) and out["b"].shape == (len(devices),)
+        np.testing.assert_array_equal(np.asarray(out["w"]), np.tile(np.arange(3.0), (len(devices), 1)))
+    finally:
+        if not had:
+            del jax.device_put_replicated
+
+
+def test_brax_adapter_sizes_and_reward_follow_the_env(trot_env):
+    """The sizes the adapter declares are those its observations have; its one reward is the mean of
+    the env's two groups (style, task) and ``done`` is the env's."""
+    import jax
+    import jax.numpy as jnp
+
+    adapter = brax_ppo.make_brax_env(trot_env["env"])
+    state = jax.jit(adapter.reset)(jax.random.PRNGKey(0))
+    assert {key: obs.shape for key, obs in state.obs.items()} == adapter.observation_size
+    assert adapter.observation_size["state"] == (trot_env["env"].actor_obs_size,)
+    assert adapter.action_size == 12
+    state = jax.jit(adapter.step)(state, jnp.full(12, 0.1))
+    groups = np.asarray(state.pipeline_state.reward)
+    assert float(state.reward) == pytest.approx(0.5 * groups[0] + 0.5 * groups[1])
+    assert float(state.done) == float(state.pipeline_state.done)
