@@ -5,6 +5,8 @@ here and not in a GPU call; and the pieces of the Brax comparison it runs: the
 
 import json
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -69,9 +71,6 @@ def test_single_experiment_row_has_its_phases(bank_dir, capsys):
 
 
 def test_device_put_replicated_shim_stacks_on_a_device_axis():
-    import jax
-    import jax.numpy as jnp
-
     had = hasattr(jax, "device_put_replicated")  # JAX >= 0.10 removed it; Brax 0.14.2 calls it
     try:
         assert brax_ppo.install_device_put_replicated_shim() is (not had)
@@ -88,9 +87,6 @@ def test_device_put_replicated_shim_stacks_on_a_device_axis():
 def test_brax_adapter_sizes_and_reward_follow_the_env(trot_env):
     """The sizes the adapter declares are those its observations have; its one reward is the mean of
     the env's two groups (style, task) and ``done`` is the env's."""
-    import jax
-    import jax.numpy as jnp
-
     adapter = brax_ppo.make_brax_env(trot_env["env"])
     state = jax.jit(adapter.reset)(jax.random.PRNGKey(0))
     assert {key: obs.shape for key, obs in state.obs.items()} == adapter.observation_size
