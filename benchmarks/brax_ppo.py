@@ -88,12 +88,13 @@ def measure(
 
     from experiments import configs
     from experiments.train import build_trainer
+    from omnimimic_jax.learn import networks
 
     shimmed = install_device_put_replicated_shim()
     cfg = configs.requested(experiment, overrides, num_envs=num_envs, bank_dir=bank)
     env = make_brax_env(build_trainer(cfg).env)
-    unroll, minibatches, epochs = 24, 4, 5
-    steps_per_iteration = num_envs * unroll
+    ppo_config = cfg.learner.ppo  # Brax gets our batch, unroll, epochs and PPO coefficients
+    steps_per_iteration = num_envs * ppo_config.steps_per_env
     times = []
 
     def progress(step, metrics):
@@ -101,8 +102,8 @@ def measure(
 
     network = functools.partial(
         ppo_networks.make_ppo_networks,
-        policy_hidden_layer_sizes=(512, 256, 128),
-        value_hidden_layer_sizes=(512, 256, 128),
+        policy_hidden_layer_sizes=networks.DENSE_WIDTHS,
+        value_hidden_layer_sizes=networks.CRITIC_WIDTHS,
         policy_obs_key="state",
         value_obs_key="privileged_state",
     )
@@ -111,16 +112,16 @@ def measure(
         num_timesteps=steps_per_iteration * iterations,
         num_envs=num_envs,
         episode_length=1000,
-        unroll_length=unroll,
-        batch_size=num_envs * unroll // (minibatches * 1) // 1 // unroll,
-        num_minibatches=minibatches,
-        num_updates_per_batch=epochs,
-        learning_rate=1e-3,
-        entropy_cost=0.01,
-        discounting=0.99,
-        gae_lambda=0.95,
-        clipping_epsilon=0.2,
-        max_grad_norm=1.0,
+        unroll_length=ppo_config.steps_per_env,
+        batch_size=num_envs // ppo_config.minibatches,  # in trajectories of unroll_length: one minibatch
+        num_minibatches=ppo_config.minibatches,
+        num_updates_per_batch=ppo_config.epochs,
+        learning_rate=ppo_config.learning_rate,
+        entropy_cost=ppo_config.entropy_coef,
+        discounting=ppo_config.gamma,
+        gae_lambda=ppo_config.lam,
+        clipping_epsilon=ppo_config.clip,
+        max_grad_norm=ppo_config.max_grad_norm,
         normalize_observations=True,
         network_factory=network,
         num_evals=3,
