@@ -8,7 +8,9 @@ APEX, ``amp_baseline`` as AMP), Table III (``ablation_a`` .. ``ablation_d``; A i
 and Table IV (``data_r1``, ``data_r2``, ``data_r3``; R3 is the full method). Every cell of ours carries
 its difference from the paper in percent, computed here; a cell with no run says so. Under each table:
 the run (experiment, policy iteration, seed, policy commit) and the device and commit of the
-evaluation of every row.
+evaluation of every row. A run trained on fewer iterations or envs than its named experiment's config
+is marked "reduced budget" in its row and under the table, and a table whose rows of ours were trained
+at different budgets says so.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import argparse
 import json
 from pathlib import Path
 
+from experiments import configs
 from experiments.evaluate import PAPER_PER_GAIT
 from omnimimic_jax.evaluation.reference_tracking import FORCE_SAMPLE, RMSE_POOLING
 
@@ -28,7 +31,9 @@ TABLE3_PAPER = {
     "C": (0.2879, 0.0366, 0.0645, 0.2163, 0.2866),
     "D": (0.2627, 0.0357, 0.0572, 0.2266, 0.2880),
 }
-TABLE3_ROWS = {"A": ("ablation_a", "apex_baseline"), "B": ("ablation_b",), "C": ("ablation_c",), "D": FULL}
+# Each variant's own run first: a reduced-budget ablation set has its own D (and R3 below).
+TABLE3_ROWS = {"A": ("ablation_a", "apex_baseline"), "B": ("ablation_b",), "C": ("ablation_c",)}
+TABLE3_ROWS["D"] = ("ablation_d", *FULL)
 TABLE4_PAPER = {
     "R1": (0.2832, 0.0407, 0.0641, 0.2229, 0.3286, 34.584, 0.3292, 2.504),
     "R2": (0.2816, 0.0451, 0.0643, 0.2229, 0.2865, 35.158, 0.3391, 2.440),
@@ -90,6 +95,43 @@ OLDER_REFERENCE = (
 )
 
 
+def budget_note(results: dict) -> str | None:
+    """How a run's training budget departs from its named experiment's config, or None if it does not.
+
+    The run's budget is ``budget_iterations`` x ``num_envs`` of its results.json (``num_envs`` is absent
+    from evaluations made before it was recorded: then only the iterations are compared)."""
+    named = configs.EXPERIMENTS.get(results["experiment"])
+    if named is None:
+        return None  # a custom experiment has no named budget to compare against
+    named = named()
+    iterations, envs = results.get("budget_iterations"), results.get("num_envs")
+    if iterations == named.iterations and envs in (None, named.num_envs):
+        return None
+    reduced = iterations * (envs or named.num_envs) < named.iterations * named.num_envs
+    return (
+        f"{'reduced' if reduced else 'changed'} budget: {iterations} iterations x {envs or '?'} envs, "
+        f"not the experiment's {named.iterations} x {named.num_envs}"
+    )
+
+
+def ours_label(label: str, results: dict | None) -> str:
+    """The row label of ours: ``X (ours)``, or ``X (ours, reduced budget)`` for a run marked so."""
+    note = None if results is None else budget_note(results)
+    return f"{label} (ours)" if note is None else f"{label} (ours, {note.split(':')[0]})"
+
+
+def budget_lines(used: list[tuple[str, dict | None]]) -> list[str]:
+    """A line under a table whose rows of ours depart from their named budgets unequally (some full, some
+    reduced, or reduced differently): their numbers do not compare at equal budget. Rows at their
+    experiments' own budgets are equal even where those differ (AMP's 10,000 iterations, as the paper's)."""
+    notes = {label: budget_note(r) for label, r in used if r is not None}
+    if len(set(notes.values())) <= 1:
+        return []
+    own = "its experiment's budget"
+    listed = "; ".join(f"{label}: {note or own}" for label, note in notes.items())
+    return [f"- **Unequal budgets** across the rows of ours ({listed})."]
+
+
 def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
     lines = []
     for label, r in used:
@@ -104,12 +146,14 @@ def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
             evaluated += "".join(
                 f"; {marker}" for key, now, marker in OLDER_REFERENCE if r["reference"].get(key) != now
             )
+        note = budget_note(r)
         lines.append(
             f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "
-            f"{r.get('budget_iterations', '?')}-iteration budget, seed {r.get('seed', '?')}, policy commit "
+            f"{r.get('budget_iterations', '?')}-iteration budget"
+            f"{'' if note is None else f' (**{note}**)'}, seed {r.get('seed', '?')}, policy commit "
             f"{r['policy_commit']}; {evaluated} ({r['policy']})."
         )
-    return lines
+    return [*lines, *budget_lines(used)]
 
 
 def table2(by_experiment: dict) -> list[str]:
@@ -130,7 +174,7 @@ def table2(by_experiment: dict) -> list[str]:
                 cell(None if mine is None else value(mine, c, gait), p)
                 for c, p in zip(cols, paper, strict=True)
             ]
-            lines.append(f"| {gait} | {method} (ours) | " + " | ".join(ours) + " |")
+            lines.append(f"| {gait} | {ours_label(method, r)} | " + " | ".join(ours) + " |")
     return [*lines, "", *provenance_lines(used), ""]
 
 
@@ -143,7 +187,7 @@ def simple_table(title: str, paper_rows: dict, row_names: dict, by_experiment: d
         used.append((var, r))
         lines.append(f"| {var} (paper) | " + " | ".join(f"{p:g}" for p in paper) + " |")
         ours = [cell(value(r, c), p) for c, p in zip(cols, paper, strict=True)]
-        lines.append(f"| {var} (ours) | " + " | ".join(ours) + " |")
+        lines.append(f"| {ours_label(var, r)} | " + " | ".join(ours) + " |")
     return [*lines, "", *provenance_lines(used), ""]
 
 

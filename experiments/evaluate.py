@@ -218,6 +218,7 @@ def main(argv: list[str] | None = None) -> dict:
         "experiment": cfg.name,
         "seed": cfg.seed,
         "budget_iterations": cfg.iterations,
+        "num_envs": cfg.num_envs,
     }
     results_path = out / "results.json"
     if results_path.is_file():  # keep what an earlier (partial) evaluation measured

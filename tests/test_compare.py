@@ -75,6 +75,51 @@ def test_runs_are_placed_in_their_tables(tmp_path):
     assert text.count("samples (an evaluation before step means); x_ee / Force / TD as per-foot") == 3
 
 
+def test_reduced_budgets_are_marked(tmp_path):
+    # An ablation set at an equal reduced budget (300 iterations x 256 envs of the named 2400 x 4096),
+    # beside the full method at its own budget (4096 envs recorded) and one evaluation from before
+    # num_envs was recorded (only its iterations can be compared).
+    runs = {
+        "trot_pace_canter_pronk": {"num_envs": 4096},
+        "ablation_b": {"budget_iterations": 300, "num_envs": 256, "policy_iteration": 300},
+        "ablation_d": {"budget_iterations": 300, "num_envs": 256, "policy_iteration": 300},
+        "amp_baseline": {"budget_iterations": 10_000},
+    }
+    dirs = []
+    for name, fields in runs.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.json").write_text(json.dumps(_results(name) | fields))
+        dirs.append(str(tmp_path / name))
+    reduced = "reduced budget: 300 iterations x 256 envs, not the experiment's 2400 x 4096"
+    assert compare.budget_note(_results("ablation_b") | runs["ablation_b"]) == reduced
+    assert compare.budget_note(_results("trot_pace_canter_pronk") | {"num_envs": 4096}) is None
+    assert compare.budget_note(_results("amp_baseline") | {"budget_iterations": 10_000}) is None
+    assert compare.budget_note(_results("custom_name") | {"budget_iterations": 5}) is None
+    more = compare.budget_note(_results("ablation_c") | {"num_envs": 8192})
+    assert more == "changed budget: 2400 iterations x 8192 envs, not the experiment's 2400 x 4096"
+    text = compare.main(dirs)
+    # Table III takes ablation_d (not the full-budget full method) as D: B and D at one reduced budget.
+    assert "| B (ours, reduced budget) | 0.2500 (-13.6 %) |" in text  # (0.25 - 0.2893) / 0.2893
+    assert "| D (ours, reduced budget) | 0.2500 (-4.8 %) |" in text
+    assert f"- B: `ablation_b`, policy iteration 300 of a 300-iteration budget (**{reduced}**), seed" in text
+    table3 = text.split("## Table III")[1].split("## Table IV")[0]
+    assert "Unequal budgets" not in table3
+    # Table II: the full method and AMP at their experiments' own budgets (2400 and 10,000) are equal;
+    # Table IV: R3 = data_r3 or else the full method at 2400 x 4096, alone, so nothing to flag either.
+    table2, table4 = text.split("## Table III")[0], text.split("## Table IV")[1]
+    assert "| mean | OmniMimic (ours) |" in table2 and "| mean | AMP (ours) |" in table2
+    assert "Unequal budgets" not in table2 and "| R3 (ours) |" in table4
+    # A reduced A beside a full-budget D is flagged under Table III.
+    runs["ablation_d"] = {"num_envs": 4096}
+    (tmp_path / "ablation_d" / "results.json").write_text(
+        json.dumps(_results("ablation_d") | runs["ablation_d"])
+    )
+    table3 = compare.main(dirs).split("## Table III")[1].split("## Table IV")[0]
+    assert (
+        f"- **Unequal budgets** across the rows of ours (B: {reduced}; D: its experiment's budget)." in table3
+    )
+
+
 def test_results_without_an_experiment_are_refused(tmp_path):
     r = _results("x")
     del r["experiment"]

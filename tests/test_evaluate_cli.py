@@ -16,6 +16,8 @@ def test_grid_evaluation_writes_results_and_resumes(tmp_path, bank_dir, capsys):
     assert out.count("grid9: rollouts") == 2  # 2 commands x 4 gaits in chunks of 4
     g9 = first["grid9"]
     assert set(g9["per_gait"]) == {"trot", "pace", "canter", "pronk"} and g9["mean"] > 0
+    # The training budget of the shipped policy's run, for experiments.compare's budget marks.
+    assert (first["budget_iterations"], first["num_envs"]) == (2400, 4096)
     table = (tmp_path / "table.md").read_text()
     assert "| mean | OmniMimic (paper) | 0.2627 | 0.0357 | 0.0572 | 0.2266 | 0.2880 |" in table
     assert f"| mean | **ours** | n/a | n/a | n/a | n/a | {g9['mean']:.4f} |" in table
