@@ -9,13 +9,14 @@ and Table IV (``data_r1``, ``data_r2``, ``data_r3``; R3 is the full method). Eve
 its difference from the paper in percent, computed here; a cell with no run says so. Under each table:
 the run (experiment, policy iteration, seed, policy commit) and the device and commit of the
 evaluation of every row. A run trained on fewer iterations or envs than its named experiment's config
-is marked "reduced budget" in its row and under the table, and a table whose rows of ours were trained
-at different budgets says so.
+is marked "reduced budget" in its row and under the table, and a table whose rows of ours depart from
+their experiments' budgets unequally says so.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
 
@@ -95,29 +96,45 @@ OLDER_REFERENCE = (
 )
 
 
-def budget_note(results: dict) -> str | None:
-    """How a run's training budget departs from its named experiment's config, or None if it does not.
+@functools.cache
+def named_budget(experiment: str) -> tuple[int, int] | None:
+    """(iterations, num_envs) of a named experiment's config; None for a custom one (no named budget)."""
+    make = configs.EXPERIMENTS.get(experiment)
+    if make is None:
+        return None
+    cfg = make()
+    return cfg.iterations, cfg.num_envs
+
+
+def budget_departure(results: dict) -> tuple[str, str] | None:
+    """How a run's training budget departs from its named experiment's config: ("reduced budget" or
+    "changed budget", the budgets), or None if it does not.
 
     The run's budget is ``budget_iterations`` x ``num_envs`` of its results.json (``num_envs`` is absent
     from evaluations made before it was recorded: then only the iterations are compared)."""
-    named = configs.EXPERIMENTS.get(results["experiment"])
+    named = named_budget(results["experiment"])
     if named is None:
-        return None  # a custom experiment has no named budget to compare against
-    named = named()
-    iterations, envs = results.get("budget_iterations"), results.get("num_envs")
-    if iterations == named.iterations and envs in (None, named.num_envs):
         return None
-    reduced = iterations * (envs or named.num_envs) < named.iterations * named.num_envs
-    return (
-        f"{'reduced' if reduced else 'changed'} budget: {iterations} iterations x {envs or '?'} envs, "
-        f"not the experiment's {named.iterations} x {named.num_envs}"
-    )
+    named_iterations, named_envs = named
+    iterations, envs = results.get("budget_iterations"), results.get("num_envs")
+    if iterations == named_iterations and envs in (None, named_envs):
+        return None
+    reduced = iterations * (envs or named_envs) < named_iterations * named_envs
+    budgets = f"{iterations} iterations x {envs or '?'} envs"
+    budgets += f", not the experiment's {named_iterations} x {named_envs}"
+    return ("reduced budget" if reduced else "changed budget"), budgets
+
+
+def budget_note(results: dict) -> str | None:
+    """The departure of :func:`budget_departure` as one phrase ("reduced budget: 300 iterations x ..")."""
+    departure = budget_departure(results)
+    return None if departure is None else ": ".join(departure)
 
 
 def ours_label(label: str, results: dict | None) -> str:
     """The row label of ours: ``X (ours)``, or ``X (ours, reduced budget)`` for a run marked so."""
-    note = None if results is None else budget_note(results)
-    return f"{label} (ours)" if note is None else f"{label} (ours, {note.split(':')[0]})"
+    departure = None if results is None else budget_departure(results)
+    return f"{label} (ours)" if departure is None else f"{label} (ours, {departure[0]})"
 
 
 def budget_lines(used: list[tuple[str, dict | None]]) -> list[str]:
