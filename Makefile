@@ -8,6 +8,9 @@ SEEDS ?= inverse_dynamics
 SEED_DIR ?= motion_bank/tracked_seeds
 LABELS_OUT ?= $(if $(filter tracked,$(SEEDS)),motion_bank/labels_tracked,motion_bank/labels)
 EXPERIMENT ?= trot_pace_canter_pronk
+# Test processes (pytest-xdist; 0 runs in this process). Whole files go to one worker (loadfile): a file's
+# tests share their compiled trainers, and splitting them costs more compiles than the second core saves.
+TEST_WORKERS ?= 2
 
 .PHONY: install test lint format labels train demo bench inspect clean
 
@@ -17,7 +20,7 @@ install:  ## virtual environment in .venv with the package and its dev tools (CP
 	$(BIN)/pip install -e ".[dev]"
 
 test:  ## the test suite (CPU, small batches)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 lint:  ## ruff lint and format check
 	$(BIN)/ruff check .
