@@ -8,8 +8,8 @@ SEEDS ?= inverse_dynamics
 SEED_DIR ?= motion_bank/tracked_seeds
 LABELS_OUT ?= $(if $(filter tracked,$(SEEDS)),motion_bank/labels_tracked,motion_bank/labels)
 EXPERIMENT ?= trot_pace_canter_pronk
-# Test processes (pytest-xdist; 0 runs in this process). Whole files go to one worker (loadfile): a file's
-# tests share their compiled trainers, and splitting them costs more compiles than the second core saves.
+# Test processes (pytest-xdist; 0 runs in this process). Whole files go to one worker (loadfile), so a
+# file's tests keep sharing the trainers they compiled in-process (the two-device test reuses the smoke test's).
 TEST_WORKERS ?= 2
 
 .PHONY: install test lint format labels train demo bench inspect clean
