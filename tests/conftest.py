@@ -5,15 +5,39 @@ from __future__ import annotations
 import atexit
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering tests; read when mujoco is imported
+
+
+def _xla_knows(flag: str) -> bool:
+    """Whether this jaxlib's XLA accepts ``flag``: it aborts a process on an unknown XLA_FLAGS entry, so a
+    throwaway process asks (about 2 s, once: the tests' processes inherit the result in XLA_FLAGS)."""
+    probe = [sys.executable, "-c", "import jax; jax.devices()"]
+    env = dict(os.environ, XLA_FLAGS=flag, JAX_PLATFORMS="cpu")
+    return subprocess.run(probe, env=env, capture_output=True, timeout=300).returncode == 0
+
+
+def _add_xla_flag(flag: str, experimental: bool = False) -> None:
+    """Append ``flag`` to XLA_FLAGS unless it is set there already (a user's value wins); an experimental
+    flag only where this XLA knows it. Read when jax first starts a backend; subprocesses inherit it."""
+    current = os.environ.get("XLA_FLAGS", "")
+    if flag.split("=")[0] in current or (experimental and not _xla_knows(flag)):
+        return
+    os.environ["XLA_FLAGS"] = f"{current} {flag}".strip()
+
+
 # Tests run a few envs for a few steps, so their time is XLA's compile, not the programs': at LLVM's
 # optimization level 0 a training iteration compiles in 44 s instead of 78 s (2 cores) and runs 3x
-# slower, a second at 8 envs; the whole suite took 11 min instead of 24. Subprocesses inherit it.
-if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_backend_optimization_level=0".strip()
+# slower, a second at 8 envs; the whole suite took 11 min instead of 24.
+_add_xla_flag("--xla_backend_optimization_level=0")
+# XLA's classic CPU emitters instead of its newer fusion emitters: the 8-env trainer's reset and first
+# iteration take 24.5 s instead of 32 s, its iteration runs as fast (0.33 s), and the suite took 344 s
+# instead of 410 s (2 workers, 2 cores; jax 0.10.2). The flag is experimental, hence the check.
+_add_xla_flag("--xla_cpu_use_fusion_emitters=false", experimental=True)
 # One persistent compilation cache per test session, shared with the tests' subprocesses (they inherit
 # the environment): a program compiled again (a resumed run rebuilds its trainer, a subprocess trains
 # the same config) is loaded instead of recompiled, which is most of a CPU training test's time. It is
