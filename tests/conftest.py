@@ -15,7 +15,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering tests; read when
 
 def _xla_knows(flag: str) -> bool:
     """Whether this jaxlib's XLA accepts ``flag``: it aborts a process on an unknown XLA_FLAGS entry, so a
-    throwaway process asks (about 2 s, once: the tests' processes inherit the result in XLA_FLAGS)."""
+    throwaway process asks (about 2 s; a known flag is then in XLA_FLAGS, so the workers ask no more)."""
     probe = [sys.executable, "-c", "import jax; jax.devices()"]
     env = dict(os.environ, XLA_FLAGS=flag, JAX_PLATFORMS="cpu")
     return subprocess.run(probe, env=env, capture_output=True, timeout=300).returncode == 0
