@@ -1,0 +1,143 @@
+"""The GPU job scripts of ``experiments/jobs`` (the queue that one time-limited device call runs): their
+sequencing, resumes and packs, with a stand-in interpreter whose ``experiments.train`` advances each run
+by a fixed number of iterations and whose ``experiments.evaluate`` writes a results file. The
+``finished`` question the scripts ask goes to the real ``experiments.train.finished``."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tarfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+JOBS = REPO / "experiments" / "jobs"
+TRACKING = ("tracking_trot", "tracking_pace", "tracking_canter", "tracking_pronk")
+
+# Stands in for python3: -c runs the code here (the scripts' `finished` check), -m experiments.train moves
+# each NAME's latest run (or a new run0) FAKE_STEP iterations on towards FAKE_ITERATIONS, rewriting its
+# config.json and portable.npz as a real invocation does, and -m experiments.evaluate writes OUT/results.json.
+FAKE_PYTHON = f"""#!{sys.executable}
+import json, os, sys
+from pathlib import Path
+import numpy as np
+
+args = sys.argv[1:]
+if args[0] == "-c":
+    sys.argv = ["-c", *args[2:]]
+    exec(compile(args[1], "-c", "exec"), {{"__name__": "__main__"}})
+    sys.exit(0)
+module, rest = args[1], args[2:]
+with open(os.environ["FAKE_CALLS"], "a") as calls:
+    calls.write(" ".join(args[1:]) + "\\n")
+if module == "experiments.train":
+    names = []
+    while rest and not rest[0].startswith("--"):
+        names.append(rest.pop(0))
+    runs = Path(rest[rest.index("--runs-dir") + 1])
+    target = int(os.environ["FAKE_ITERATIONS"])
+    for name in names:
+        dirs = sorted(runs.glob(name + "/*/config.json"), key=lambda p: p.stat().st_mtime_ns)
+        run = dirs[-1].parent if dirs else runs / name / "run0"
+        (run / "tb").mkdir(parents=True, exist_ok=True)
+        (run / "tb" / "events").write_text("not packed")
+        done = 0
+        if (run / "portable.npz").is_file():
+            done = int(np.load(run / "portable.npz")[".iteration"])
+        if done >= target:
+            print(f"{{run}} has finished: iteration {{done}} of {{target}}")
+            continue
+        done = min(target, done + int(os.environ["FAKE_STEP"]))
+        (run / "config.json").write_text(json.dumps({{"name": name, "iterations": target}}))
+        np.savez(run / "portable.npz", **{{".iteration": np.int64(done)}})
+        print(f"{{name}} it {{done:5d}}/{{target}} | fake")
+elif module == "experiments.evaluate":
+    out = Path(rest[rest.index("--out") + 1])
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps({{"run": rest[0]}}))
+"""
+
+
+@pytest.fixture
+def queue(tmp_path):
+    """``run(budget, runs_dir, state_dir=None) -> (stdout, packs_dir)``: one call of gpu_queue.sh with the
+    stand-in interpreter (3 iterations to train, 2 per call), its packs in a fresh folder per call."""
+    fake = tmp_path / "python"
+    fake.write_text(FAKE_PYTHON)
+    fake.chmod(0o755)
+    calls = tmp_path / "calls.log"
+    count = iter(range(100))
+
+    def run(budget, runs_dir, state_dir=None):
+        packs = tmp_path / f"packs{next(count)}"
+        env = dict(
+            os.environ,
+            PYTHON=str(fake),
+            PYTHONPATH=str(REPO),
+            OUT=str(packs),
+            FAKE_CALLS=str(calls),
+            FAKE_ITERATIONS="3",
+            FAKE_STEP="2",
+            JAX_PLATFORMS="cpu",
+        )
+        env.pop("STATE_DIR", None)
+        if state_dir is not None:
+            env["STATE_DIR"] = str(state_dir)
+        done = subprocess.run(
+            ["bash", str(JOBS / "gpu_queue.sh"), str(budget), str(runs_dir)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert done.returncode == 0, done.stdout + done.stderr
+        return done.stdout, packs
+
+    run.calls = calls
+    return run
+
+
+def packed_names(pack: Path) -> set[str]:
+    with tarfile.open(pack) as tar:
+        return set(tar.getnames())
+
+
+def test_queue_resumes_across_calls_and_machines(queue, tmp_path):
+    # Call 1: the tracking runs get 2 of their 3 iterations; the queue stops there and packs all four.
+    out, packs = queue(1000, tmp_path / "machine1")
+    assert "tracking not finished: call again" in out
+    assert sorted(p.name for p in packs.glob("*.tgz")) == sorted(f"{n}.tgz" for n in TRACKING)
+    names = packed_names(packs / "tracking_trot.tgz")
+    assert {"tracking_trot/run0/config.json", "tracking_trot/run0/portable.npz", "logs/tracking.log"} <= names
+    assert not any("/tb" in n for n in names)  # TensorBoard files stay on the machine
+
+    # Call 2, on a fresh machine given call 1's packs and under 240 s: the tracking runs resume at 2 and
+    # finish; apex_baseline (the default EXPERIMENTS) would not fit with its evaluation, so it waits.
+    out, packs = queue(239, tmp_path / "machine2", state_dir=packs)
+    assert out.count("restored tracking_") == 4
+    assert "tracking finished" in out and "apex_baseline waits for the next call" in out
+    assert not (tmp_path / "machine2/apex_baseline").exists()
+
+    # Call 3, same machine: tracking is skipped; apex_baseline starts and gets 2 of its 3 iterations.
+    out, packs = queue(1000, tmp_path / "machine2")
+    assert "tracking_one_gpu" not in out and "apex_baseline not finished: call again" in out
+    assert sorted(p.name for p in packs.glob("*.tgz")) == ["apex_baseline.tgz"]
+
+    # Call 4: apex_baseline finishes and is evaluated; the queue is done.
+    out, _ = queue(1000, tmp_path / "machine2")
+    assert "queue done" in out
+    assert (tmp_path / "machine2/apex_baseline/run0/evaluation/results.json").is_file()
+
+    calls = queue.calls.read_text().splitlines()
+    tracking = [c for c in calls if c.startswith("experiments.train tracking_trot")]
+    assert len(tracking) == 2 and all("--continue --time-limit" in c for c in tracking)
+    # Each tracking job gets the call's budget less 75 s for its last iteration, checkpoint and pack.
+    assert int(tracking[1].split("--time-limit ")[1].split()[0]) <= 239 - 75
+    assert sum(c.startswith("experiments.train apex_baseline") for c in calls) == 2
+    run = tmp_path / "machine2/apex_baseline/run0"
+    assert [c for c in calls if c.startswith("experiments.evaluate")] == [
+        f"experiments.evaluate {run} --protocols grid9 reference --out {run}/evaluation"
+    ]
