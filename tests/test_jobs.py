@@ -71,7 +71,7 @@ def queue(tmp_path):
     calls = tmp_path / "calls.log"
     count = iter(range(100))
 
-    def run(budget, runs_dir, state_dir=None):
+    def run(budget, runs_dir, state_dir=None, **extra_env):
         packs = tmp_path / f"packs{next(count)}"
         env = dict(
             os.environ,
@@ -82,6 +82,7 @@ def queue(tmp_path):
             FAKE_ITERATIONS="3",
             FAKE_STEP="2",
             JAX_PLATFORMS="cpu",
+            **extra_env,
         )
         env.pop("STATE_DIR", None)
         if state_dir is not None:
@@ -131,12 +132,17 @@ def test_queue_resumes_across_calls_and_machines(queue, tmp_path):
     assert "queue done" in out
     assert (tmp_path / "machine2/apex_baseline/run0/evaluation/results.json").is_file()
 
+    # A fresh machine with TRACKING="" (the policies trained elsewhere) goes straight to the experiments.
+    out, _ = queue(1000, tmp_path / "machine3", TRACKING="")
+    assert "tracking" not in out and "apex_baseline not finished: call again" in out
+    assert not (tmp_path / "machine3/tracking_trot").exists()
+
     calls = queue.calls.read_text().splitlines()
     tracking = [c for c in calls if c.startswith("experiments.train tracking_trot")]
     assert len(tracking) == 2 and all("--continue --time-limit" in c for c in tracking)
     # Each tracking job gets the call's budget less 75 s for its last iteration, checkpoint and pack.
     assert int(tracking[1].split("--time-limit ")[1].split()[0]) <= 239 - 75
-    assert sum(c.startswith("experiments.train apex_baseline") for c in calls) == 2
+    assert sum(c.startswith("experiments.train apex_baseline") for c in calls) == 3
     run = tmp_path / "machine2/apex_baseline/run0"
     assert [c for c in calls if c.startswith("experiments.evaluate")] == [
         f"experiments.evaluate {run} --protocols grid9 reference --out {run}/evaluation"

@@ -7,7 +7,8 @@
 # so a fresh machine picks up where a lost one stopped.
 #
 #   experiments/jobs/gpu_queue.sh BUDGET_S [RUNS_DIR=runs]
-#   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline", PYTHON=python3; TRAIN_ARGS are
+#   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline", TRACKING=the four tracking_<gait>,
+#   PYTHON=python3; TRAIN_ARGS are
 #   added to every train command, e.g. TRAIN_ARGS="--num-envs 8 --iterations 2" for a CPU smoke run)
 #
 # On the device machine (wheels from ../shared/tools/device-wheels.sh, carried as .whl/, with the label
@@ -43,8 +44,9 @@ pack() {
   done
 }
 log "budget $budget s, runs in $runs, packs in $out, commit ${OMNIMIMIC_COMMIT:-(from git)}"
-tracking="tracking_trot tracking_pace tracking_canter tracking_pronk"
-if ! "$python" -c "$finished" "$runs" $tracking; then
+# TRACKING="" skips them (a fresh machine without their packs, once they have been trained elsewhere).
+tracking=${TRACKING-tracking_trot tracking_pace tracking_canter tracking_pronk}
+if [ -n "$tracking" ] && ! "$python" -c "$finished" "$runs" $tracking; then
   # 75 s: the last iteration, the final checkpoint and the pack.
   log "tracking_one_gpu.sh $(($(left) - 75))"
   "$jobs/tracking_one_gpu.sh" "$(($(left) - 75))" "$runs"
