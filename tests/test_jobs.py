@@ -63,8 +63,9 @@ elif module == "experiments.evaluate":
 
 @pytest.fixture
 def queue(tmp_path):
-    """``run(budget, runs_dir, state_dir=None) -> (stdout, packs_dir)``: one call of gpu_queue.sh with the
-    stand-in interpreter (3 iterations to train, 2 per call), its packs in a fresh folder per call."""
+    """``run(budget, runs_dir, state_dir=None, **extra_env) -> (stdout, packs_dir)``: one call of
+    gpu_queue.sh with the stand-in interpreter (3 iterations to train, 2 per call) and ``extra_env`` added
+    to its environment, its packs in a fresh folder per call."""
     fake = tmp_path / "python"
     fake.write_text(FAKE_PYTHON)
     fake.chmod(0o755)

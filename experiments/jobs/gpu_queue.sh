@@ -8,8 +8,8 @@
 #
 #   experiments/jobs/gpu_queue.sh BUDGET_S [RUNS_DIR=runs]
 #   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline", TRACKING=the four tracking_<gait>,
-#   PYTHON=python3; TRAIN_ARGS are
-#   added to every train command, e.g. TRAIN_ARGS="--num-envs 8 --iterations 2" for a CPU smoke run)
+#   PYTHON=python3; TRAIN_ARGS are added to every train command, e.g. TRAIN_ARGS="--num-envs 8
+#   --iterations 2" for a CPU smoke run)
 #
 # On the device machine (wheels from ../shared/tools/device-wheels.sh, carried as .whl/, with the label
 # bank and the clips in motion_bank/): install the wheels into /tmp/site, export
