@@ -50,6 +50,7 @@ from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn.checkpoint import (
     PORTABLE_FILE,
     RunCheckpoints,
+    latest_run,
     learner_is_finite,
     read_portable,
     saved_iteration,
@@ -467,26 +468,6 @@ def _plan(name: str, args: argparse.Namespace) -> _Plan:
         lines = (resume_dir / "metrics.jsonl").read_text().splitlines()
         return _Plan(cfg, resume_dir, True, json.loads(lines[-1]) if lines else {"iteration": float(done)})
     return _Plan(cfg, resume_dir, resume=True, finished=None)
-
-
-def latest_run(experiment_dir: Path) -> Path | None:
-    """The run directory under ``experiment_dir`` trained last (``config.json`` is rewritten by every
-    invocation, so its modification time says), or None when there is none."""
-    runs = [d for d in experiment_dir.glob("*/") if (d / "config.json").is_file()]
-    return max(runs, key=lambda d: (d / "config.json").stat().st_mtime_ns) if runs else None
-
-
-def finished(runs_dir: Path | str, *names: str) -> bool:
-    """True when the latest run (:func:`latest_run`) of every experiment in ``names`` under ``runs_dir``
-    has reached the iterations of its own ``config.json`` (what the jobs in ``experiments/jobs`` ask)."""
-    for name in names:
-        run = latest_run(Path(runs_dir) / name)
-        if run is None:
-            return False
-        target = json.loads((run / "config.json").read_text())["iterations"]
-        if (saved_iteration(run) or 0) < target:
-            return False
-    return True
 
 
 # Fields a resumed or continued run may change: the total iterations and where the bank is read from.

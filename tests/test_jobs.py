@@ -1,7 +1,7 @@
 """The GPU job scripts of ``experiments/jobs`` (the queue that one time-limited device call runs): their
 sequencing, resumes and packs, with a stand-in interpreter whose ``experiments.train`` advances each run
 by a fixed number of iterations and whose ``experiments.evaluate`` writes a results file. The
-``finished`` question the scripts ask goes to the real ``experiments.train.finished``."""
+``finished`` question the scripts ask goes to the real ``omnimimic_jax.learn.checkpoint.finished``."""
 
 from __future__ import annotations
 

@@ -12,7 +12,13 @@ import pytest
 from experiments import configs, train
 from experiments import export as export_cli
 from omnimimic_jax import export, provenance
-from omnimimic_jax.learn.checkpoint import RunCheckpoints, read_portable, saved_iteration
+from omnimimic_jax.learn.checkpoint import (
+    RunCheckpoints,
+    finished,
+    latest_run,
+    read_portable,
+    saved_iteration,
+)
 
 
 def _final_state(run_dir):
@@ -97,10 +103,10 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     commits = iter(f"c{i}" for i in range(1000))
     monkeypatch.setattr(provenance, "commit", lambda: next(commits))
     # --continue with no run yet starts one; the time limit stops it after one iteration.
-    assert not train.finished(tmp_path, "trot_pace_canter_pronk")  # no run yet
+    assert not finished(tmp_path, "trot_pace_canter_pronk")  # no run yet
     last = train.main(chained)
     assert last["iteration"] == 1 and "time limit" in capsys.readouterr().out
-    assert not train.finished(tmp_path, "trot_pace_canter_pronk")  # 1 of 2
+    assert not finished(tmp_path, "trot_pace_canter_pronk")  # 1 of 2
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 1
     description = export.read_export(run / "policy")[0]
@@ -112,8 +118,8 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]
     assert RunCheckpoints(run / "checkpoints").latest_step() == 2
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
-    assert train.finished(tmp_path, "trot_pace_canter_pronk")
-    assert not train.finished(tmp_path, "trot_pace_canter_pronk", "apex_baseline")  # one has no run
+    assert finished(tmp_path, "trot_pace_canter_pronk")
+    assert not finished(tmp_path, "trot_pace_canter_pronk", "apex_baseline")  # one has no run
     # Once it has ended, the same command line says so and trains nothing.
     last = train.main(chained)
     assert last["iteration"] == 2 and "has finished: iteration 2 of 2" in capsys.readouterr().out
@@ -123,7 +129,7 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
         train.main([*chained, "--set", "learner.ppo.learning_rate=0.0005"])
     with pytest.raises(SystemExit, match="not both"):
         train.main([*chained, "--resume", str(run)])
-    assert train.latest_run(tmp_path / "nothing_here") is None
+    assert latest_run(tmp_path / "nothing_here") is None
 
 
 def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, capsys):
@@ -325,11 +331,11 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
     assert "4 envs each on 1 cpu device(s)" in out
     assert "tracking_trot it     1/1" in out and "tracking_pace it     1/1" in out
     last = train.main([*names, *common, "--iterations", "2"])  # both resume at 1
-    assert all(m["iteration"] == 2 for m in last.values()) and train.finished(tmp_path, *names)
+    assert all(m["iteration"] == 2 for m in last.values()) and finished(tmp_path, *names)
     assert capsys.readouterr().out.count("resumed") == 2
     train.main([*names, *common, "--iterations", "2"])
     assert capsys.readouterr().out.count("has finished") == 2
-    runs = {name: train.latest_run(tmp_path / name) for name in names}
+    runs = {name: latest_run(tmp_path / name) for name in names}
     for name, run in runs.items():
         assert json.loads((run / "config.json").read_text())["name"] == name
         assert len((run / "metrics.jsonl").read_text().splitlines()) == 2

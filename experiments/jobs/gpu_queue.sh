@@ -34,7 +34,7 @@ for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
   [ -d "$runs/$name" ] || { tar xzf "$pack" -C "$runs"; log "restored $name from $pack"; }
 done
 # Exit status 0 when the latest run of every NAME has reached its config's iterations.
-finished='import sys; from experiments.train import finished; sys.exit(0 if finished(*sys.argv[1:]) else 1)'
+finished='import sys; from omnimimic_jax.learn.checkpoint import finished; sys.exit(0 if finished(*sys.argv[1:]) else 1)'
 # pack LOG NAME...: each run NAME as OUT/NAME.tgz, with RUNS/logs/LOG.log
 pack() {
   local log=$1

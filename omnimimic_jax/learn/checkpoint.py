@@ -10,6 +10,7 @@ diverged run cannot rotate its last healthy checkpoints away.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import jax
@@ -131,6 +132,27 @@ def saved_iteration(run_dir: Path | str) -> int | None:
         with np.load(run_dir / PORTABLE_FILE) as npz:
             return int(npz[".iteration"])
     return None
+
+
+def latest_run(experiment_dir: Path) -> Path | None:
+    """The run directory under ``experiment_dir`` trained last (``config.json`` is rewritten by every
+    invocation, so its modification time says), or None when there is none."""
+    runs = [d for d in experiment_dir.glob("*/") if (d / "config.json").is_file()]
+    return max(runs, key=lambda d: (d / "config.json").stat().st_mtime_ns) if runs else None
+
+
+def finished(runs_dir: Path | str, *names: str) -> bool:
+    """True when the latest run (:func:`latest_run`) of every experiment in ``names`` under ``runs_dir``
+    has reached the iterations of its own ``config.json`` (what the jobs in ``experiments/jobs`` ask:
+    this module imports no MJX, so the question costs a second less than ``experiments.train``)."""
+    for name in names:
+        run = latest_run(Path(runs_dir) / name)
+        if run is None:
+            return False
+        target = json.loads((run / "config.json").read_text())["iterations"]
+        if (saved_iteration(run) or 0) < target:
+            return False
+    return True
 
 
 def read_portable(path: Path | str, like):
