@@ -1,7 +1,7 @@
 """The GPU job scripts of ``experiments/jobs`` (the queue that one time-limited device call runs): their
 sequencing, resumes and packs, with a stand-in interpreter whose ``experiments.train`` advances each run
-by a fixed number of iterations and whose ``experiments.evaluate`` writes a results file. The
-``finished`` question the scripts ask goes to the real ``omnimimic_jax.learn.checkpoint.finished``."""
+by a fixed number of iterations and whose ``experiments.evaluate`` writes a results file. The questions
+the scripts ask of their runs (``experiments.runs finished`` and ``latest``) go to the real module."""
 
 from __future__ import annotations
 
@@ -17,20 +17,20 @@ REPO = Path(__file__).resolve().parents[1]
 JOBS = REPO / "experiments" / "jobs"
 TRACKING = ("tracking_trot", "tracking_pace", "tracking_canter", "tracking_pronk")
 
-# Stands in for python3: -c runs the code here (the scripts' `finished` check), -m experiments.train moves
-# each NAME's latest run (or a new run0) FAKE_STEP iterations on towards FAKE_ITERATIONS, rewriting its
-# config.json and portable.npz as a real invocation does, and -m experiments.evaluate writes OUT/results.json.
+# Stands in for python3: -m experiments.runs is the real module; -m experiments.train moves each NAME's
+# latest run (or a new run0) FAKE_STEP iterations on towards FAKE_ITERATIONS, rewriting its config.json and
+# portable.npz as a real invocation does, and -m experiments.evaluate writes OUT/results.json.
 FAKE_PYTHON = f"""#!{sys.executable}
 import json, os, sys
 from pathlib import Path
 import numpy as np
 
 args = sys.argv[1:]
-if args[0] == "-c":
-    sys.argv = ["-c", *args[2:]]
-    exec(compile(args[1], "-c", "exec"), {{"__name__": "__main__"}})
-    sys.exit(0)
 module, rest = args[1], args[2:]
+if module == "experiments.runs":
+    from experiments.runs import main
+    sys.exit(main(rest))
+from omnimimic_jax.learn.checkpoint import latest_run, saved_iteration
 with open(os.environ["FAKE_CALLS"], "a") as calls:
     calls.write(" ".join(args[1:]) + "\\n")
 if module == "experiments.train":
@@ -40,13 +40,10 @@ if module == "experiments.train":
     runs = Path(rest[rest.index("--runs-dir") + 1])
     target = int(os.environ["FAKE_ITERATIONS"])
     for name in names:
-        dirs = sorted(runs.glob(name + "/*/config.json"), key=lambda p: p.stat().st_mtime_ns)
-        run = dirs[-1].parent if dirs else runs / name / "run0"
+        run = latest_run(runs / name) or runs / name / "run0"
         (run / "tb").mkdir(parents=True, exist_ok=True)
         (run / "tb" / "events").write_text("not packed")
-        done = 0
-        if (run / "portable.npz").is_file():
-            done = int(np.load(run / "portable.npz")[".iteration"])
+        done = saved_iteration(run) or 0
         if done >= target:
             print(f"{{run}} has finished: iteration {{done}} of {{target}}")
             continue

@@ -11,6 +11,7 @@ import pytest
 
 from experiments import configs, train
 from experiments import export as export_cli
+from experiments import runs as runs_cli
 from omnimimic_jax import export, provenance
 from omnimimic_jax.learn.checkpoint import (
     RunCheckpoints,
@@ -120,6 +121,14 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
     assert finished(tmp_path, "trot_pace_canter_pronk")
     assert not finished(tmp_path, "trot_pace_canter_pronk", "apex_baseline")  # one has no run
+    # The same questions as the job scripts ask them (exit status, the run printed).
+    assert runs_cli.main(["finished", str(tmp_path), "trot_pace_canter_pronk"]) == 0
+    assert runs_cli.main(["finished", str(tmp_path), "trot_pace_canter_pronk", "apex_baseline"]) == 1
+    capsys.readouterr()
+    assert runs_cli.main(["latest", str(tmp_path), "trot_pace_canter_pronk"]) == 0
+    assert capsys.readouterr().out.strip() == str(run)
+    assert runs_cli.main(["latest", str(tmp_path), "apex_baseline"]) == 1
+    assert "apex_baseline: no run" in capsys.readouterr().err
     # Once it has ended, the same command line says so and trains nothing.
     last = train.main(chained)
     assert last["iteration"] == 2 and "has finished: iteration 2 of 2" in capsys.readouterr().out
@@ -222,6 +231,7 @@ def test_two_devices_shard_the_envs_and_match_one_device(bank_dir, tmp_path):
     script = f"""
 import jax, numpy as np
 from experiments import configs, train
+from experiments import runs as runs_cli
 cfg = configs.get("trot_pace_canter_pronk")
 import dataclasses
 cfg = dataclasses.replace(cfg, num_envs=8, bank_dir={str(bank_dir)!r})

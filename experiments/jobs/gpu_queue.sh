@@ -33,8 +33,8 @@ for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
   name=$(basename "$pack" .tgz)
   [ -d "$runs/$name" ] || { tar xzf "$pack" -C "$runs"; log "restored $name from $pack"; }
 done
-# Exit status 0 when the latest run of every NAME has reached its config's iterations.
-finished='import sys; from omnimimic_jax.learn.checkpoint import finished; sys.exit(0 if finished(*sys.argv[1:]) else 1)'
+# finished NAME...: exit status 0 when the latest run of every NAME has reached its config's iterations.
+finished() { "$python" -m experiments.runs finished "$runs" "$@"; }
 # pack LOG NAME...: each run NAME as OUT/NAME.tgz, with RUNS/logs/LOG.log
 pack() {
   local log=$1
@@ -46,16 +46,16 @@ pack() {
 log "budget $budget s, runs in $runs, packs in $out, commit ${OMNIMIMIC_COMMIT:-(from git)}"
 # TRACKING="" skips them (a fresh machine without their packs, once they have been trained elsewhere).
 tracking=${TRACKING-tracking_trot tracking_pace tracking_canter tracking_pronk}
-if [ -n "$tracking" ] && ! "$python" -c "$finished" "$runs" $tracking; then
+if [ -n "$tracking" ] && ! finished $tracking; then
   # 75 s: the last iteration, the final checkpoint and the pack.
   log "tracking_one_gpu.sh $(($(left) - 75))"
   "$jobs/tracking_one_gpu.sh" "$(($(left) - 75))" "$runs"
   pack tracking $tracking
-  "$python" -c "$finished" "$runs" $tracking || { log "tracking not finished: call again"; exit 0; }
+  finished $tracking || { log "tracking not finished: call again"; exit 0; }
   log "tracking finished"
 fi
 for name in ${EXPERIMENTS-apex_baseline}; do
-  if "$python" -c "$finished" "$runs" "$name" && ls "$runs/$name"/*/evaluation/results.json >/dev/null 2>&1; then
+  if finished "$name" && ls "$runs/$name"/*/evaluation/results.json >/dev/null 2>&1; then
     continue  # trained and evaluated by an earlier call
   fi
   # 170 s: an evaluation (Grid-9^3 and the reference protocol, with their compiles) after the training.
@@ -64,6 +64,6 @@ for name in ${EXPERIMENTS-apex_baseline}; do
   "$jobs/train_and_evaluate.sh" "$name" "$(($(left) - 170))" "$runs" 2>&1 | tee -a "$runs/logs/$name.log" |
     awk '!/^it / || NR % 100 == 0' | tail -n 40
   pack "$name" "$name"
-  "$python" -c "$finished" "$runs" "$name" || { log "$name not finished: call again"; exit 0; }
+  finished "$name" || { log "$name not finished: call again"; exit 0; }
 done
 log "queue done"

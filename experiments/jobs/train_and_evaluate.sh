@@ -12,10 +12,8 @@ limit=${2:-540}
 runs=${3:-runs}
 python=${PYTHON:-python3}
 "$python" -m experiments.train "$name" --runs-dir "$runs" --continue --time-limit "$limit" ${TRAIN_ARGS:-}
-# The run trained last, as omnimimic_jax.learn.checkpoint.latest_run picks it (newest config.json).
-run=$(dirname "$(ls -t "$runs/$name"/*/config.json | head -n 1)")
-finished='import sys; from omnimimic_jax.learn.checkpoint import finished; sys.exit(0 if finished(*sys.argv[1:]) else 1)'
-if "$python" -c "$finished" "$runs" "$name"; then
+run=$("$python" -m experiments.runs latest "$runs" "$name")  # the run trained last
+if "$python" -m experiments.runs finished "$runs" "$name"; then
   "$python" -m experiments.evaluate "$run" --protocols grid9 reference --out "$run/evaluation"
 else
   echo "$run has not finished: run this command again"
