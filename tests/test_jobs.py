@@ -30,7 +30,6 @@ module, rest = args[1], args[2:]
 if module == "experiments.runs":
     from experiments.runs import main
     sys.exit(main(rest))
-from omnimimic_jax.learn.checkpoint import latest_run, saved_iteration
 with open(os.environ["FAKE_CALLS"], "a") as calls:
     calls.write(" ".join(args[1:]) + "\\n")
 if module == "experiments.train":
@@ -40,10 +39,14 @@ if module == "experiments.train":
     runs = Path(rest[rest.index("--runs-dir") + 1])
     target = int(os.environ["FAKE_ITERATIONS"])
     for name in names:
-        run = latest_run(runs / name) or runs / name / "run0"
+        # latest_run's and saved_iteration's rules, restated: importing them would put jax in every call.
+        dirs = sorted(runs.glob(name + "/*/config.json"), key=lambda p: p.stat().st_mtime_ns)
+        run = dirs[-1].parent if dirs else runs / name / "run0"
         (run / "tb").mkdir(parents=True, exist_ok=True)
         (run / "tb" / "events").write_text("not packed")
-        done = saved_iteration(run) or 0
+        done = 0
+        if (run / "portable.npz").is_file():
+            done = int(np.load(run / "portable.npz")[".iteration"])
         if done >= target:
             print(f"{{run}} has finished: iteration {{done}} of {{target}}")
             continue
