@@ -7,10 +7,10 @@ Table II (``trot_pace_canter_pronk`` / ``ablation_d`` / ``data_r3`` as OmniMimic
 APEX, ``amp_baseline`` as AMP), Table III (``ablation_a`` .. ``ablation_d``; A is also ``apex_baseline``)
 and Table IV (``data_r1``, ``data_r2``, ``data_r3``; R3 is the full method). Every cell of ours carries
 its difference from the paper in percent, computed here; a cell with no run says so. Under each table:
-the run (experiment, policy iteration, seed, policy commit) and the device and commit of the
-evaluation of every row. A run trained on fewer iterations or envs than its named experiment's config
-is marked "reduced budget" in its row and under the table, and a table whose rows of ours depart from
-their experiments' budgets unequally says so.
+the run (experiment, policy iteration, seed, policy commit), the device and commit of the evaluation
+of every row, the policy's path and the results file read. A run trained on fewer iterations or envs
+than its named experiment's config is marked "reduced budget" in its row and under the table, and a
+table whose rows of ours depart from their experiments' budgets unequally says so.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from experiments.evaluate import PAPER_PER_GAIT
 from omnimimic_jax.evaluation.reference_tracking import FORCE_SAMPLE, RMSE_POOLING
 
 FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
+RESULTS_FILE = "results_file"  # the key main() adds to each results.json it reads: the file's path
 TABLE2_ROWS = {"AMP": ("amp_baseline",), "APEX": ("apex_baseline", "ablation_a"), "OmniMimic": FULL}
 TABLE3_PAPER = {
     "A": (0.2841, 0.0394, 0.0657, 0.2442, 0.7814),
@@ -149,6 +150,12 @@ def budget_lines(used: list[tuple[str, dict | None]]) -> list[str]:
     return [f"- **Unequal budgets** across the rows of ours ({listed})."]
 
 
+def results_file(results: dict) -> str:
+    """The suffix naming FILE when :func:`main` read ``results`` from FILE (a results.json's policy path is
+    where it was evaluated, e.g. a GPU machine's run directory; FILE is where a reader finds it now)."""
+    return f"; results {results[RESULTS_FILE]}" if RESULTS_FILE in results else ""
+
+
 def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
     lines = []
     for label, r in used:
@@ -168,7 +175,7 @@ def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
             f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "
             f"{r.get('budget_iterations', '?')}-iteration budget"
             f"{'' if note is None else f' (**{note}**)'}, seed {r.get('seed', '?')}, policy commit "
-            f"{r['policy_commit']}; {evaluated} ({r['policy']})."
+            f"{r['policy_commit']}; {evaluated} ({r['policy']}{results_file(r)})."
         )
     return [*lines, *budget_lines(used)]
 
@@ -249,7 +256,7 @@ def main(argv: list[str] | None = None) -> str:
         path = d / "results.json" if d.is_dir() else d
         if not path.is_file():
             raise SystemExit(f"{path}: missing; pass directories written by experiments.evaluate")
-        results.append(json.loads(path.read_text()))
+        results.append({**json.loads(path.read_text()), RESULTS_FILE: str(path)})
     text = compare(results)
     if args.out:
         args.out.write_text(text)

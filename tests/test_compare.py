@@ -62,6 +62,7 @@ def test_runs_are_placed_in_their_tables(tmp_path):
     (tmp_path / "trot_pace_canter_pronk" / "results.json").write_text(json.dumps(r))
     text = compare.main([dirs[0]])
     assert "policy commit abc1234; reference at aaa on GPU-1; grid9 at bbb on GPU-2 (runs/" in text
+    assert f"(runs/trot_pace_canter_pronk; results {dirs[0]}/results.json)." in text
     assert "step-end" not in text and "per-foot Euclidean" not in text
     # An evaluation from before the step-mean forces is marked under every table it appears in, and
     # one from before component pooling as well.
