@@ -231,7 +231,6 @@ def test_two_devices_shard_the_envs_and_match_one_device(bank_dir, tmp_path):
     script = f"""
 import jax, numpy as np
 from experiments import configs, train
-from experiments import runs as runs_cli
 cfg = configs.get("trot_pace_canter_pronk")
 import dataclasses
 cfg = dataclasses.replace(cfg, num_envs=8, bank_dir={str(bank_dir)!r})
