@@ -8,7 +8,8 @@ APEX, ``amp_baseline`` as AMP), Table III (``ablation_a`` .. ``ablation_d``; A i
 and Table IV (``data_r1``, ``data_r2``, ``data_r3``; R3 is the full method). Every cell of ours carries
 its difference from the paper in percent, computed here; a cell with no run says so. Under each table:
 the run (experiment, policy iteration, seed, policy commit), the device and commit of the evaluation
-of every row, the policy's path and the results file read. A run trained on fewer iterations or envs
+of every row, the policy's path and the results file read, and a mark where the reference protocol's
+Force / Load / TD targets were not the common R3 labels. A run trained on fewer iterations or envs
 than its named experiment's config is marked "reduced budget" in its row and under the table, and a
 table whose rows of ours depart from their experiments' budgets unequally says so.
 """
@@ -21,7 +22,7 @@ import json
 from pathlib import Path
 
 from experiments import configs
-from experiments.evaluate import PAPER_PER_GAIT
+from experiments.evaluate import COMMON_LABEL_VARIANT, PAPER_PER_GAIT
 from omnimimic_jax.evaluation.reference_tracking import FORCE_SAMPLE, RMSE_POOLING
 
 FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
@@ -98,13 +99,40 @@ OLDER_REFERENCE = (
 
 
 @functools.cache
+def named_config(experiment: str) -> configs.ExperimentConfig | None:
+    """A named experiment's config; None for a custom one."""
+    make = configs.EXPERIMENTS.get(experiment)
+    return None if make is None else make()
+
+
 def named_budget(experiment: str) -> tuple[int, int] | None:
     """(iterations, num_envs) of a named experiment's config; None for a custom one (no named budget)."""
-    make = configs.EXPERIMENTS.get(experiment)
-    if make is None:
-        return None
-    cfg = make()
-    return cfg.iterations, cfg.num_envs
+    cfg = named_config(experiment)
+    return None if cfg is None else (cfg.iterations, cfg.num_envs)
+
+
+def reference_label_variant(results: dict) -> str | None:
+    """The label variant of the reference protocol's targets: as recorded with its results, or for an
+    evaluation made before it was recorded, the run's own (that evaluation read its config's bank); None
+    for a custom experiment that recorded none."""
+    recorded = results["reference"].get("label_variant")
+    if recorded is not None:
+        return recorded
+    cfg = named_config(results["experiment"])
+    return None if cfg is None else cfg.label_variant
+
+
+def reference_marks(results: dict) -> list[str]:
+    """The marks of a reference evaluation made with older conventions, or against other targets than
+    the common R3 labels (Table IV compares R1, R2 and R3 on the same labels)."""
+    marks = [marker for key, now, marker in OLDER_REFERENCE if results["reference"].get(key) != now]
+    variant = reference_label_variant(results)
+    if variant not in (None, COMMON_LABEL_VARIANT):
+        marks.append(
+            f"Force / Load / TD against the run's own {variant} labels, not the common "
+            f"{COMMON_LABEL_VARIANT} labels (re-run experiments.evaluate)"
+        )
+    return marks
 
 
 def budget_departure(results: dict) -> tuple[str, str] | None:
@@ -167,9 +195,7 @@ def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
         where = [f"{p} at {at[p]}" for p in TABLE_PROTOCOLS if p in at and p in r]
         evaluated = "; ".join(where) if where else f"evaluated on {r['device']} at commit {r['commit']}"
         if "reference" in r:
-            evaluated += "".join(
-                f"; {marker}" for key, now, marker in OLDER_REFERENCE if r["reference"].get(key) != now
-            )
+            evaluated += "".join(f"; {mark}" for mark in reference_marks(r))
         note = budget_note(r)
         lines.append(
             f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "

@@ -18,6 +18,11 @@ directory; the experiment config is read beside the export or one level up. Prot
 * ``qualitative``: trot from standing for the 8 sign combinations of (+-1, +-1, +-1), mean velocity
   over 1-6 s.
 
+Every protocol reads its targets from the common reference labels, the R3 bank (DMA's completed labels,
+``motion_bank/labels``), whatever bank the policy trained on: Table IV evaluates R1 (backward physical
+labels masked) and R2 (naively reversed) "with common reference labels". ``--bank`` names another R3
+bank.
+
 Writes ``OUT/results.json`` and ``OUT/table.md`` (Table II's layout, the paper's numbers beside ours).
 """
 
@@ -32,7 +37,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from experiments.configs import find_config
+from experiments.configs import ExperimentConfig, find_config
 from experiments.learning_report import command_tracking
 from experiments.train import build_env
 from omnimimic_jax import export, provenance
@@ -43,6 +48,7 @@ from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_track
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
+COMMON_LABEL_VARIANT = "R3"  # the labels every evaluation compares against (Table IV: R1, R2 and R3 alike)
 FINE_VALUES = (41, 41, 31)
 # Table II of the paper (Mean rows; per gait in PAPER_PER_GAIT): q, h, x_ee, Cmd, Grid-9^3.
 PAPER_COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")
@@ -188,6 +194,18 @@ def table_markdown(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def common_reference_labels(cfg: ExperimentConfig, bank: str | None = None) -> ExperimentConfig:
+    """``cfg`` reading the evaluation's targets from the common R3 labels: the directory ``bank`` where
+    given, else the config's own bank if it holds R3 labels, else the default R3 bank
+    (``ExperimentConfig.bank_dir``, ``motion_bank/labels``). A data-ablation run (``data_r1``: backward
+    physical labels masked; ``data_r2``: naively reversed) is so scored against the same Force / Load /
+    TD targets as the full method; the kinematic fields of the three banks are the same."""
+    if bank is None:
+        own = cfg.label_variant == COMMON_LABEL_VARIANT
+        bank = cfg.bank_dir if own else ExperimentConfig.bank_dir
+    return dataclasses.replace(cfg, bank_dir=str(bank), label_variant=COMMON_LABEL_VARIANT)
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("source", type=Path, help="run directory or export directory")
@@ -198,13 +216,15 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--steps", type=int, default=grid.GRID_STEPS, help="control steps per grid rollout")
     parser.add_argument("--grid9-values", type=int, nargs=3, default=[9, 9, 9])
     parser.add_argument("--fine-values", type=int, nargs=3, default=list(FINE_VALUES))
-    parser.add_argument("--bank", help="label-bank directory (default: the run config's)")
+    parser.add_argument(
+        "--bank",
+        help="R3 label-bank directory of the targets (default: the run config's if it holds R3 labels, else "
+        "motion_bank/labels)",
+    )
     args = parser.parse_args(argv)
     policy_dir = export.export_dir(args.source)
     description, arrays = export.read_export(policy_dir)
-    cfg = find_config(policy_dir)
-    if args.bank:
-        cfg = dataclasses.replace(cfg, bank_dir=args.bank)
+    cfg = common_reference_labels(find_config(policy_dir), args.bank)
     actor = export_actor(description, arrays)
     out = args.out or (args.source / "evaluation")
     out.mkdir(parents=True, exist_ok=True)
@@ -236,7 +256,10 @@ def main(argv: list[str] | None = None) -> dict:
     if "reference" in args.protocols:
         t0 = time.perf_counter()
         env = build_env(cfg, reference_tracking_config(cfg.env))
-        results["reference"] = evaluate_reference_tracking(env, actor, args.trajectories)
+        results["reference"] = evaluate_reference_tracking(env, actor, args.trajectories) | {
+            "label_bank": cfg.bank_dir,
+            "label_variant": cfg.label_variant,
+        }
         timings["reference"] = time.perf_counter() - t0
         save()
     stand_env = None

@@ -22,8 +22,8 @@ replay buffer (under 16 MB), for runs longer than one machine's lease. Copy ``co
 directory: with no Orbax checkpoint there the run continues from the portable state, with fresh env
 states (so not bit for bit).
 
-Several NAMEs that differ only in their clips (``tracking_trot tracking_pace tracking_canter
-tracking_pronk``) train together as one vmapped program on one device
+Several NAMEs that differ only in their clips or label banks (``tracking_trot tracking_pace
+tracking_canter tracking_pronk``; ``data_r1 data_r2``) train together as one vmapped program on one device
 (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`), each in its own run directory as above; they
 advance in lockstep, so ``--continue`` chains them as one.
 """
@@ -286,10 +286,11 @@ def train_together(
     resume: list[bool],
     time_limit: float | None = None,
 ) -> list[dict[str, float]]:
-    """:func:`train` for several experiments that differ only in their clips (the ``tracking_<gait>``
-    runs), as one vmapped program on one device (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`):
-    each keeps its own run directory and follows the run it would make alone. They advance in lockstep,
-    so a continued set must stand at one iteration. Returns each run's last metrics."""
+    """:func:`train` for several experiments that differ only in their clips or label banks (the
+    ``tracking_<gait>`` runs; ``data_r1`` and ``data_r2``), as one vmapped program on one device
+    (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`): each keeps its own run directory and follows
+    the run it would make alone. They advance in lockstep, so a continued set must stand at one
+    iteration. Returns each run's last metrics."""
     started = time.perf_counter()
     runs = [_Run(cfg, run_dir) for cfg, run_dir in zip(cfgs, run_dirs, strict=True)]
     try:

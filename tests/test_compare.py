@@ -127,3 +127,20 @@ def test_results_without_an_experiment_are_refused(tmp_path):
     (tmp_path / "results.json").write_text(json.dumps(r))
     with pytest.raises(SystemExit, match="has no 'experiment'"):
         compare.main([str(tmp_path)])
+
+
+def test_reference_against_other_labels_than_r3_is_marked(tmp_path):
+    mark = "Force / Load / TD against the run's own R1 labels, not the common R3 labels"
+    d = tmp_path / "data_r1"
+    d.mkdir()
+    # An evaluation that recorded no label variant read the run config's bank: data_r1's holds R1.
+    (d / "results.json").write_text(json.dumps(_results("data_r1")))
+    assert compare.main([str(d)]).count(mark) == 1  # under Table IV only
+    assert compare.reference_label_variant(_results("trot_pace_canter_pronk")) == "R3"
+    assert compare.reference_label_variant(_results("custom_name")) is None
+    assert compare.reference_marks(_results("custom_name")) == []
+    # Evaluated against the common labels (what experiments.evaluate records now): no mark.
+    r = _results("data_r1")
+    r["reference"] |= {"label_variant": "R3", "label_bank": "motion_bank/labels"}
+    (d / "results.json").write_text(json.dumps(r))
+    assert "not the common R3 labels" not in compare.main([str(d)])

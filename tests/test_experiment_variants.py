@@ -68,3 +68,21 @@ def test_label_variant_is_checked(bank_dir):
     cfg = dataclasses.replace(configs.get("data_r2"), bank_dir=str(bank_dir))
     with pytest.raises(SystemExit, match="holds label variant R3, experiment 'data_r2' needs R2"):
         train.build_env(cfg)
+
+
+def test_data_variants_train_together_with_the_full_method(bank_dir):
+    """R1, R2 and R3 differ only in their label banks, so ``train data_r1 data_r2`` (and the full method
+    beside them) is one stacked program; each on the test's R3 bank here (the check is on the settings)."""
+    from omnimimic_jax.learn.stacked import StackedTrainer
+
+    names = ("trot_pace_canter_pronk", "data_r1", "data_r2")
+    cfgs = [
+        dataclasses.replace(configs.get(n), bank_dir=str(bank_dir), label_variant="R3", num_envs=4)
+        for n in names
+    ]
+    stacked = StackedTrainer([train.build_trainer(cfg) for cfg in cfgs])
+    assert stacked.tables.qpos.shape[0] == 3
+    # An ablation changes the env itself: it does not stack.
+    ablation = dataclasses.replace(cfgs[0], **{"env": configs.get("ablation_c").env})
+    with pytest.raises(ValueError, match="differs from trainer 0 in env config"):
+        StackedTrainer([train.build_trainer(cfgs[0]), train.build_trainer(ablation)])
