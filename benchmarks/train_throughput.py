@@ -12,7 +12,7 @@ same batch, networks and unroll, Brax's own PPO trainer on a thin Brax ``Env`` a
 (:mod:`benchmarks.brax_ppo`; it installs a ``jax.device_put_replicated`` shim, which Brax 0.14.2 needs
 on JAX >= 0.10); ``--brax-iterations 0`` skips it.
 
-``--stack`` times several experiments that differ only in their clips (the ``tracking_<gait>`` runs)
+``--stack`` times several experiments that differ only in their clips or labels (``tracking_<gait>``)
 trained as one vmapped program (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`, as
 ``experiments.train NAME NAME ...`` does), ``--envs`` each: compile and iteration time only.
 """

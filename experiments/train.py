@@ -394,7 +394,8 @@ def main(argv: list[str] | None = None) -> dict:
         nargs="+",
         metavar="NAME",
         help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}; several NAMEs that differ only in "
-        "their clips (tracking_trot tracking_pace ...) train together as one program on one device",
+        "their clips or label banks (tracking_trot tracking_pace ...; data_r1 data_r2) train together as "
+        "one program on one device",
     )
     parser.add_argument("--iterations", type=int)
     parser.add_argument("--num-envs", type=int)

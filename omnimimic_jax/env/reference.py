@@ -192,7 +192,7 @@ PER_FRAME_FIELDS = tuple(
 
 
 def stack_tables(tables: list[ReferenceTables]) -> ReferenceTables:
-    """Tables of envs that differ only in their clips, stacked along a new leading axis [P] (one per
+    """Tables of envs that differ only in their clips or labels, stacked along a new leading axis [P] (one per
     policy of a stacked trainer). Each is padded to the longest clip N (the last frame repeated, b_t = 0)
     and to the most frames K of a cycle-progress bin (zeros): the env reads frames below ``num_frames``
     and reset slots below ``reset_counts`` only, so the padding changes no result. ``gaits`` of the stack
