@@ -48,7 +48,9 @@ from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_track
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
-COMMON_LABEL_VARIANT = "R3"  # the labels every evaluation compares against (Table IV: R1, R2 and R3 alike)
+# The labels every evaluation compares against (Table IV: R1, R2 and R3 alike): the full method's, whose
+# bank is ExperimentConfig.bank_dir (the fallback of common_reference_labels).
+COMMON_LABEL_VARIANT = ExperimentConfig.label_variant
 FINE_VALUES = (41, 41, 31)
 # Table II of the paper (Mean rows; per gait in PAPER_PER_GAIT): q, h, x_ee, Cmd, Grid-9^3.
 PAPER_COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")
