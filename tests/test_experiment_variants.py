@@ -1,12 +1,14 @@
 """Baselines and ablations differ from the full method in exactly their named components."""
 
 import dataclasses
+import re
+from pathlib import Path
 
 import jax
 import numpy as np
 import pytest
 
-from experiments import configs, train
+from experiments import configs, evaluate, train
 from omnimimic_jax.env import batch, config, go2
 
 
@@ -66,8 +68,27 @@ def test_condition_restriction_in_resets(trot_env):
 
 def test_label_variant_is_checked(bank_dir):
     cfg = dataclasses.replace(configs.get("data_r2"), bank_dir=str(bank_dir))
-    with pytest.raises(SystemExit, match="holds label variant R3, experiment 'data_r2' needs R2"):
+    with pytest.raises(SystemExit, match="holds label variant R3, but experiment 'data_r2' needs R2") as err:
         train.build_env(cfg)
+    # The remedy names a new directory, never the one holding other labels.
+    assert "--variant R2 --out DIR" in str(err.value) and "--bank DIR" in str(err.value)
+
+
+def test_evaluation_refuses_a_bank_of_other_labels_than_r3(bank_dir, tmp_path):
+    """``evaluate --bank`` on an R1 bank: the common labels must be R3, and the remedy says so."""
+    r1_dir = tmp_path / "labels_R1"
+    r1_dir.mkdir()
+    for path in Path(bank_dir).glob("*.npz"):
+        with np.load(path, allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files}
+        data["variant"] = np.asarray("R1")
+        np.savez(r1_dir / path.name, **data)
+    cfg = evaluate.common_reference_labels(configs.get("data_r1"), str(r1_dir))
+    with pytest.raises(
+        SystemExit, match=re.escape(f"{r1_dir}: holds label variant R1, but experiment 'data_r1' needs R3")
+    ) as err:
+        train.build_env(cfg)
+    assert "evaluate: --bank DIR" in str(err.value) and "--variant R3 --out DIR" in str(err.value)
 
 
 def test_data_variants_train_together_with_the_full_method(bank_dir):
