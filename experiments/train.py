@@ -305,12 +305,16 @@ def train_together(
 
 def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit: float | None):
     """The body of :func:`train_together`, which closes the runs' files however this ends."""
+    runs_opened = time.perf_counter()
     cfgs = [run.cfg for run in runs]
     trainers = [build_trainer(cfg) for cfg in cfgs]
+    built = time.perf_counter()
     states = []
     for run, trainer, again in zip(runs, trainers, resume, strict=True):
         fresh = trainer.init(jax.random.PRNGKey(run.cfg.seed))
         states.append(run.restore(trainer, fresh) if again else fresh)
+    jax.block_until_ready(states)
+    ready = time.perf_counter()
     start = _lockstep_start(runs, states)
     total = cfgs[0].iterations
     if len(runs) == 1:
@@ -329,6 +333,13 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
         f"{', '.join(c.name for c in cfgs)}: {cfgs[0].num_envs} envs{' each' if len(runs) > 1 else ''} on "
         f"{count} {kind} device(s), iterations {start} -> {total}, "
         f"run dir{'s' if len(runs) > 1 else ''} {', '.join(str(r.dir) for r in runs)}",
+        flush=True,
+    )
+    # Where a time-limited job's first seconds go (the time limit counts them).
+    print(
+        f"ready after {ready - started:.1f} s: run directories {runs_opened - started:.1f} s, "
+        f"env and trainer {built - runs_opened:.1f} s, reset{' and restore' if any(resume) else ''} "
+        f"{ready - built:.1f} s",
         flush=True,
     )
     last: list[dict[str, float]] = [{} for _ in runs]

@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -106,7 +107,9 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     # --continue with no run yet starts one; the time limit stops it after one iteration.
     assert not finished(tmp_path, "trot_pace_canter_pronk")  # no run yet
     last = train.main(chained)
-    assert last["iteration"] == 1 and "time limit" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert last["iteration"] == 1 and "time limit" in out
+    assert re.search(r"ready after [\d.]+ s: .* env and trainer [\d.]+ s, reset [\d.]+ s", out)  # no restore
     assert not finished(tmp_path, "trot_pace_canter_pronk")  # 1 of 2
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 1
@@ -115,7 +118,8 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     assert description["iteration"] == 1 and description["commit"] == session["commit"]  # the trainer's
     # The same command line again continues that run (no second run directory) and ends it.
     last = train.main(chained)
-    assert last["iteration"] == 2 and f"resumed {run} at iteration 1" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert last["iteration"] == 2 and f"resumed {run} at iteration 1" in out and "reset and restore" in out
     assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]
     assert RunCheckpoints(run / "checkpoints").latest_step() == 2
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
