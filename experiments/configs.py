@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from omnimimic_jax.env.config import EnvConfig
+from omnimimic_jax.labels.io import COMPLETED_VARIANT
 from omnimimic_jax.learn.trainer import LearnerConfig
 
 
@@ -25,7 +26,7 @@ class ExperimentConfig:
     name: str = "trot_pace_canter_pronk"
     motion_set: str = "trot_pace_canter_pronk"
     bank_dir: str = "motion_bank/labels"
-    label_variant: str = "R3"  # the bank must hold this variant (R1 / R2 / R3, Table IV)
+    label_variant: str = COMPLETED_VARIANT  # the bank must hold this variant (R1 / R2 / R3, Table IV)
     num_envs: int = 4096
     iterations: int = 2400
     seed: int = 0

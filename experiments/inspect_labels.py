@@ -40,8 +40,10 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
     print(f"{'gait':7s} {'Force RMSE N':>13s} {'Load RMSE':>10s} {'TD RMSE N s':>12s}   (R2 vs R3, backward)")
     for gait, clip in loaded.clips.items():
         r3 = label_io.read_bank(label_io.bank_path(args.bank, gait), dyn.model_hash(), fingerprint)
-        if str(r3["variant"]) != "R3":
-            raise SystemExit(f"{args.bank}/{gait}.npz holds variant {r3['variant']}, expected R3")
+        if str(r3["variant"]) != label_io.COMPLETED_VARIANT:
+            raise SystemExit(
+                f"{args.bank}/{gait}.npz holds variant {r3['variant']}, expected {label_io.COMPLETED_VARIANT}"
+            )
         r2 = label_bank.build_gait_bank(dyn, clip, variant="R2")
         table[gait] = label_differences(r2, r3)
         d = table[gait]

@@ -95,7 +95,7 @@ def summarize(results: dict[str, dict], seconds: float) -> str:
 def main(argv: list[str] | None = None) -> dict[str, dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", default="trot_pace_canter_pronk")
-    parser.add_argument("--variant", default="R3", choices=label_bank.VARIANTS)
+    parser.add_argument("--variant", default=label_io.COMPLETED_VARIANT, choices=label_io.VARIANTS)
     parser.add_argument("--seeds", default="inverse_dynamics", choices=label_bank.SEED_SOURCES)
     parser.add_argument("--seed-dir", default=None, help="tracked seeds: <seed-dir>/<gait>.npz")
     parser.add_argument("--motion-dir", default=None)

@@ -23,10 +23,10 @@ from omnimimic_jax import reflection, robot
 from omnimimic_jax.dynamics import Go2Dynamics
 from omnimimic_jax.labels import events
 from omnimimic_jax.labels import qp as label_qp
+from omnimimic_jax.labels.io import COMPLETED_VARIANT, VARIANTS
 from omnimimic_jax.motion import augment
 from omnimimic_jax.motion.clip import Clip
 
-VARIANTS = ("R1", "R2", "R3")
 SEED_SOURCES = ("inverse_dynamics", "tracked")
 # Forward inverse dynamics: forces and torques are free up to a tiny minimum-norm term, so the clip's
 # accelerations are matched wherever contact allows (a zero-force prior at the paper's weight
@@ -195,7 +195,7 @@ def build_gait_bank(
     dyn: Go2Dynamics,
     clip: Clip,
     seeds: ForwardSeeds | None = None,
-    variant: str = "R3",
+    variant: str = COMPLETED_VARIANT,
     name: str | None = None,
 ) -> dict[str, np.ndarray]:
     """Every label array of one gait, ``[condition, frame, ...]`` (schema: motion_bank/README.md)."""

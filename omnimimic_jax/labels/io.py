@@ -20,6 +20,10 @@ from omnimimic_jax.motion.clip import CONDITIONS
 from omnimimic_jax.motion.sources import REPO_ROOT
 
 SCHEMA_VERSION = 1
+# Table IV's label variants: R1 masks backward physical labels, R2 reverses them naively, R3 is DMA's
+# completion, the default bank and the common labels every evaluation scores against.
+VARIANTS = ("R1", "R2", "R3")
+COMPLETED_VARIANT = "R3"
 DEFAULT_DIR = REPO_ROOT / "motion_bank" / "labels"
 
 # name -> shape after the leading [condition, frame] axes (None: a per-clip array without them).
@@ -154,7 +158,7 @@ class LabelBank:
     num_frames: jnp.ndarray  # [G] int32
     gaits: tuple[str, ...] = struct.field(pytree_node=False, default=())
     fps: float = struct.field(pytree_node=False, default=50.0)
-    variant: str = struct.field(pytree_node=False, default="R3")
+    variant: str = struct.field(pytree_node=False, default=COMPLETED_VARIANT)
 
 
 def pad_frames(a, length: int, axis: int, is_valid: bool) -> np.ndarray:
@@ -211,7 +215,7 @@ def bank_metadata(
     motion_set_fingerprint: str,
     model_hash: str,
     fps: float = 50.0,
-    variant: str = "R3",
+    variant: str = COMPLETED_VARIANT,
     seed_source: str = "inverse_dynamics",
 ) -> dict[str, object]:
     """The metadata every bank file carries (see the module docstring)."""
