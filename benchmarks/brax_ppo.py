@@ -95,10 +95,11 @@ def measure(
     env = make_brax_env(build_trainer(cfg).env)
     ppo_config = cfg.learner.ppo  # Brax gets our batch, unroll, epochs and PPO coefficients
     steps_per_iteration = num_envs * ppo_config.steps_per_env
-    times = []
+    times, last_metrics = [], {}
 
     def progress(step, metrics):
         times.append((step, time.perf_counter()))
+        last_metrics.update(metrics)
 
     network = functools.partial(
         ppo_networks.make_ppo_networks,
@@ -130,7 +131,14 @@ def measure(
         seed=0,
     )
     (s1, t1), (s2, t2) = times[-2], times[-1]
-    return {"envs": num_envs, "brax_env_steps_per_s": (s2 - s1) / (t2 - t1), "shim": shimmed}
+    training = {k: float(v) for k, v in last_metrics.items() if k.startswith("training/")}
+    return {
+        "envs": num_envs,
+        "brax_env_steps_per_s": (s2 - s1) / (t2 - t1),
+        "shim": shimmed,
+        "env_steps": int(s2),
+        "training_metrics": training,  # Brax's last losses etc. (a check that its update ran)
+    }
 
 
 def main(argv=None):

@@ -1,7 +1,7 @@
 """The training-throughput benchmark on the CPU: its row arithmetic against hand-computed numbers, and
 its single-experiment and ``--stack`` paths end to end at four envs, so that a broken benchmark shows
-here and not in a GPU call; and the pieces of the Brax comparison it runs: the
-``device_put_replicated`` shim and the Brax ``Env`` adapter (the figures are measured on the GPU)."""
+here and not in a GPU call; and the Brax comparison it runs: the ``device_put_replicated`` shim, the
+Brax ``Env`` adapter and Brax's PPO trainer on it for two steps (the figures are measured on the GPU)."""
 
 import json
 
@@ -96,3 +96,19 @@ def test_brax_adapter_sizes_and_reward_follow_the_env(trot_env):
     groups = np.asarray(state.pipeline_state.reward)
     assert float(state.reward) == pytest.approx(0.5 * groups[0] + 0.5 * groups[1])
     assert float(state.done) == float(state.pipeline_state.done)
+
+
+def test_brax_ppo_trains_on_the_adapter_end_to_end(bank_dir):
+    """Brax's own PPO trainer (with the shim) runs two training steps of 4 envs x 24 steps on our env
+    and reports finite losses: the benchmark's Brax column cannot first fail in a GPU call."""
+    had = hasattr(jax, "device_put_replicated")
+    try:
+        result = brax_ppo.measure(num_envs=4, iterations=2, bank=str(bank_dir))
+    finally:
+        if not had:
+            del jax.device_put_replicated
+    assert result["shim"] is (not had)
+    assert result["env_steps"] == 4 * configs.full_method().learner.ppo.steps_per_env * 2
+    losses = ("training/policy_loss", "training/v_loss", "training/entropy_loss", "training/total_loss")
+    assert all(np.isfinite(result["training_metrics"][key]) for key in losses)
+    assert result["brax_env_steps_per_s"] > 0
