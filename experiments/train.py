@@ -14,7 +14,9 @@ counters) and continues it exactly; ``--iterations`` then sets the new total. ``
 stops (with a checkpoint) before the next iteration would end past the limit: a run longer than one
 GPU command is chained as ``--time-limit 560`` then ``--resume RUN_DIR --time-limit 560`` ..., or with
 one command line repeated: ``--continue`` resumes the run of NAME under ``--runs-dir`` trained last (and
-starts one when there is none), refusing if the settings asked for differ from that run's.
+starts one when there is none), refusing if the settings asked for differ from that run's. Before the
+first iteration it prints where the job's first seconds went ("ready after ... s: run directories, env
+and trainer, reset and restore"), which the time limit counts.
 
 Each checkpoint also writes ``portable.npz``: the learner's state without the env states and the AMP
 replay buffer (under 16 MB), for runs longer than one machine's lease. Copy ``config.json``,
