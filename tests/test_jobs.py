@@ -148,3 +148,21 @@ def test_queue_resumes_across_calls_and_machines(queue, tmp_path):
     assert [c for c in calls if c.startswith("experiments.evaluate")] == [
         f"experiments.evaluate {run} --protocols grid9 reference --out {run}/evaluation"
     ]
+
+
+def test_queue_with_no_protocols_trains_only_and_keeps_no_evaluation_time(queue, tmp_path):
+    """PROTOCOLS="" (evaluations on the CPU from the packs): the training gets the call's budget less
+    30 s, a finished run is not evaluated, and the next call skips it."""
+    common = {"TRACKING": "", "EXPERIMENTS": "ablation_b", "PROTOCOLS": ""}
+    out, _ = queue(1000, tmp_path / "m", **common)
+    assert "ablation_b not finished: call again" in out
+    out, packs = queue(1000, tmp_path / "m", **common)
+    assert "evaluate its export elsewhere" in out and "queue done" in out
+    assert (packs / "ablation_b.tgz").is_file()
+    out, _ = queue(1000, tmp_path / "m", **common)  # finished: nothing to train or evaluate
+    assert "queue done" in out and "train_and_evaluate" not in out
+    calls = queue.calls.read_text().splitlines()
+    assert not any(c.startswith("experiments.evaluate") for c in calls)
+    trains = [c for c in calls if c.startswith("experiments.train ablation_b")]
+    assert len(trains) == 2 and int(trains[0].split("--time-limit ")[1].split()[0]) > 1000 - 170
+    assert not list((tmp_path / "m/ablation_b/run0").glob("evaluation"))

@@ -9,7 +9,8 @@
 #   experiments/jobs/gpu_queue.sh BUDGET_S [RUNS_DIR=runs]
 #   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline", TRACKING=the four tracking_<gait>,
 #   PYTHON=python3; TRAIN_ARGS are added to every train command, e.g. TRAIN_ARGS="--num-envs 8
-#   --iterations 2" for a CPU smoke run)
+#   --iterations 2" for a CPU smoke run; PROTOCOLS="grid9 reference" are evaluated after training, and
+#   PROTOCOLS="" trains only, keeping no time for an evaluation: evaluate the packs' exports on the CPU)
 #
 # On the device machine (wheels from ../shared/tools/device-wheels.sh, carried as .whl/, with the label
 # bank and the clips in motion_bank/): install the wheels into /tmp/site, export
@@ -54,14 +55,17 @@ if [ -n "$tracking" ] && ! finished $tracking; then
   finished $tracking || { log "tracking not finished: call again"; exit 0; }
   log "tracking finished"
 fi
+export PROTOCOLS=${PROTOCOLS-grid9 reference}
+# 170 s: an evaluation (Grid-9^3 and the reference protocol, with their compiles) after the training;
+# 30 s without one: the last iteration, the final checkpoint and the pack.
+reserve=$([ -n "$PROTOCOLS" ] && echo 170 || echo 30)
 for name in ${EXPERIMENTS-apex_baseline}; do
-  if finished "$name" && ls "$runs/$name"/*/evaluation/results.json >/dev/null 2>&1; then
-    continue  # trained and evaluated by an earlier call
+  if finished "$name" && { [ -z "$PROTOCOLS" ] || ls "$runs/$name"/*/evaluation/results.json >/dev/null 2>&1; }; then
+    continue  # trained (and evaluated) by an earlier call
   fi
-  # 170 s: an evaluation (Grid-9^3 and the reference protocol, with their compiles) after the training.
   if [ "$(left)" -lt 240 ]; then log "$(left) s left: $name waits for the next call"; exit 0; fi
-  log "train_and_evaluate.sh $name $(($(left) - 170))"
-  "$jobs/train_and_evaluate.sh" "$name" "$(($(left) - 170))" "$runs" 2>&1 | tee -a "$runs/logs/$name.log" |
+  log "train_and_evaluate.sh $name $(($(left) - reserve))"
+  "$jobs/train_and_evaluate.sh" "$name" "$(($(left) - reserve))" "$runs" 2>&1 | tee -a "$runs/logs/$name.log" |
     awk '!/^it / || NR % 100 == 0' | tail -n 40
   pack "$name" "$name"
   finished "$name" || { log "$name not finished: call again"; exit 0; }
