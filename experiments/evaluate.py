@@ -46,11 +46,12 @@ from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import filmstrip, grid, metrics, plots
 from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
+from omnimimic_jax.labels.io import COMPLETED_VARIANT
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
-# The labels every evaluation compares against (Table IV: R1, R2 and R3 alike): the full method's, whose
-# bank is ExperimentConfig.bank_dir (the fallback of common_reference_labels).
-COMMON_LABEL_VARIANT = ExperimentConfig.label_variant
+# The labels every evaluation compares against (Table IV: R1, R2 and R3 alike): DMA's completed labels,
+# the full method's, whose bank is ExperimentConfig.bank_dir (the fallback of common_reference_labels).
+COMMON_LABEL_VARIANT = COMPLETED_VARIANT
 FINE_VALUES = (41, 41, 31)
 # Table II of the paper (Mean rows; per gait in PAPER_PER_GAIT): q, h, x_ee, Cmd, Grid-9^3.
 PAPER_COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")

@@ -103,13 +103,13 @@ def build_env(cfg: configs.ExperimentConfig, env_config=None) -> Go2Env:
     fingerprint = load_motion_set(cfg.motion_set).fingerprint()
     bank = label_io.load_device_bank(env_config.gaits, bank_dir, robot.model_hash(), fingerprint)
     if bank.variant != cfg.label_variant:
-        # Training needs the config's variant; experiments.evaluate always needs R3 (the common labels).
+        # Training needs the config's variant; experiments.evaluate always the completed (common) labels.
         raise SystemExit(
             f"{bank_dir}: holds label variant {bank.variant}, but experiment '{cfg.name}' needs "
             f"{cfg.label_variant} labels here (training reads its config's variant, experiments.evaluate "
-            f"the common R3 labels); name a bank of {cfg.label_variant} labels (train: --set bank_dir=DIR, "
-            f"evaluate: --bank DIR) or build one: python -m experiments.make_labels --variant "
-            f"{cfg.label_variant} --out DIR"
+            f"the common {label_io.COMPLETED_VARIANT} labels); name a bank of {cfg.label_variant} labels "
+            f"(train: --set bank_dir=DIR, evaluate: --bank DIR) or build one: python -m "
+            f"experiments.make_labels --variant {cfg.label_variant} --out DIR"
         )
     tables = build_reference_tables(
         bank,
