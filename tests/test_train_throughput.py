@@ -70,18 +70,23 @@ def test_single_experiment_row_has_its_phases(bank_dir, capsys):
     assert "policies" not in row and "brax_env_steps_per_s" not in row
 
 
-def test_device_put_replicated_shim_stacks_on_a_device_axis():
-    had = hasattr(jax, "device_put_replicated")  # JAX >= 0.10 removed it; Brax 0.14.2 calls it
-    try:
-        assert brax_ppo.install_device_put_replicated_shim() is (not had)
-        assert brax_ppo.install_device_put_replicated_shim() is False  # there now
-        devices = jax.local_devices()
-        out = jax.device_put_replicated({"w": jnp.arange(3.0), "b": jnp.float32(2.0)}, devices)
-        assert out["w"].shape == (len(devices), 3) and out["b"].shape == (len(devices),)
-        np.testing.assert_array_equal(np.asarray(out["w"]), np.tile(np.arange(3.0), (len(devices), 1)))
-    finally:
-        if not had:
-            del jax.device_put_replicated
+@pytest.fixture
+def had_device_put_replicated():
+    """Whether JAX had ``device_put_replicated`` before the test (JAX >= 0.10 removed it; Brax 0.14.2
+    calls it); a shim the test installs is removed afterwards, so later tests see JAX as it was."""
+    had = hasattr(jax, "device_put_replicated")
+    yield had
+    if not had and hasattr(jax, "device_put_replicated"):
+        del jax.device_put_replicated
+
+
+def test_device_put_replicated_shim_stacks_on_a_device_axis(had_device_put_replicated):
+    assert brax_ppo.install_device_put_replicated_shim() is (not had_device_put_replicated)
+    assert brax_ppo.install_device_put_replicated_shim() is False  # there now
+    devices = jax.local_devices()
+    out = jax.device_put_replicated({"w": jnp.arange(3.0), "b": jnp.float32(2.0)}, devices)
+    assert out["w"].shape == (len(devices), 3) and out["b"].shape == (len(devices),)
+    np.testing.assert_array_equal(np.asarray(out["w"]), np.tile(np.arange(3.0), (len(devices), 1)))
 
 
 def test_brax_adapter_sizes_and_reward_follow_the_env(trot_env):
@@ -98,16 +103,11 @@ def test_brax_adapter_sizes_and_reward_follow_the_env(trot_env):
     assert float(state.done) == float(state.pipeline_state.done)
 
 
-def test_brax_ppo_trains_on_the_adapter_end_to_end(bank_dir):
+def test_brax_ppo_trains_on_the_adapter_end_to_end(bank_dir, had_device_put_replicated):
     """Brax's own PPO trainer (with the shim) runs two training steps of 4 envs x 24 steps on our env
     and reports finite losses: the benchmark's Brax column cannot first fail in a GPU call."""
-    had = hasattr(jax, "device_put_replicated")
-    try:
-        result = brax_ppo.measure(num_envs=4, iterations=2, bank=str(bank_dir))
-    finally:
-        if not had:
-            del jax.device_put_replicated
-    assert result["shim"] is (not had)
+    result = brax_ppo.measure(num_envs=4, iterations=2, bank=str(bank_dir))
+    assert result["shim"] is (not had_device_put_replicated)
     assert result["env_steps"] == 4 * configs.full_method().learner.ppo.steps_per_env * 2
     losses = ("training/policy_loss", "training/v_loss", "training/entropy_loss", "training/total_loss")
     assert all(np.isfinite(result["training_metrics"][key]) for key in losses)
