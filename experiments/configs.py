@@ -85,6 +85,15 @@ VARIANT_CHANGES = {
     # 0.998 leaves d_t = 0.32 at iteration 2400). A 600-iteration diagnostic with it stepped sideways where
     # the full-budget paper-setting run does not (artifacts/diagnostics/prior_decay_099).
     "trot_pace_canter_pronk_fast_prior": {"env.guidance.decay_base": 0.99},
+    # Not in the paper: the upper bound of command following in our env and PPO (#43). The style group's
+    # advantage is weighted 0 (its critic still trains), no torque guidance, no physics reward, commands
+    # uniform over the full box from the first iteration: nothing competes with the task group.
+    "task_only": {
+        **UNIFORM_COMMANDS,
+        "env.guidance.enabled": False,
+        "env.physics_reward.enabled": False,
+        "learner.ppo.group_weights": (0.0, 1.0),
+    },
     # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
     "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
     "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},
