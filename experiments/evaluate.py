@@ -276,11 +276,12 @@ def main(argv: list[str] | None = None) -> dict:
         mse = run_grid(stand_env, actor, values, args.steps, args.chunk, chunk_dir, name)
         entry = grid_scores(mse, cfg.env.gaits) | {"values": values, "steps": args.steps}
         entry["chunk_seconds"] = chunk_seconds(chunk_dir)
+        # Per-axis agreement (vx, vy, wz; %), per gait and over all gaits (Fig. 6's measure) on this grid.
+        c_max = np.asarray(grid.C_MAX)
+        per_gait, all_gaits = metrics.grid_agreement(mse, c_max)
+        entry["per_gait_agreement"] = dict(zip(cfg.env.gaits, per_gait.round(2).tolist(), strict=True))
+        entry["all_gaits_agreement"] = all_gaits.round(2).tolist()
         if name == "fine":
-            c_max = np.asarray(grid.C_MAX)
-            per_gait, all_gaits = metrics.grid_agreement(mse, c_max)
-            entry["per_gait_agreement"] = dict(zip(cfg.env.gaits, per_gait.round(2).tolist(), strict=True))
-            entry["all_gaits_agreement"] = all_gaits.round(2).tolist()
             entry["marginal_agreement"] = metrics.marginal_agreement(mse, grid.grid_commands(values), c_max)
             plots.radar(entry["per_gait_agreement"], entry["all_gaits_agreement"], out / "radar.png")
             t = stand_env.tables

@@ -93,6 +93,18 @@ def build_trainer(cfg: configs.ExperimentConfig) -> Trainer:
     return _TRAINERS[key]
 
 
+_STACKS: dict[tuple[int, ...], StackedTrainer] = {}
+
+
+def stacked_trainer(trainers: list[Trainer]) -> StackedTrainer:
+    """One program of ``trainers`` (cached like :func:`build_trainer`'s, so a continued sweep or stack in the
+    same process reuses its compiled iteration)."""
+    key = tuple(id(t) for t in trainers)
+    if key not in _STACKS:
+        _STACKS[key] = StackedTrainer(trainers)
+    return _STACKS[key]
+
+
 def build_env(cfg: configs.ExperimentConfig, env_config=None) -> Go2Env:
     """The experiment's environment on its label bank; ``env_config`` replaces ``cfg.env`` (e.g. its
     :func:`~omnimimic_jax.env.config.evaluation_config`)."""
@@ -324,7 +336,7 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
         split = lambda tree: [tree]  # noqa: E731
     else:
         try:
-            program = StackedTrainer(trainers)
+            program = stacked_trainer(trainers)
         except ValueError as err:
             raise SystemExit(f"{', '.join(c.name for c in cfgs)}: cannot train together: {err}") from None
         state, split = program.stack(states), program.unstack
@@ -344,6 +356,9 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
         f"{ready - built:.1f} s",
         flush=True,
     )
+    # Each run's lines are tagged with its experiment, or its directory where names repeat (a sweep).
+    tags = [r.cfg.name for r in runs]
+    tags = tags if len(set(tags)) == len(tags) else [r.dir.name for r in runs]
     last: list[dict[str, float]] = [{} for _ in runs]
     times = []
     with _StopOnSignal() as stop:
@@ -356,11 +371,11 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
             elapsed = time.perf_counter() - t0
             times.append(elapsed)
             steady = np.mean(times[1:]) if len(times) > 1 else elapsed
-            for run, row in zip(runs, last, strict=True):
+            for run, tag, row in zip(runs, tags, last, strict=True):
                 row["iteration_s"] = elapsed
                 row["env_steps_per_s"] = row["env_steps"] / elapsed  # this run's own steps
                 line = progress_line(row, total, row["env_steps_per_s"], steady * (total - it - 1))
-                print(line if len(runs) == 1 else f"{run.cfg.name} {line}", flush=True)
+                print(line if len(runs) == 1 else f"{tag} {line}", flush=True)
                 run.record(it + 1, row)
             if not learner_is_finite(state):
                 # Stop at once: iterating on NaN parameters only wastes the machine, and nothing is saved.
@@ -474,7 +489,7 @@ def _plan(name: str, args: argparse.Namespace) -> _Plan:
     if cfg.name != name:
         raise SystemExit(f"{resume_dir} is a run of '{cfg.name}', not '{name}'")
     if requested is not None:
-        _check_continued_config(resume_dir, saved, requested)
+        check_continued_config(resume_dir, saved, requested)
     elif args.set or args.num_envs or args.seed is not None:
         raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
     changes = {k: updates[k] for k in RESUME_MAY_CHANGE if updates[k] is not None}
@@ -492,10 +507,11 @@ def _plan(name: str, args: argparse.Namespace) -> _Plan:
 RESUME_MAY_CHANGE = ("iterations", "bank_dir")
 
 
-def _check_continued_config(run_dir: Path, saved: dict, requested: configs.ExperimentConfig) -> None:
+def check_continued_config(run_dir: Path, saved: dict, requested: configs.ExperimentConfig) -> None:
     """``--continue`` with settings that differ from the run's own (``saved``, its ``config.json``) would
     silently train something else: refuse, naming the fields."""
-    saved = _flat(saved)
+    # The saved config as loaded (fields added since it was written take their defaults).
+    saved = _flat(configs.to_dict(configs.from_dict(saved)))
     wanted = _flat(configs.to_dict(requested))
     differ = sorted(
         k

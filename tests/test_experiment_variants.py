@@ -102,8 +102,10 @@ def test_data_variants_train_together_with_the_full_method(bank_dir):
         for n in names
     ]
     stacked = StackedTrainer([train.build_trainer(cfg) for cfg in cfgs])
-    assert stacked.tables.qpos.shape[0] == 3
-    # An ablation changes the env itself: it does not stack.
+    assert stacked.run_params.tables.qpos.shape[0] == 3
+    # An ablation changes the env's structure (its reference conditions): it does not stack.
     ablation = dataclasses.replace(cfgs[0], env=configs.get("ablation_c").env)
-    with pytest.raises(ValueError, match="differs from trainer 0 in env config"):
+    with pytest.raises(
+        ValueError, match=r"differs from trainer 0 in structural setting\(s\) env.episode.conditions"
+    ):
         StackedTrainer([train.build_trainer(cfgs[0]), train.build_trainer(ablation)])

@@ -331,6 +331,7 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
     float rounding), and policy 1's observations read pace's clip, not trot's."""
     import jax
 
+    from omnimimic_jax.env.go2 import frame_of
     from omnimimic_jax.env.reference import stack_tables
     from omnimimic_jax.learn.stacked import StackedTrainer
     from omnimimic_jax.learn.trainer import Trainer
@@ -374,7 +375,9 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
     def features(env):
         return jax.vmap(
             lambda r: motion_features(
-                env._table("qpos", r), env._table("qvel", r), env._table("feet_heading", r).reshape(-1)
+                frame_of(env.tables, "qpos", r),
+                frame_of(env.tables, "qvel", r),
+                frame_of(env.tables, "feet_heading", r).reshape(-1),
             )
         )(ref)
 
@@ -399,5 +402,7 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
     with pytest.raises(SystemExit, match=r"lockstep.*at 3 of 4.*at 2 of 4"):
         train.main([*names, *common, "--iterations", "4"])
     other = Trainer(pace.env, dataclasses.replace(pace.config, gamma_r=0.5), 4)
-    with pytest.raises(ValueError, match="trainer 1 differs from trainer 0 in learner config"):
+    with pytest.raises(
+        ValueError, match=r"trainer 1 differs from trainer 0 in structural setting\(s\) learner.gamma_r"
+    ):
         StackedTrainer([trot, other])

@@ -1,5 +1,5 @@
 """The one place the single-env functions are batched: ``vmap`` over envs, with the domain parameters
-batched and the training progress shared."""
+batched and the training progress, settings and reference tables shared."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.randomize import sample_domain
 from omnimimic_jax.env.state import EnvParams, Progress
 
-PARAM_AXES = EnvParams(domain=0, progress=None)
+PARAM_AXES = EnvParams(domain=0, progress=None, settings=None, tables=None)
 
 
 def batched_reset(env: Go2Env):

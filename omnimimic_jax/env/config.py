@@ -6,8 +6,10 @@ from __future__ import annotations
 import dataclasses
 
 from omnimimic_jax import robot
+from omnimimic_jax.settings import sweepable
 
 
+@sweepable("iterations", "ls_iterations", "substep_unroll")
 @dataclasses.dataclass(frozen=True)
 class SolverConfig:
     # Two Newton iterations: one leaves foot forces ~20 N RMSE from converged MuJoCo C, two ~3 N
@@ -17,6 +19,7 @@ class SolverConfig:
     substep_unroll: int = 1  # unroll of the substep scan
 
 
+@sweepable("start", "clip_end_timeout", "phase_bins", "conditions")
 @dataclasses.dataclass(frozen=True)
 class EpisodeConfig:
     """Episode starts and ends. The full method starts from the reference state at a sampled frame
@@ -38,6 +41,7 @@ class EpisodeConfig:
     tilt_cos_max: float = -0.5  # terminate when projected gravity z exceeds this (tilt beyond 60 deg)
 
 
+@sweepable("sampler", "follow_reference")
 @dataclasses.dataclass(frozen=True)
 class CommandConfig:
     sampler: str = "doce"  # "doce" (Eq. 5) or "uniform" (baselines)
@@ -49,6 +53,7 @@ class CommandConfig:
     tolerance: tuple[float, float, float] = (0.5, 0.5, 0.5)  # per-axis tolerance of g_cmd
 
 
+@sweepable("touchdown_frames")
 @dataclasses.dataclass(frozen=True)
 class GuidanceConfig:
     enabled: bool = True
@@ -65,6 +70,7 @@ class GuidanceConfig:
     touchdown_frames: int = 2  # "near touchdown": a reference touchdown within +-2 frames
 
 
+@sweepable("change_gait")
 @dataclasses.dataclass(frozen=True)
 class PhysicsRewardConfig:
     enabled: bool = True
@@ -79,6 +85,7 @@ class PhysicsRewardConfig:
     contact_threshold: float = 1.0  # N: a foot is in contact above this normal force
 
 
+@sweepable()
 @dataclasses.dataclass(frozen=True)
 class RewardScales:
     """Scales of the named terms; each term is multiplied by its scale and the control dt."""
@@ -98,6 +105,22 @@ class RewardScales:
     impact_reduction: float = 2.5e-3
 
 
+@sweepable()
+@dataclasses.dataclass(frozen=True)
+class RewardSigmas:
+    """Kernel widths of the exponential imitation and tracking terms, r = exp(-e / sigma), in the units
+    of their error e (APEX's values): mean squared joint error (rad^2), summed squared foot-position
+    error over 12 coordinates (m^2), squared quaternion distance, squared velocity errors ((m/s)^2,
+    (rad/s)^2)."""
+
+    joint_imitation: float = 0.01
+    feet_imitation: float = 0.01
+    orientation_imitation: float = 0.5
+    lin_vel_tracking: float = 0.25
+    ang_vel_tracking: float = 0.25
+
+
+@sweepable()
 @dataclasses.dataclass(frozen=True)
 class NoiseConfig:
     level: float = 1.0
@@ -107,6 +130,7 @@ class NoiseConfig:
     joint_vel: float = 1.5  # rad/s
 
 
+@sweepable()
 @dataclasses.dataclass(frozen=True)
 class DomainRandomizationConfig:
     enabled: bool = True
@@ -121,6 +145,7 @@ class DomainRandomizationConfig:
     push_ang_vel: float = 0.8  # rad/s: base angular velocity set to U(-w, w)
 
 
+@sweepable("gaits", "substeps", "solver", "reference_observation", "step_mean_foot_force")
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
     gaits: tuple[str, ...] = ("trot", "pace", "canter", "pronk")
@@ -134,6 +159,12 @@ class EnvConfig:
     guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
     physics_reward: PhysicsRewardConfig = dataclasses.field(default_factory=PhysicsRewardConfig)
     rewards: RewardScales = dataclasses.field(default_factory=RewardScales)
+    sigmas: RewardSigmas = dataclasses.field(default_factory=RewardSigmas)
+    # Not in the paper (#43): the joint and feet imitation terms weighted by command compatibility,
+    # r x (1 - k (1 - g_cmd)) with g_cmd of Eq. 2's gate: k = 0 is the paper, k = 1 imitates the clip
+    # fully only where the command matches the reference's, so a command the clip cannot serve
+    # (sideways from a forward trot) is not fought by the style group.
+    imitation_command_gate: float = 0.0
     noise: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)
     domain: DomainRandomizationConfig = dataclasses.field(default_factory=DomainRandomizationConfig)
     # Tracking policies (label collection, never deployed): the actor also sees the reference frame's

@@ -16,8 +16,6 @@ One control step (50 Hz):
 
 from __future__ import annotations
 
-import copy
-
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -25,7 +23,7 @@ import numpy as np
 from mujoco import mjx
 from mujoco.mjx._src import support as mjx_support
 
-from omnimimic_jax import frames, robot
+from omnimimic_jax import frames, robot, settings
 from omnimimic_jax.env import doce, guidance, rewards, schedules
 from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.env.reference import ReferenceTables
@@ -51,6 +49,11 @@ CRITIC_OBS_SIZE = 81
 LIN_VEL_OBS_SCALE = 2.0
 BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visual geom)
 CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
+
+
+def frame_of(tables: ReferenceTables, name: str, ref: Reference):
+    """Table ``name`` at the reference's (gait, condition, frame)."""
+    return getattr(tables, name)[ref.gait, ref.condition, ref.frame]
 
 
 class Go2Env:
@@ -91,12 +94,13 @@ class Go2Env:
         self.total_mass = float(m.body_mass.sum())
         self.touchdown_window = round(0.1 / config.control_dt)
 
-    def on_tables(self, tables: ReferenceTables) -> Go2Env:
-        """This env reading ``tables`` instead (the same fields; inside a ``vmap`` over policies, one
-        policy's slice of stacked tables): the MJX model and config are shared, not rebuilt."""
-        env = copy.copy(self)
-        env.tables = tables
-        return env
+    def resolve(self, params: EnvParams) -> tuple[EnvConfig, ReferenceTables]:
+        """The settings and tables a call reads: ``params``' own where given (one run of a sweep, its
+        numeric settings traced), else the env's. Structural settings always come from ``self.config``
+        (they are the same in every run of a program)."""
+        cfg = self.config if params.settings is None else params.settings
+        tables = self.tables if params.tables is None else params.tables
+        return cfg, tables
 
     # --- model and references -----------------------------------------------------------------
 
@@ -108,13 +112,9 @@ class Go2Env:
         ipos = m.body_ipos.at[self.base_body].add(domain.com_offset)
         return m.replace(geom_friction=friction, body_mass=mass, body_ipos=ipos)
 
-    def _table(self, name: str, ref: Reference):
-        return getattr(self.tables, name)[ref.gait, ref.condition, ref.frame]
-
-    def _sample_reference(self, key) -> Reference:
+    def _sample_reference(self, t: ReferenceTables, key) -> Reference:
         """Gait uniform; cycle-progress bin uniform; condition uniform (over ``episode.conditions``)
         within the bin; frame uniform."""
-        t = self.tables
         kg, kb, kc, kf = jax.random.split(key, 4)
         gait = jax.random.randint(kg, (), 0, t.num_frames.shape[0])
         b = jax.random.randint(kb, (), 0, t.reset_counts.shape[2])
@@ -124,12 +124,14 @@ class Go2Env:
         k = jnp.floor(jax.random.uniform(kf, ()) * count).astype(jnp.int32)
         return Reference(gait=gait, condition=cond, frame=t.reset_frames[gait, cond, b, k])
 
-    def _draw_command(self, key, ref: Reference, progress) -> jnp.ndarray:
-        cfg = self.config.command
+    def _draw_command(self, cfg: EnvConfig, t: ReferenceTables, key, ref: Reference, progress):
+        cmd = cfg.command
         signs = jnp.asarray(CONDITION_SIGNS)[ref.condition]
-        p = schedules.linear_progress(progress.iteration, cfg.curriculum_iterations)
-        c = self.command_sampler(key, self._table("command", ref), signs[0], signs[1], p, cfg.c_max)
-        stand = jnp.linalg.norm(c[:2]) < cfg.stand_threshold
+        p = schedules.linear_progress(progress.iteration, cmd.curriculum_iterations)
+        c = self.command_sampler(
+            key, frame_of(t, "command", ref), signs[0], signs[1], p, jnp.asarray(cmd.c_max)
+        )
+        stand = jnp.linalg.norm(c[:2]) < cmd.stand_threshold
         return c.at[:2].set(jnp.where(stand, 0.0, c[:2]))
 
     # --- reset ---------------------------------------------------------------------------------
@@ -137,17 +139,19 @@ class Go2Env:
     def reset(self, params: EnvParams, key) -> EnvState:
         """A fresh episode at a sampled reference (gait, condition, frame) with a drawn command."""
         k_ref, k_rest = jax.random.split(key)
-        return self.reset_to(params, k_rest, self._sample_reference(k_ref))
+        _, t = self.resolve(params)
+        return self.reset_to(params, k_rest, self._sample_reference(t, k_ref))
 
     def reset_to(self, params: EnvParams, key, ref: Reference, command=None) -> EnvState:
         """A fresh episode at the given reference; ``command`` [3] (vx, vy m/s base frame, wz rad/s)
         fixes the first command (default: drawn by the sampler). For evaluation, with
         ``command.resample_steps`` beyond the episode the command then stays fixed."""
         k_noise, k_cmd, k_state, k_obs = jax.random.split(key, 4)
-        ep = self.config.episode
+        cfg, t = self.resolve(params)
+        ep = cfg.episode
         if ep.start == "reference":
-            qpos = self._table("qpos", ref)
-            qvel = self._table("qvel", ref)
+            qpos = frame_of(t, "qpos", ref)
+            qvel = frame_of(t, "qvel", ref)
             noise = jax.random.uniform(k_noise, (12,), minval=-ep.joint_noise, maxval=ep.joint_noise)
             qpos = qpos.at[7:].add(noise)
         elif ep.start == "standing":
@@ -163,22 +167,22 @@ class Go2Env:
         data = self._data0.replace(
             qpos=qpos, qvel=qvel, ctrl=jnp.zeros(12), qacc_warmstart=jnp.zeros(robot.NV), time=jnp.zeros(())
         )
-        if self.config.command.follow_reference:
-            command = self._table("command", ref)
+        if cfg.command.follow_reference:
+            command = frame_of(t, "command", ref)
         elif command is None:
-            command = self._draw_command(k_cmd, ref, params.progress)
+            command = self._draw_command(cfg, t, k_cmd, ref, params.progress)
         zeros4, zeros43 = jnp.zeros(4), jnp.zeros((4, 3))
         state = EnvState(
             data=data,
             ref=ref,
             command=command,
-            resample_in=jnp.asarray(self.config.command.resample_steps, dtype=jnp.int32),
+            resample_in=jnp.asarray(cfg.command.resample_steps, dtype=jnp.int32),
             episode_step=jnp.zeros((), dtype=jnp.int32),
             last_action=jnp.zeros(12),
             last_joint_vel=qvel[6:],
             last_foot_pos=zeros43,
             last_foot_vz=zeros4,
-            last_contact=self._table("contact", ref) > 0.5,
+            last_contact=frame_of(t, "contact", ref) > 0.5,
             foot_force=zeros43,
             foot_force_step_mean=zeros43,
             impulse_accum=zeros43,
@@ -206,21 +210,21 @@ class Go2Env:
             nonfinite=jnp.zeros(()),
             key=k_state,
         )
-        obs, critic = self._observe(state, k_obs)
+        obs, critic = self._observe(cfg, t, state, k_obs)
         return state.replace(obs=obs, critic_obs=critic, terminal_critic_obs=critic)
 
     # --- observations --------------------------------------------------------------------------
 
-    def _observe(self, state: EnvState, key):
+    def _observe(self, cfg: EnvConfig, t: ReferenceTables, state: EnvState, key):
         """Actor [49] (noisy) and critic [81] (noise-free, privileged) observations."""
         qpos, qvel = state.data.qpos, state.data.qvel
         quat = qpos[3:7]
-        one_hot = jax.nn.one_hot(self.tables.gait_code[state.ref.gait], len(GAITS))
+        one_hot = jax.nn.one_hot(t.gait_code[state.ref.gait], len(GAITS))
         terms = actor_terms(
             qvel[3:6], quat, qpos[7:] - self.default_pose, qvel[6:], state.last_action, state.command, one_hot
         )
         clean, tail = terms[:4], terms[4:]  # noise on the sensed terms only
-        n = self.config.noise
+        n = cfg.noise
         noise = [n.ang_vel, n.gravity, n.joint_pos, n.joint_vel]  # raw units: scaled like their term
         scales = [s * jnp.asarray(t.scale) for s, t in zip(noise, ACTOR_OBS_TERMS[:4], strict=True)]
         keys = jax.random.split(key, 4)
@@ -228,12 +232,12 @@ class Go2Env:
             x + n.level * s * jax.random.uniform(k, x.shape, minval=-1.0, maxval=1.0)
             for x, s, k in zip(clean, scales, keys, strict=True)
         ]
-        t, ref = self.tables, state.ref
+        ref = state.ref
         phase_index = ref.frame / jnp.maximum(t.num_frames[ref.gait] - 1, 1)
         reference = []
-        if self.config.reference_observation:
-            feet = self._table("feet_heading", ref).reshape(-1)
-            ref_features = motion_features(self._table("qpos", ref), self._table("qvel", ref), feet)
+        if cfg.reference_observation:
+            feet = frame_of(t, "feet_heading", ref).reshape(-1)
+            ref_features = motion_features(frame_of(t, "qpos", ref), frame_of(t, "qvel", ref), feet)
             reference = [ref_features, phase_index[None]]
         actor = jnp.concatenate([*noisy, *tail, *reference])
         rot = frames.quat_to_matrix(quat)
@@ -244,9 +248,9 @@ class Go2Env:
                 *tail,
                 lin_vel_body * LIN_VEL_OBS_SCALE,
                 phase_index[None],
-                self._table("qpos", ref)[7:],
-                self._table("feet_heading", ref).reshape(-1),
-                self._table("contact", ref),
+                frame_of(t, "qpos", ref)[7:],
+                frame_of(t, "feet_heading", ref).reshape(-1),
+                frame_of(t, "contact", ref),
             ]
         )
         return actor, critic
@@ -269,7 +273,8 @@ class Go2Env:
         return jnp.stack(forces)
 
     def step(self, params: EnvParams, state: EnvState, action: jnp.ndarray) -> EnvState:
-        cfg, t, ref = self.config, self.tables, state.ref
+        cfg, t = self.resolve(params)
+        ref = state.ref
         model = self._domain_model(params.domain)
         progress = params.progress
         key, k_noise, k_cmd, k_push, k_reset = jax.random.split(state.key, 5)
@@ -283,41 +288,41 @@ class Go2Env:
         features_start = motion_features(
             data.qpos, data.qvel, frames.world_to_heading(feet_start - data.qpos[:3], robot_yaw).reshape(-1)
         )
-        ref_cmd = self._table("command", ref)
+        ref_cmd = frame_of(t, "command", ref)
         g_cmd = guidance.command_compatibility(state.command, ref_cmd, jnp.asarray(cfg.command.tolerance))
-        ref_contact = self._table("contact", ref)
+        ref_contact = frame_of(t, "contact", ref)
         gate = guidance.guidance_gate(
             g_cmd,
-            self._table("stable_support", ref),
-            self._table("near_touchdown", ref),
+            frame_of(t, "stable_support", ref),
+            frame_of(t, "near_touchdown", ref),
             (jnp.sum(ref_contact) > 0).astype(jnp.float32),
             cfg.guidance.stable_weight,
         )
-        valid, conf = self._table("valid", ref), self._table("confidence", ref)
+        valid, conf = frame_of(t, "valid", ref), frame_of(t, "confidence", ref)
         g = cfg.guidance
         weights = guidance.GuidanceWeights(g.w_v, g.w_tau, g.w_s, g.w_f, g.gamma_tau)
         dtau_phy = jnp.zeros(12)
-        if g.physical_residual:
+        if self.config.guidance.physical_residual:  # structural: computed if any run of the program uses it
             jac = self._foot_joint_jacobians(model, data, robot_yaw)
-            eta = valid * conf * ref_contact * (1.0 - self._table("transition", ref))
+            eta = valid * conf * ref_contact * (1.0 - frame_of(t, "transition", ref))
             eta = eta * (state.episode_step > 0)  # no measured force yet after a reset
             measured = self.measured_foot_force(state.foot_force, state.foot_force_step_mean)
             force_actual_h = frames.world_to_heading(measured, robot_yaw)
-            feedback = guidance.force_feedback(jac, self._table("force_heading", ref), force_actual_h, eta)
-            dtau_phy = guidance.physical_residual(
+            feedback = guidance.force_feedback(jac, frame_of(t, "force_heading", ref), force_actual_h, eta)
+            dtau_phy = settings.factor(g.physical_residual) * guidance.physical_residual(
                 weights,
                 cfg.kd,
-                self._table("qvel", ref)[6:],
+                frame_of(t, "qvel", ref)[6:],
                 valid,
                 conf,
-                self._table("tau", ref),
-                self._table("tau_seed", ref),
+                frame_of(t, "tau", ref),
+                frame_of(t, "tau_seed", ref),
                 feedback,
             )
         d_t = schedules.exponential_decay(progress.control_steps, g.decay_base, g.decay_per)
         alpha = schedules.half_cosine_decay(progress.iteration, 0.0, g.alpha_stop)
-        enabled = 1.0 if g.enabled else 0.0
-        q_ref = self._table("qpos", ref)[7:]
+        enabled = settings.factor(g.enabled)
+        q_ref = frame_of(t, "qpos", ref)[7:]
         residual = (
             alpha
             * gate
@@ -328,7 +333,7 @@ class Go2Env:
         q_target = self.default_pose + cfg.action_scale * action
 
         data, taus, guides, substep_forces = self.simulate(
-            model, data, q_target, kp, kd, params.domain.motor_offset, enabled * d_t, q_ref, residual
+            model, data, q_target, kp, kd, params.domain.motor_offset, enabled * d_t, q_ref, residual, cfg.kp
         )
         data = mjx.kinematics(model, data)
         foot_force = self.foot_forces(model, data)
@@ -359,19 +364,23 @@ class Go2Env:
         # Style rewards.
         stand = jnp.linalg.norm(state.command[:2]) < cfg.command.stand_threshold
         q_imit = jnp.where(stand, self.default_pose, q_ref)
-        feet_imit = jnp.where(stand, self.default_feet_heading, self._table("feet_heading", ref))
-        joint_r = rewards.joint_imitation(qpos[7:], q_imit)
-        feet_r = rewards.feet_imitation(feet_heading, feet_imit)
-        orient_r = rewards.orientation_imitation(frames.tilt_quat(quat), self._table("tilt_quat", ref))
+        feet_imit = jnp.where(stand, self.default_feet_heading, frame_of(t, "feet_heading", ref))
+        sig = cfg.sigmas
+        compatible = 1.0 - cfg.imitation_command_gate * (1.0 - g_cmd)
+        joint_r = compatible * rewards.joint_imitation(qpos[7:], q_imit, sig.joint_imitation)
+        feet_r = compatible * rewards.feet_imitation(feet_heading, feet_imit, sig.feet_imitation)
+        orient_r = rewards.orientation_imitation(
+            frames.tilt_quat(quat), frame_of(t, "tilt_quat", ref), sig.orientation_imitation
+        )
         phys, physics_terms, impulse = self._physics_reward(
-            state, ref, progress, g_cmd, gate, contact, load_share, total_fz, force_h, valid, conf
+            cfg, t, state, ref, progress, g_cmd, gate, contact, load_share, total_fz, force_h, valid, conf
         )
         physics_terms = physics_terms.replace(guide_norm=jnp.linalg.norm(guides[-1]))
 
         # Task rewards.
-        lin_r = rewards.lin_vel_tracking(state.command[:2], lin_vel_body[:2])
-        ang_r = rewards.ang_vel_tracking(state.command[2], qvel[5])
-        height_e = rewards.height_error(qpos[2], self._table("qpos", ref)[2])
+        lin_r = rewards.lin_vel_tracking(state.command[:2], lin_vel_body[:2], sig.lin_vel_tracking)
+        ang_r = rewards.ang_vel_tracking(state.command[2], qvel[5], sig.ang_vel_tracking)
+        height_e = rewards.height_error(qpos[2], frame_of(t, "qpos", ref)[2])
         task_terms_raw = (
             lin_r,
             ang_r,
@@ -430,18 +439,22 @@ class Go2Env:
         # Advance the reference, redraw commands, push.
         next_ref = ref.replace(frame=next_frame)
         resample = state.resample_in <= 1
-        command = jnp.where(resample, self._draw_command(k_cmd, next_ref, progress), state.command)
+        command = jnp.where(resample, self._draw_command(cfg, t, k_cmd, next_ref, progress), state.command)
         if cfg.command.follow_reference:
-            command = self._table("command", next_ref)
+            command = frame_of(t, "command", next_ref)
         resample_in = jnp.where(resample, cfg.command.resample_steps, state.resample_in - 1)
         dr = cfg.domain
-        if dr.enabled and dr.push_interval > 0:
-            push = ((state.episode_step + 1) % dr.push_interval) == 0
-            kv, kw = jax.random.split(k_push)
-            v_xy = jax.random.uniform(kv, (2,), minval=-dr.push_lin_vel, maxval=dr.push_lin_vel)
-            w = jax.random.uniform(kw, (3,), minval=-dr.push_ang_vel, maxval=dr.push_ang_vel)
-            pushed = qvel.at[0:2].set(v_xy).at[3:6].set(w)
-            data = data.replace(qvel=jnp.where(push, pushed, qvel))
+        interval = jnp.maximum(dr.push_interval, 1)
+        push = (
+            jnp.asarray(dr.enabled, dtype=bool)
+            & (dr.push_interval > 0)
+            & ((state.episode_step + 1) % interval == 0)
+        )
+        kv, kw = jax.random.split(k_push)
+        v_xy = jax.random.uniform(kv, (2,), minval=-dr.push_lin_vel, maxval=dr.push_lin_vel)
+        w = jax.random.uniform(kw, (3,), minval=-dr.push_ang_vel, maxval=dr.push_ang_vel)
+        pushed = qvel.at[0:2].set(v_xy).at[3:6].set(w)
+        data = data.replace(qvel=jnp.where(push, pushed, qvel))
 
         next_state = state.replace(
             data=data,
@@ -464,7 +477,7 @@ class Go2Env:
             physics=physics_terms,
             key=key,
         )
-        obs, critic = self._observe(next_state, k_noise)
+        obs, critic = self._observe(cfg, t, next_state, k_noise)
         safe = lambda x: jnp.where(finite, x, jnp.zeros_like(x))  # noqa: E731
         next_state = next_state.replace(
             obs=safe(obs),
@@ -506,19 +519,23 @@ class Go2Env:
         with ``config.step_mean_foot_force``, else the step-end sample."""
         return step_mean if self.config.step_mean_foot_force else step_end
 
-    def simulate(self, model, data, q_target, kp, kd, motor_offset, guide_scale, q_ref, residual):
+    def simulate(
+        self, model, data, q_target, kp, kd, motor_offset, guide_scale, q_ref, residual, guide_kp=None
+    ):
         """The substeps of one control step. Per substep
         ``tau = clip(kp (q* - q + offset) - kd qdot + guide_scale (Kp (q_ref - q) + residual), +-tau_max)``
-        with the nominal Kp in the guide (APEX: the prior is not randomized). Returns the new data, the
+        with the nominal Kp in the guide (APEX: the prior is not randomized; ``guide_kp``, default the
+        config's ``kp``). Returns the new data, the
         torques and guidance torques of every substep ([S, 12] each) and, with
         ``config.step_mean_foot_force``, the world-frame foot contact forces of every substep ([S, 4, 3],
         N; zeros otherwise)."""
         cfg = self.config
+        guide_kp = cfg.kp if guide_kp is None else guide_kp
 
         def substep(d, _):
             qj, qdj = d.qpos[7:], d.qvel[6:]
             pd = kp * (q_target - qj + motor_offset) - kd * qdj
-            guide = guide_scale * (cfg.kp * (q_ref - qj) + residual)
+            guide = guide_scale * (guide_kp * (q_ref - qj) + residual)
             tau = jnp.clip(pd + guide, -self.effort_limit, self.effort_limit)
             d = mjx.step(model, d.replace(ctrl=tau))
             # efc_force after mjx.step is the force this substep applied (its constraints were made at
@@ -541,38 +558,50 @@ class Go2Env:
         return jnp.stack(columns).swapaxes(-1, -2)
 
     def _physics_reward(
-        self, state, ref, progress, g_cmd, gate, contact, load_share, total_fz, force_h, valid, conf
+        self,
+        env_cfg,
+        t,
+        state,
+        ref,
+        progress,
+        g_cmd,
+        gate,
+        contact,
+        load_share,
+        total_fz,
+        force_h,
+        valid,
+        conf,
     ):
-        cfg = self.config.physics_reward
-        t = self.tables
-        dt = self.config.control_dt
-        start = self._table("touchdown_valid", ref) > 0.5
+        cfg = env_cfg.physics_reward
+        dt = env_cfg.control_dt
+        start = frame_of(t, "touchdown_valid", ref) > 0.5
         timer = state.impulse_timer
         accum = jnp.where(
             start[:, None], force_h * dt, state.impulse_accum + force_h * dt * (timer > 0)[:, None]
         )
-        latched = jnp.where(start[:, None], self._table("touchdown_impulse", ref), state.impulse_ref)
+        latched = jnp.where(start[:, None], frame_of(t, "touchdown_impulse", ref), state.impulse_ref)
         new_timer = jnp.where(start, self.touchdown_window - 1, jnp.maximum(timer - 1, 0))
         ended = (~start) & (timer == 1)
-        ref_contact = self._table("contact", ref)
+        ref_contact = frame_of(t, "contact", ref)
         stance = ref_contact
         change = contact.astype(jnp.int32) - state.last_contact.astype(jnp.int32)
-        ref_change = self._table("contact_change", ref)
+        ref_change = frame_of(t, "contact_change", ref)
         errors = rewards.PhysicsErrors(
             contact=rewards.contact_error(contact, ref_contact > 0.5),
-            load_share=rewards.load_share_error(load_share, self._table("load_share", ref)),
+            load_share=rewards.load_share_error(load_share, frame_of(t, "load_share", ref)),
             total_force=rewards.total_force_error(
-                total_fz, self._table("total_fz", ref), t.force_norm[ref.gait]
+                total_fz, frame_of(t, "total_fz", ref), t.force_norm[ref.gait]
             ),
             foot_force=rewards.foot_force_error(
-                force_h, self._table("force_heading", ref), stance, t.force_norm[ref.gait]
+                force_h, frame_of(t, "force_heading", ref), stance, t.force_norm[ref.gait]
             ),
             impulse=rewards.impulse_error(
                 accum, latched, ended.astype(jnp.float32), t.impulse_norm[ref.gait]
             ),
             contact_change=rewards.contact_change_error(change, ref_change),
         )
-        stable = self._table("stable_support", ref)
+        stable = frame_of(t, "stable_support", ref)
         is_change = t.is_change_gait[ref.gait] * jnp.any(ref_change != 0)
         masks = jnp.stack([1.0, stable, stable, stable, jnp.any(ended).astype(jnp.float32), is_change])
         change_weight = schedules.half_cosine_ramp(progress.iteration, cfg.change_start, cfg.change_stop)
@@ -581,6 +610,6 @@ class Go2Env:
         value, r = rewards.physics_reward(
             errors, masks, beta, jnp.asarray(cfg.sigma), cfg.lam, rho, g_cmd, valid * conf
         )
-        value = value if cfg.enabled else jnp.zeros(())
+        value = jnp.where(cfg.enabled, value, 0.0)
         terms = PhysicsTerms(r=r, masks=masks, g_cmd=g_cmd, gate=gate, guide_norm=jnp.zeros(()))
         return value, terms, (accum, latched, new_timer.astype(jnp.int32))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import jax.numpy as jnp
 from flax import struct
 from mujoco import mjx
@@ -35,8 +37,16 @@ class Progress:
 
 @struct.dataclass
 class EnvParams:
+    """What ``reset`` and ``step`` read besides the state. ``settings`` (an
+    :class:`~omnimimic_jax.env.config.EnvConfig` whose numeric fields are traced, see
+    :mod:`omnimimic_jax.settings`) and ``tables`` (:class:`~omnimimic_jax.env.reference.ReferenceTables`)
+    replace the env's own config values and tables where given: one run of a sweep passes its own. None:
+    the env's own, as compile-time constants."""
+
     domain: DomainParams
     progress: Progress
+    settings: Any = None
+    tables: Any = None
 
 
 @struct.dataclass

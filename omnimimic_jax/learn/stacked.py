@@ -1,12 +1,15 @@
-"""Several policies trained as one program.
+"""Several policies trained as one program: a sweep.
 
-Trainers that share every setting but their env's reference tables (the four ``tracking_<gait>`` runs,
-one clip each) step one :class:`~omnimimic_jax.learn.trainer.TrainState` stacked along a leading policy
-axis [P]: ``jax.vmap`` over that axis and over the stacked tables
-(:func:`~omnimimic_jax.env.reference.stack_tables`). Every policy keeps its own parameters, optimizer,
-normalizers, adaptive learning rate, RNG and envs, so policy p follows exactly the run its own
-:class:`Trainer` would (up to float reassociation); on one GPU the P x B envs share each kernel where P
-processes would time-slice the card, and the iteration compiles once instead of P times.
+Trainers whose configs share every structural setting (:mod:`omnimimic_jax.settings`: sizes, kinds,
+gait count, actor) may differ in any numeric setting (reward scales and kernel widths, guidance weights
+and decay, DOCE's range, PPO's entropy, clip and learning-rate bounds, ...) and in their reference tables
+(the four ``tracking_<gait>`` runs, one clip each; ``data_r1`` and ``data_r2``, one label bank each).
+They step one :class:`~omnimimic_jax.learn.trainer.TrainState` stacked along a leading policy axis [P]:
+``jax.vmap`` of :meth:`Trainer.iteration` over that axis and over the runs' stacked
+:class:`~omnimimic_jax.learn.trainer.RunParams` (settings and tables). Every policy keeps its own
+parameters, optimizer, normalizers, adaptive learning rate, RNG and envs, so policy p follows exactly the
+run its own :class:`Trainer` would (up to float reassociation); on one GPU the P x B envs share each
+kernel where P processes would time-slice the card, and the iteration compiles once instead of P times.
 """
 
 from __future__ import annotations
@@ -17,34 +20,47 @@ from collections.abc import Sequence
 import jax
 import jax.numpy as jnp
 
+from omnimimic_jax import settings
 from omnimimic_jax.env.reference import stack_tables
-from omnimimic_jax.learn.trainer import Trainer, TrainState
+from omnimimic_jax.learn.trainer import RunParams, Trainer, TrainState
+
+
+def _structure(trainer: Trainer) -> list[tuple[str, object]]:
+    """What a stacked program fixes for all its policies, as (setting, value) pairs: the batch, the
+    devices and every structural setting of the env and learner configs; of the gaits only their
+    count (the tables say which clips each policy follows)."""
+    env, learner = trainer.env.config, trainer.config
+    return (
+        [
+            ("num_envs", trainer.num_envs),
+            ("devices", tuple(trainer.devices)),
+            ("env.gaits (count)", len(env.gaits)),
+        ]
+        + [(f"env.{p}", _get(env, p)) for p in settings.static_paths(env) if p != "gaits"]
+        + [(f"learner.{p}", _get(learner, p)) for p in settings.static_paths(learner)]
+    )
+
+
+def _get(cfg, path: str):
+    for name in path.split("."):
+        cfg = getattr(cfg, name)
+    return cfg
 
 
 class StackedTrainer:
     def __init__(self, trainers: Sequence[Trainer]):
         if len(trainers) < 2:
             raise ValueError(f"StackedTrainer: expected two or more trainers, got {len(trainers)}")
-        base = trainers[0]
-        for i, t in enumerate(trainers[1:], start=1):
-            differ = [
-                name
-                for name, same in (
-                    ("learner config", t.config == base.config),
-                    ("num_envs", t.num_envs == base.num_envs),
-                    (
-                        "env config (gaits aside)",
-                        dataclasses.replace(t.env.config, gaits=())
-                        == dataclasses.replace(base.env.config, gaits=()),
-                    ),
-                    ("devices", t.devices == base.devices),
-                )
-                if not same
-            ]
+        # The program is traced with a trainer that computes the physical residual if any policy applies it.
+        base = next((t for t in trainers if t.env.config.guidance.physical_residual), trainers[0])
+        reference = dict(_structure(trainers[0]))
+        for i, t in enumerate(trainers):
+            differ = [name for name, value in _structure(t) if reference[name] != value]
             if differ:
                 raise ValueError(
-                    f"StackedTrainer: trainer {i} differs from trainer 0 in {', '.join(differ)}; stacked "
-                    "policies may differ only in their reference clips"
+                    f"StackedTrainer: trainer {i} differs from trainer 0 in structural setting(s) "
+                    f"{', '.join(differ)}; stacked policies may differ only in numeric settings and in their "
+                    "reference clips or labels"
                 )
         if base.amp is not None:
             raise ValueError("StackedTrainer: AMP's reference transitions and replay buffer are not stacked")
@@ -54,7 +70,15 @@ class StackedTrainer:
                 "is not sharded; a multi-device run trains one policy per process)"
             )
         self.trainers = tuple(trainers)
-        self.tables = stack_tables([t.env.tables for t in trainers])
+        self.base = base
+        runs = [t.run_params() for t in trainers]
+        # Which clips a policy follows is in its tables; the settings stack under the first run's gait names.
+        envs = [dataclasses.replace(r.env, gaits=runs[0].env.gaits) for r in runs]
+        self.run_params = RunParams(
+            env=jax.device_put(settings.stack(envs)),
+            learner=jax.device_put(settings.stack([r.learner for r in runs])),
+            tables=stack_tables([r.tables for r in runs]),
+        )
         self.devices = base.devices
         self._compiled = None
 
@@ -75,9 +99,5 @@ class StackedTrainer:
         """One iteration of every policy: ``(state, metrics)``, both with the leading axis [P];
         ``state``'s buffers are donated."""
         if self._compiled is None:
-            self._compiled = jax.jit(self._train_iteration, donate_argnums=0)
-        return self._compiled(state, self.tables)
-
-    def _train_iteration(self, state: TrainState, tables):
-        base = self.trainers[0]
-        return jax.vmap(lambda s, t: base.on_tables(t)._train_iteration(s))(state, tables)
+            self._compiled = jax.jit(jax.vmap(self.base.iteration), donate_argnums=0)
+        return self._compiled(state, self.run_params)

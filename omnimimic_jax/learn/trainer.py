@@ -10,7 +10,6 @@ gradients and statistics are averaged across devices by XLA.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 
 import jax
@@ -21,16 +20,21 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
+from omnimimic_jax import settings
 from omnimimic_jax.env import batch as env_batch
 from omnimimic_jax.env import schedules
+from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE, Go2Env
+from omnimimic_jax.env.reference import ReferenceTables
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
 from omnimimic_jax.learn import amp, networks, normalizer, ppo
 from omnimimic_jax.observation import ACTOR_OBS_SIZE
+from omnimimic_jax.settings import sweepable
 
 STYLE_REWARDS = ("imitation", "amp")
 
 
+@sweepable("actor", "gamma_r", "style_reward", "amp")  # the networks and the style reward's kind
 @dataclasses.dataclass(frozen=True)
 class LearnerConfig:
     actor: str = "smp"  # "smp" or "dense"
@@ -39,6 +43,17 @@ class LearnerConfig:
     style_reward: str = "imitation"
     ppo: ppo.PPOConfig = dataclasses.field(default_factory=ppo.PPOConfig)
     amp: amp.AMPConfig = dataclasses.field(default_factory=amp.AMPConfig)
+
+
+@struct.dataclass
+class RunParams:
+    """What one run's jitted iteration reads besides its :class:`TrainState`: its numeric settings (the
+    env's and the learner's configs with traced leaves, :mod:`omnimimic_jax.settings`) and its reference
+    tables. A sweep stacks several runs' along a leading axis and ``vmap`` s the iteration over it."""
+
+    env: EnvConfig
+    learner: LearnerConfig
+    tables: ReferenceTables
 
 
 @struct.dataclass
@@ -153,28 +168,31 @@ class Trainer:
             reference = amp.reference_transitions(env.tables, env.config.episode.conditions)
             self.amp = amp.AMP(config.amp, reference, rollout_size=batch_size)
 
-    def on_tables(self, tables) -> Trainer:
-        """This trainer on its env reading ``tables`` (:meth:`Go2Env.on_tables`): networks, optimizer and
-        config shared. :class:`~omnimimic_jax.learn.stacked.StackedTrainer` calls it inside its ``vmap``."""
-        trainer = copy.copy(self)
-        trainer._use_env(self.env.on_tables(tables))
-        return trainer
-
     def _use_env(self, env: Go2Env) -> None:
-        """Step ``env``: its batched reset and step, and a fresh compile of the iteration."""
+        """Step ``env``: its batched reset and step."""
         self.env = env
         self._reset = env_batch.batched_reset(env)
         self._step = env_batch.batched_step(env)
         self._compiled = None
 
-    def train_iteration(self, state: TrainState):
-        """One iteration: ``(state, metrics)``; ``state``'s buffers are donated."""
+    def run_params(self) -> RunParams:
+        """This run's settings (as fixed-dtype arrays: traced arguments of the iteration) and tables."""
+        return RunParams(
+            env=settings.as_arrays(self.env.config),
+            learner=settings.as_arrays(self.config),
+            tables=self.env.tables,
+        )
+
+    def train_iteration(self, state: TrainState, run: RunParams | None = None):
+        """One iteration: ``(state, metrics)``; ``state``'s buffers are donated. ``run`` defaults to this
+        trainer's own :meth:`run_params`."""
         if self._compiled is None:
             # Fixed output shardings: the next call then finds the same input layout (no recompile).
             self._compiled = jax.jit(
-                self._train_iteration, donate_argnums=0, out_shardings=(self.shardings(state), None)
+                self.iteration, donate_argnums=0, out_shardings=(self.shardings(state), None)
             )
-        return self._compiled(state)
+            self._own_run = jax.device_put(self.run_params(), NamedSharding(self.mesh, P()))
+        return self._compiled(state, self._own_run if run is None else run)
 
     # --- state ---------------------------------------------------------------------------------
 
@@ -262,11 +280,13 @@ class Trainer:
         )
         return env_state, key, traj
 
-    def _train_iteration(self, state: TrainState):
-        cfg = self.config.ppo
-        env_cfg = self.env.config
+    def iteration(self, state: TrainState, run: RunParams):
+        """The pure iteration ``(state, run) -> (state, metrics)`` that :meth:`train_iteration` jits and
+        :class:`~omnimimic_jax.learn.stacked.StackedTrainer` maps over runs."""
+        cfg = run.learner.ppo
+        env_cfg = run.env
         progress = Progress.at(state.iteration, state.control_steps)
-        env_params = state.env_params.replace(progress=progress)
+        env_params = state.env_params.replace(progress=progress, settings=run.env, tables=run.tables)
         env_state, key, traj = self._rollout(state, env_params)
         amp_state, amp_metrics = state.amp, None
         if self.amp is not None:
@@ -305,7 +325,7 @@ class Trainer:
         )
         key, k_update = jax.random.split(key)
         params, opt_state, lr, loss_parts, kl = self._update(
-            state.params, state.opt_state, state.learning_rate, flat, state.params.log_std, k_update
+            state.params, state.opt_state, state.learning_rate, flat, state.params.log_std, k_update, cfg
         )
 
         new_state = state.replace(
@@ -343,7 +363,7 @@ class Trainer:
             curriculum_p=schedules.linear_progress(progress.iteration, env_cfg.command.curriculum_iterations),
             # The prior's applied scale: zero where guidance is off (AMP, evaluation).
             d_t=schedules.exponential_decay(progress.control_steps, g.decay_base, g.decay_per)
-            * float(g.enabled),
+            * settings.factor(g.enabled),
             alpha=schedules.half_cosine_decay(progress.iteration, 0.0, g.alpha_stop),
             rho=schedules.half_cosine_ramp(progress.iteration, pr.rho_start, pr.rho_stop),
             gate=traj.gate.mean(),
@@ -382,10 +402,11 @@ class Trainer:
         )
         return traj, amp_state, metrics
 
-    def _update(self, params: Params, opt_state, lr, data: ppo.Minibatch, old_log_std, key):
+    def _update(self, params: Params, opt_state, lr, data: ppo.Minibatch, old_log_std, key, cfg=None):
         """``epochs`` passes over ``minibatches`` shuffled minibatches; the learning rate adapts to the KL
-        of the current policy from the rollout policy, checked before every minibatch step."""
-        cfg = self.config.ppo
+        of the current policy from the rollout policy, checked before every minibatch step. ``cfg``: the
+        run's (traced) PPO settings, default the trainer's own."""
+        cfg = self.config.ppo if cfg is None else cfg
         n = data.action.shape[0]
         size = n // cfg.minibatches
 

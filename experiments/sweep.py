@@ -1,0 +1,364 @@
+"""Train several variants of a named experiment as one vmapped program on one device: a sweep.
+
+    python -m experiments.sweep NAME --vary KEY=V1,V2[,...] [--vary KEY=...] [--product] [--seeds N]
+                                [--set KEY=VALUE ...] [--iterations N] [--num-envs N] [--seed S]
+                                [--runs-dir DIR] [--time-limit SECONDS] [--continue]
+                                [--evaluate PROTOCOL ...]
+
+Each ``--vary`` gives one setting's values (a dotted config key, as ``--set`` takes them; tuple values in
+parentheses: ``--vary env.command.c_max=(2,2,1.5),(1,1,1)``). Several ``--vary`` are zipped (variant i
+takes every key's i-th value; they must give equally many) or, with ``--product``, crossed. ``--seeds
+N`` repeats every variant with seeds S, S+1, ..., S+N-1. The variants may differ in any numeric setting
+of ``env`` and ``learner`` (reward scales and kernel widths, guidance, DOCE, PPO, randomization ranges,
+on/off switches) and in ``bank_dir`` / ``label_variant`` / ``motion_set`` (their tables); a structural
+setting (sizes, kinds, gaits, actor, steps per env; :mod:`omnimimic_jax.settings`) shapes the program
+and is refused, named.
+
+A sweep writes ``RUNS_DIR/sweeps/NAME/<YYYY-mm-dd_HH-MM-SS>/``: one run directory per variant (its own
+``config.json`` with its own values, metrics, checkpoints and policy export, so ``evaluate``,
+``export``, ``compare`` and ``train --resume`` treat it as any run), and the summary ``sweep.json`` and
+``sweep.md``: each variant's values, its final training metrics (means over the last iterations) and,
+once evaluated, Grid-9^3 with per-axis agreement. ``--continue`` continues the latest sweep of NAME
+under ``RUNS_DIR`` asked with the same variants (all in lockstep), and starts one when there is none;
+``--time-limit`` stops with a checkpoint as in ``experiments.train``. ``--evaluate grid9`` (or other
+protocols of ``experiments.evaluate``) evaluates every finished variant into ``RUN/evaluation/`` and
+adds its scores to the summary; a variant already evaluated is not evaluated again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import itertools
+import json
+import re
+import sys
+from pathlib import Path
+
+from experiments import configs, train
+from omnimimic_jax import settings
+from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.learn.checkpoint import saved_iteration
+from omnimimic_jax.motion.sources import REPO_ROOT
+
+SWEEP_FILE = "sweep.json"
+# Top-level fields a variant may change: they select its tables (label bank, clips) or its seed.
+TABLE_KEYS = ("bank_dir", "label_variant", "motion_set", "seed")
+# Final training metrics of the summary: means over this many last iterations (or all, when fewer).
+LAST_ITERATIONS = 50
+SUMMARY_METRICS = (
+    ("style_reward", "style r"),
+    ("task_reward", "task r"),
+    ("lin_vel_error", "|v err| m/s"),
+    ("yaw_rate_error", "|w err| rad/s"),
+    ("terminations", "falls/it"),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    label: str  # the run directory's name inside the sweep
+    values: dict  # varied key -> value text, as given
+    cfg: configs.ExperimentConfig
+
+
+def split_values(text: str) -> list[str]:
+    """``V1,V2,...`` split at the commas outside parentheses and brackets: ``(2,2,1.5),(1,1,1)`` is two."""
+    out, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        depth += (ch in "([") - (ch in ")]")
+        if ch == "," and depth == 0:
+            out.append(text[start:i])
+            start = i + 1
+    out.append(text[start:])
+    values = [v.strip() for v in out]
+    if not all(values):
+        raise SystemExit(f"--vary ...={text}: an empty value (expected V1,V2[,...])")
+    return values
+
+
+def parse_vary(items: list[str], base: configs.ExperimentConfig) -> list[tuple[str, list[str]]]:
+    """``KEY=V1,V2`` items as (key, values), refusing unknown, repeated and structural keys."""
+    out = []
+    statics = {f"env.{p}" for p in settings.static_paths(base.env)}
+    statics |= {f"learner.{p}" for p in settings.static_paths(base.learner)}
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"--vary {item}: expected KEY=V1,V2[,...]")
+        key, text = item.split("=", 1)
+        if key not in configs.valid_keys():
+            raise SystemExit(
+                f"--vary {key}: unknown key; valid keys:\n  " + "\n  ".join(configs.valid_keys())
+            )
+        structural = key in statics or any(key.startswith(s + ".") for s in statics)
+        if structural or not (key.startswith(("env.", "learner.")) or key in TABLE_KEYS):
+            raise SystemExit(
+                f"--vary {key}: a structural setting (it shapes the program: sizes, kinds, gaits, actor, "
+                "steps per env, budget); variants of one sweep may differ only in numeric env and learner "
+                f"settings and in {', '.join(TABLE_KEYS)}. Train a separate run for each {key} instead."
+            )
+        if key in (k for k, _ in out):
+            raise SystemExit(f"--vary {key}: given twice (give all its values in one --vary)")
+        out.append((key, split_values(text)))
+    return out
+
+
+def _label_part(key: str, keys: list[str]) -> str:
+    parts = key.split(".")
+    for n in range(1, len(parts) + 1):  # the shortest suffix of the key that no other key shares
+        tail = ".".join(parts[-n:])
+        if sum(k.split(".")[-n:] == parts[-n:] for k in keys) == 1:
+            return tail
+    return key
+
+
+def _at(cfg, key: str):
+    for name in key.split("."):
+        cfg = getattr(cfg, name)
+    return cfg
+
+
+def _clean(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.]+", "-", text).strip("-") or "x"
+
+
+def variants(
+    name: str, vary: list[tuple[str, list[str]]], product: bool, seeds: int, overrides: list[str], **fields
+) -> list[Variant]:
+    """The sweep's variants, in order: the zipped (or crossed) values, each repeated over ``seeds`` seeds
+    (the variant's seed, +1, ...). ``fields`` are top-level settings of every variant (None: as the
+    experiment has them)."""
+    keys = [k for k, _ in vary]
+    if "seed" in keys and fields.get("seed") is not None:
+        raise SystemExit("--vary seed=... and --seed: give the seeds one way")
+    if product:
+        combos = list(itertools.product(*(v for _, v in vary)))
+    else:
+        counts = {k: len(v) for k, v in vary}
+        if len(set(counts.values())) > 1:
+            raise SystemExit(
+                f"--vary: zipped keys need equally many values, got {counts}; --product crosses them instead"
+            )
+        combos = list(zip(*(v for _, v in vary), strict=True))
+    base = configs.requested(name, overrides, **fields)
+    out = []
+    for combo in combos:
+        values = dict(zip(keys, combo, strict=True))
+        cfg = configs.requested(name, [*overrides, *(f"{k}={v}" for k, v in values.items())], **fields)
+        # The label names the values that depart from the experiment's own ("base" where none does).
+        parts = [
+            f"{_label_part(k, keys)}-{_clean(v)}" for k, v in values.items() if _at(cfg, k) != _at(base, k)
+        ]
+        parts = parts or ["base"]
+        for s in range(seeds):
+            if seeds == 1:
+                out.append(Variant(f"v{len(out)}_" + "_".join(parts), values, cfg))
+                continue
+            seeded = dataclasses.replace(cfg, seed=cfg.seed + s)
+            label = f"v{len(out)}_" + "_".join([*parts, f"seed-{seeded.seed}"])
+            out.append(Variant(label, values | {"seed": str(seeded.seed)}, seeded))
+    return out
+
+
+def _spec(args: argparse.Namespace) -> dict:
+    return {
+        "vary": args.vary,
+        "product": args.product,
+        "seeds": args.seeds,
+        "set": args.set,
+        "num_envs": args.num_envs,
+        "seed": args.seed,
+        "bank": args.bank,
+    }
+
+
+def latest_sweep(sweeps_dir: Path, spec: dict) -> Path | None:
+    """The latest sweep under ``sweeps_dir`` asked with ``spec`` (its ``sweep.json``), or None."""
+    found = []
+    for path in sweeps_dir.glob(f"*/{SWEEP_FILE}"):
+        saved = json.loads(path.read_text())
+        if saved.get("spec") == spec:
+            found.append(path.parent)
+    return max(found, key=lambda d: d.name) if found else None
+
+
+def final_metrics(run_dir: Path, last: int = LAST_ITERATIONS) -> dict:
+    """Means of the summary's training metrics over the run's last ``last`` iterations (``metrics.jsonl``)."""
+    path = run_dir / "metrics.jsonl"
+    rows = [json.loads(line) for line in path.read_text().splitlines()] if path.is_file() else []
+    if not rows:
+        return {}
+    rows = rows[-last:]
+    out = {key: sum(r[key] for r in rows) / len(rows) for key, _ in SUMMARY_METRICS if key in rows[0]}
+    return out | {"iteration": int(rows[-1]["iteration"]), "over_iterations": len(rows)}
+
+
+def evaluation_scores(run_dir: Path) -> dict:
+    """Grid-9^3 (mean, per gait, per-axis agreement over all gaits) of ``RUN/evaluation/results.json``."""
+    path = run_dir / "evaluation" / "results.json"
+    if not path.is_file():
+        return {}
+    results = json.loads(path.read_text())
+    grid9 = results.get("grid9")
+    if not grid9:
+        return {}
+    return {
+        "grid9": grid9["mean"],
+        "grid9_per_gait": grid9["per_gait"],
+        "agreement": grid9.get("all_gaits_agreement"),  # (vx, vy, wz) %, over all gaits
+    }
+
+
+def summarize(sweep_dir: Path, name: str, spec: dict, variants_: list[Variant]) -> dict:
+    """Write ``sweep.json`` and ``sweep.md`` (atomically) from the variants' run directories."""
+    rows = []
+    for v in variants_:
+        run = sweep_dir / v.label
+        rows.append(
+            {
+                "label": v.label,
+                "run_dir": str(run),
+                "values": v.values,
+                "iterations": v.cfg.iterations,
+                "done": saved_iteration(run) or 0,
+                "training": final_metrics(run),
+                "evaluation": evaluation_scores(run),
+            }
+        )
+    summary = {"experiment": name, "spec": spec, "variants": rows}
+    write_atomic(sweep_dir / SWEEP_FILE, lambda fh: fh.write(json.dumps(summary, indent=1).encode()))
+    write_atomic(sweep_dir / "sweep.md", lambda fh: fh.write(sweep_markdown(summary).encode()))
+    return summary
+
+
+def _fmt(x, digits=3) -> str:
+    return "" if x is None else f"{x:.{digits}f}"
+
+
+def sweep_markdown(summary: dict) -> str:
+    keys = list(summary["variants"][0]["values"]) if summary["variants"] else []
+    head = [
+        "variant",
+        *keys,
+        "iterations",
+        *(h for _, h in SUMMARY_METRICS),
+        "Grid-9^3",
+        "vx %",
+        "vy %",
+        "wz %",
+    ]
+    lines = [
+        f"# Sweep of `{summary['experiment']}`",
+        "",
+        f"Training metrics: means over the last {LAST_ITERATIONS} iterations of each run's `metrics.jsonl`; "
+        "Grid-9^3 and its per-axis agreement over all gaits from `RUN/evaluation/results.json`.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
+    for row in summary["variants"]:
+        t, e = row["training"], row["evaluation"]
+        agreement = e.get("agreement") or [None] * 3
+        cells = [
+            row["label"],
+            *(row["values"][k] for k in keys),
+            f"{row['done']}/{row['iterations']}",
+            *(_fmt(t.get(k), 4 if k.endswith("reward") else 3) for k, _ in SUMMARY_METRICS),
+            _fmt(e.get("grid9"), 4),
+            *(_fmt(a, 1) for a in agreement),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("name", metavar="NAME", help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}")
+    parser.add_argument(
+        "--vary", action="append", default=[], metavar="KEY=V1,V2", help="a setting and its values"
+    )
+    parser.add_argument("--product", action="store_true", help="cross the --vary keys instead of zipping")
+    parser.add_argument("--seeds", type=int, default=1, help="repeat each variant over this many seeds")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="for every variant")
+    parser.add_argument("--iterations", type=int, help="iterations of every variant")
+    parser.add_argument("--num-envs", type=int, help="envs of every variant")
+    parser.add_argument("--seed", type=int, help="seed (the first of --seeds)")
+    parser.add_argument("--bank", help="label-bank directory of every variant")
+    parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "runs")
+    parser.add_argument("--time-limit", type=float, help="seconds: checkpoint and stop before this")
+    parser.add_argument(
+        "--continue",
+        dest="continue_latest",
+        action="store_true",
+        help="continue the latest sweep of NAME asked with the same variants, else start one",
+    )
+    parser.add_argument(
+        "--evaluate",
+        nargs="+",
+        default=[],
+        metavar="PROTOCOL",
+        help="evaluate each finished variant (grid9 ...)",
+    )
+    args = parser.parse_args(argv)
+    if not args.vary:
+        raise SystemExit("sweep: give at least one --vary KEY=V1,V2")
+    if args.seeds < 1:
+        raise SystemExit(f"--seeds {args.seeds}: expected 1 or more")
+    fields = {
+        "iterations": args.iterations,
+        "num_envs": args.num_envs,
+        "seed": args.seed,
+        "bank_dir": args.bank,
+    }
+    base = configs.requested(args.name, args.set, **fields)
+    vary = parse_vary(args.vary, base)
+    todo = variants(args.name, vary, args.product, args.seeds, args.set, **fields)
+    if len(todo) < 2:
+        raise SystemExit(
+            f"sweep: {len(todo)} variant; a sweep trains two or more (use experiments.train for one)"
+        )
+    spec = _spec(args)
+    sweeps_dir = args.runs_dir / "sweeps" / args.name
+    sweep_dir = latest_sweep(sweeps_dir, spec) if args.continue_latest else None
+    if sweep_dir is None:
+        sweep_dir = sweeps_dir / datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    else:
+        todo = [_continued(sweep_dir / v.label, v) for v in todo]
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    print(f"sweep of {args.name}: {len(todo)} variants in {sweep_dir}", flush=True)
+    for v in todo:
+        print(f"  {v.label}: {v.values}", flush=True)
+    summarize(sweep_dir, args.name, spec, todo)
+    runs = [sweep_dir / v.label for v in todo]
+    done = [saved_iteration(r) or 0 for r in runs]
+    if any(d < v.cfg.iterations for d, v in zip(done, todo, strict=True)):
+        train.train_together([v.cfg for v in todo], runs, [d > 0 for d in done], args.time_limit)
+    finished = [(saved_iteration(r) or 0) >= v.cfg.iterations for r, v in zip(runs, todo, strict=True)]
+    if args.evaluate and all(finished):
+        from experiments import evaluate
+
+        for run in runs:
+            results = run / "evaluation" / "results.json"
+            have = set(json.loads(results.read_text())) if results.is_file() else set()
+            missing = [p for p in args.evaluate if p not in have]
+            if missing:
+                evaluate.main([str(run), "--protocols", *missing, "--out", str(run / "evaluation")])
+    elif args.evaluate:
+        print("sweep: not every variant has finished; evaluate after the last --continue", flush=True)
+    summary = summarize(sweep_dir, args.name, spec, todo)
+    print((sweep_dir / "sweep.md").read_text(), flush=True)
+    return summary
+
+
+def _continued(run_dir: Path, v: Variant) -> Variant:
+    """A variant of a continued sweep: refused if its run directory holds other settings."""
+    saved_path = run_dir / "config.json"
+    if saved_path.is_file():
+        train.check_continued_config(run_dir, json.loads(saved_path.read_text()), v.cfg)
+    return v
+
+
+if __name__ == "__main__":
+    main()
+    sys.exit(0)

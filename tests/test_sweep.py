@@ -1,0 +1,160 @@
+"""experiments.sweep: K variants of numeric settings as one vmapped program (CPU, 4 envs, 2 iterations).
+
+Every variant must follow the run ``experiments.train`` makes alone with the same settings (up to float
+rounding), for an env setting and a learner setting; structural keys are refused by name; a sweep
+continues exactly from its checkpoint; the summary holds each variant's values, metrics and scores.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from experiments import sweep, train
+from omnimimic_jax import export, settings
+from omnimimic_jax.env.config import EnvConfig
+from omnimimic_jax.learn.checkpoint import latest_run
+
+NAME = "trot_pace_canter_pronk"
+
+
+def _common(bank_dir, runs_dir, iterations=2):
+    return [
+        "--num-envs",
+        "4",
+        "--iterations",
+        str(iterations),
+        "--bank",
+        str(bank_dir),
+        "--runs-dir",
+        str(runs_dir),
+    ]
+
+
+def _policy(run_dir) -> dict[str, np.ndarray]:
+    return export.read_export(run_dir / "policy")[1]
+
+
+def _close(a: dict, b: dict, atol=1e-4) -> bool:
+    return a.keys() == b.keys() and all(np.allclose(a[k], b[k], atol=atol) for k in a)
+
+
+def _solo(bank_dir, runs_dir, *sets) -> dict[str, np.ndarray]:
+    train.main([NAME, *_common(bank_dir, runs_dir), *(x for s in sets for x in ("--set", s))])
+    return _policy(latest_run(runs_dir / NAME))
+
+
+@pytest.fixture(scope="module")
+def env_sweep(tmp_path_factory, bank_dir):
+    runs = tmp_path_factory.mktemp("sweep_runs")
+    summary = sweep.main([NAME, "--vary", "env.guidance.decay_base=0.998,0.9", *_common(bank_dir, runs)])
+    return runs, summary
+
+
+def test_settings_are_traced_leaves_and_structure_is_static():
+    cfg = EnvConfig()
+    stacked = settings.stack([cfg, EnvConfig(rewards=cfg.rewards.__class__(joint_imitation=1.0))])
+    assert stacked.rewards.joint_imitation.tolist() == [3.5, 1.0] and stacked.gaits == cfg.gaits
+    assert stacked.guidance.decay_base.dtype == np.float32 and stacked.guidance.enabled.dtype == np.bool_
+    assert "episode.conditions" in settings.static_paths(
+        cfg
+    ) and "guidance.decay_base" not in settings.static_paths(cfg)
+    with pytest.raises(ValueError, match=r"structural setting\(s\) episode.conditions"):
+        settings.stack([cfg, EnvConfig(episode=cfg.episode.__class__(conditions=(0, 1)))])
+
+
+def test_sweep_of_an_env_and_a_learner_setting_equal_solo_runs(env_sweep, tmp_path, bank_dir):
+    runs, summary = env_sweep
+    rows = summary["variants"]
+    assert [r["values"] for r in rows] == [
+        {"env.guidance.decay_base": "0.998"},
+        {"env.guidance.decay_base": "0.9"},
+    ]
+    swept = [_policy(runs / "sweeps" / NAME / _sweep_stamp(runs) / r["label"]) for r in rows]
+    default = _solo(bank_dir, tmp_path / "solo_default")
+    fast = _solo(bank_dir, tmp_path / "solo_decay", "env.guidance.decay_base=0.9")
+    assert _close(swept[0], default) and _close(swept[1], fast)
+    assert not _close(default, fast, atol=1e-6)  # the setting changed the run
+    for row, value in zip(rows, (0.998, 0.9), strict=True):  # each run's config.json has its own value
+        saved = json.loads(
+            (runs / "sweeps" / NAME / _sweep_stamp(runs) / row["label"] / "config.json").read_text()
+        )
+        assert saved["env"]["guidance"]["decay_base"] == value and row["done"] == 2
+        assert np.isfinite(row["training"]["task_reward"]) and row["training"]["over_iterations"] == 2
+
+    learner_runs = tmp_path / "learner_sweep"
+    summary = sweep.main(
+        [NAME, "--vary", "learner.ppo.entropy_coef=0.01,0.05", *_common(bank_dir, learner_runs)]
+    )
+    stamp = _sweep_stamp(learner_runs)
+    swept = [_policy(learner_runs / "sweeps" / NAME / stamp / r["label"]) for r in summary["variants"]]
+    entropic = _solo(bank_dir, tmp_path / "solo_entropy", "learner.ppo.entropy_coef=0.05")
+    assert _close(swept[0], default) and _close(swept[1], entropic)
+    assert not _close(default, entropic, atol=1e-6)
+
+
+def _sweep_stamp(runs_dir) -> str:
+    (stamp,) = [p.name for p in (runs_dir / "sweeps" / NAME).iterdir()]
+    return stamp
+
+
+def test_structural_keys_are_refused_by_name(tmp_path, bank_dir):
+    for key, values in (
+        ("env.episode.conditions", "(0,1),(0,1,2,3)"),
+        ("learner.ppo.steps_per_env", "24,12"),
+        ("learner.actor", "smp,dense"),
+        ("num_envs", "4,8"),
+    ):
+        with pytest.raises(SystemExit, match=f"--vary {key}: a structural setting"):
+            sweep.main([NAME, "--vary", f"{key}={values}", *_common(bank_dir, tmp_path)])
+    with pytest.raises(SystemExit, match="zipped keys need equally many values"):
+        sweep.main(
+            [NAME, "--vary", "env.kp=20,25", "--vary", "env.kd=0.5,0.6,0.7", *_common(bank_dir, tmp_path)]
+        )
+    assert not (tmp_path / "sweeps").exists()
+
+
+def test_values_split_and_product_with_seeds():
+    assert sweep.split_values("(2,2,1.5),(1,1,1)") == ["(2,2,1.5)", "(1,1,1)"]
+    vary = [("env.kp", ["20", "25"]), ("learner.ppo.clip", ["0.1", "0.2"])]
+    out = sweep.variants(NAME, vary, product=True, seeds=2, overrides=[], seed=3)
+    assert len(out) == 8 and len({v.label for v in out}) == 8
+    assert out[0].label == "v0_clip-0.1_seed-3" and out[1].cfg.seed == 4  # kp 20 is the default
+    assert (out[7].cfg.env.kp, out[7].cfg.learner.ppo.clip, out[7].cfg.seed) == (25.0, 0.2, 4)
+
+
+def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, bank_dir, monkeypatch):
+    runs, _ = env_sweep
+    args = [NAME, "--vary", "env.guidance.decay_base=0.998,0.9", "--continue"]
+    sweep.main([*args, *_common(bank_dir, tmp_path, iterations=1)])
+    evaluated = []
+
+    def fake_evaluate(argv):  # Grid-9^3 takes minutes on the CPU: record the call, write a result
+        evaluated.append(argv[0])
+        out = Path(argv[0]) / "evaluation"
+        out.mkdir(parents=True, exist_ok=True)
+        grid9 = {"mean": 0.5, "per_gait": {"trot": 0.5}, "all_gaits_agreement": [90.0, 60.0, 85.0]}
+        (out / "results.json").write_text(json.dumps({"grid9": grid9}))
+
+    from experiments import evaluate
+
+    monkeypatch.setattr(evaluate, "main", fake_evaluate)
+    summary = sweep.main([*args, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
+    stamp = _sweep_stamp(tmp_path)
+    for row in summary["variants"]:
+        continued = _policy(tmp_path / "sweeps" / NAME / stamp / row["label"])
+        in_one_go = _policy(runs / "sweeps" / NAME / _sweep_stamp(runs) / row["label"])
+        assert _close(continued, in_one_go, atol=1e-6)
+        assert row["evaluation"]["agreement"] == [90.0, 60.0, 85.0] and row["evaluation"]["grid9"] == 0.5
+    assert len(evaluated) == 2
+    table = (tmp_path / "sweeps" / NAME / stamp / "sweep.md").read_text()
+    assert (
+        "| v1_decay_base-0.9 | 0.9 | 2/2 |" in table
+        and "| v0_base | 0.998 |" in table
+        and "0.5000 | 90.0 | 60.0 | 85.0 |" in table
+    )
+    sweep.main([*args, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
+    assert len(evaluated) == 2  # finished and evaluated: nothing runs again
