@@ -2,8 +2,8 @@
 (collection and update together), with per-phase times (rollout, advantage, update).
 
     python -m benchmarks.train_throughput [--envs 4096 8192] [--iterations 5] [--brax-iterations 30]
-                                          [--experiment NAME | --stack NAME NAME ...] [--bank DIR]
-                                          [--out FILE] [--set key=value ...]
+                                          [--experiment NAME | --stack NAME NAME ...] [--sweep K ...]
+                                          [--bank DIR] [--out FILE] [--set key=value ...]
 
 Each size: one compile call, then ``--iterations`` timed iterations of the named experiment's config
 (default the full method; ``--set`` overrides it as in ``experiments.train``). Per-phase times come
@@ -15,6 +15,11 @@ on JAX >= 0.10); ``--brax-iterations 0`` skips it.
 ``--stack`` times several experiments that differ only in their clips or labels (``tracking_<gait>``)
 trained as one vmapped program (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`, as
 ``experiments.train NAME NAME ...`` does), ``--envs`` each: compile and iteration time only.
+
+``--sweep K [K ...]`` times, after the single run at each size, K variants of ``--experiment`` that
+differ in a numeric setting (``env.guidance.decay_base`` spread below its value, as
+``experiments.sweep`` trains them), ``--envs`` each, as one vmapped program; each row gives its
+iteration time over the single run's (``over_one``) measured in the same process.
 """
 
 from __future__ import annotations
@@ -97,6 +102,36 @@ def measure_stacked(names, num_envs: int, iterations: int, bank: str | None, ove
     )
 
 
+def sweep_configs(experiment: str, k: int, num_envs: int, bank: str | None, overrides=()) -> list:
+    """``k`` variants of ``experiment`` that differ in their prior decay only (0.998, 0.997, ...)."""
+    base = configs.requested(experiment, overrides, num_envs=num_envs, bank_dir=bank)
+    decay = base.env.guidance.decay_base
+    return [
+        configs.requested(
+            experiment,
+            [*overrides, f"env.guidance.decay_base={decay - 0.001 * i}"],
+            num_envs=num_envs,
+            bank_dir=bank,
+        )
+        for i in range(k)
+    ]
+
+
+def measure_sweep(cfgs: list, iterations: int) -> dict:
+    """Time one iteration of the variants ``cfgs`` trained as one program (StackedTrainer)."""
+    trainers = [build_trainer(cfg) for cfg in cfgs]
+    program = StackedTrainer(trainers)
+    state = program.stack(
+        [t.init(jax.random.PRNGKey(cfg.seed)) for t, cfg in zip(trainers, cfgs, strict=True)]
+    )
+    _, compile_s, per_iter = _time_iterations(program, state, iterations)
+    k, num_envs = len(cfgs), cfgs[0].num_envs
+    steps = k * num_envs * cfgs[0].learner.ppo.steps_per_env
+    return timing_row(
+        num_envs, steps, per_iter, compile_s, cfgs[0].iterations, variants=k, total_envs=k * num_envs
+    )
+
+
 def measure(
     num_envs: int, iterations: int, bank: str | None, overrides=(), experiment: str = "trot_pace_canter_pronk"
 ) -> dict:
@@ -166,6 +201,14 @@ def main(argv=None):
         metavar="NAME",
         help="time these experiments trained together (--envs each) instead of --experiment",
     )
+    parser.add_argument(
+        "--sweep",
+        type=int,
+        nargs="+",
+        default=[],
+        metavar="K",
+        help="after the single run, time K variants of --experiment as one program (--envs each)",
+    )
     parser.add_argument("--bank", default=None)
     parser.add_argument("--brax-iterations", type=int, default=30)
     parser.add_argument("--out", default=None)
@@ -201,6 +244,16 @@ def main(argv=None):
             flush=True,
         )
         rows.append(r)
+        for k in args.sweep if not args.stack else ():
+            s = measure_sweep(sweep_configs(args.experiment, k, n, args.bank, args.set), args.iterations)
+            s["over_one"] = s["iteration_s"] / r["iteration_s"]
+            print(
+                f"sweep {k} x {n} envs: {s['env_steps_per_s']:11,.0f} env steps/s (all variants) | "
+                f"iteration {s['iteration_s']:.3f} s = {s['over_one']:.2f} x one run | "
+                f"compile {s['compile_s']:.0f} s",
+                flush=True,
+            )
+            rows.append(s)
         if args.brax_iterations > 0 and not args.stack:
             b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set, args.experiment)
             r.update(b)

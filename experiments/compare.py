@@ -21,7 +21,7 @@ import functools
 import json
 from pathlib import Path
 
-from experiments import configs
+from experiments import cli, configs
 from experiments.evaluate import COMMON_LABEL_VARIANT, PAPER_PER_GAIT
 from omnimimic_jax.evaluation.reference_tracking import FORCE_SAMPLE, RMSE_POOLING
 
@@ -291,4 +291,4 @@ def main(argv: list[str] | None = None) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

@@ -249,3 +249,69 @@ def from_dict(data: dict, cls=ExperimentConfig):
         else:
             kwargs[key] = value
     return cls(**kwargs)
+
+
+# --- the command line: a resolved config, or the fields where two differ ----------------------------
+
+
+def _tree_lines(tree: dict, indent: int = 0) -> list[str]:
+    lines = []
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            lines.append(f"{'  ' * indent}{key}:")
+            lines += _tree_lines(value, indent + 1)
+        else:
+            lines.append(f"{'  ' * indent}{key}: {json.dumps(value)}")
+    return lines
+
+
+def flat_dict(tree: dict, prefix: str = "") -> dict[str, Any]:
+    """A nested dict (as :func:`to_dict` gives) as one level of dotted keys."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out |= flat_dict(value, f"{prefix}{key}.")
+        else:
+            out[prefix + key] = value
+    return out
+
+
+def config_differences(a: ExperimentConfig, b: ExperimentConfig) -> list[tuple[str, Any, Any]]:
+    """(dotted key, value in a, value in b) for every field where two configs differ, in field order."""
+    fa, fb = flat_dict(to_dict(a)), flat_dict(to_dict(b))
+    return [(k, fa.get(k), fb.get(k)) for k in fa | fb if fa.get(k) != fb.get(k)]
+
+
+def main(argv: list[str] | None = None) -> str:
+    """``python -m experiments.configs NAME [--set KEY=VALUE ...] [--json] [--diff OTHER]``: print the
+    resolved config of an experiment (a readable tree, or JSON), or the fields where OTHER differs."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Print a named experiment's resolved config.")
+    parser.add_argument("name", metavar="NAME", help=f"experiment: {', '.join(sorted(EXPERIMENTS))}")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a tree")
+    parser.add_argument(
+        "--diff", metavar="OTHER", help="print only the fields where experiment OTHER differs"
+    )
+    args = parser.parse_args(argv)
+    cfg = requested(args.name, args.set)
+    if args.diff:
+        rows = config_differences(cfg, get(args.diff))
+        width = max([len(k) for k, _, _ in rows] + [3])
+        text = "\n".join(
+            [f"{'key':{width}s}  {args.name}  ->  {args.diff}"]
+            + [f"{k:{width}s}  {json.dumps(x)}  ->  {json.dumps(y)}" for k, x, y in rows]
+        )
+    elif args.json:
+        text = json.dumps(to_dict(cfg), indent=1)
+    else:
+        text = "\n".join(_tree_lines(to_dict(cfg)))
+    print(text)
+    return text
+
+
+if __name__ == "__main__":
+    from experiments import cli
+
+    cli.run(main)

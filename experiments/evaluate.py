@@ -37,6 +37,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from experiments import cli
 from experiments.configs import ExperimentConfig, find_config
 from experiments.learning_report import command_tracking
 from experiments.train import build_env
@@ -302,4 +303,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import jax
 
-from experiments import configs
+from experiments import cli, configs
 from experiments.train import build_trainer, export_policy, session_commit
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
 
@@ -41,4 +41,4 @@ def main(argv: list[str] | None = None) -> Path:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments import cli
 from omnimimic_jax import robot
 from omnimimic_jax.dynamics import Go2Dynamics
 from omnimimic_jax.labels import bank as label_bank
@@ -34,16 +35,22 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
     dyn = Go2Dynamics()
     loaded = load_set(args.set, args.motion_dir, dyn)
     fingerprint = loaded.motion_set.fingerprint()
+    # Every gait's bank is read and checked before anything is written: a bad file stops the run whole.
+    banks = {}
+    for gait in loaded.clips:
+        path = label_io.bank_path(args.bank, gait)
+        banks[gait] = label_io.read_bank(path, dyn.model_hash(), fingerprint)
+        if str(banks[gait]["variant"]) != label_io.COMPLETED_VARIANT:
+            raise label_io.LabelBankError(
+                f"{path}: variant: holds {banks[gait]['variant']} labels, expected "
+                f"{label_io.COMPLETED_VARIANT} (build them with `make labels`)"
+            )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     table = {}
     print(f"{'gait':7s} {'Force RMSE N':>13s} {'Load RMSE':>10s} {'TD RMSE N s':>12s}   (R2 vs R3, backward)")
     for gait, clip in loaded.clips.items():
-        r3 = label_io.read_bank(label_io.bank_path(args.bank, gait), dyn.model_hash(), fingerprint)
-        if str(r3["variant"]) != label_io.COMPLETED_VARIANT:
-            raise SystemExit(
-                f"{args.bank}/{gait}.npz holds variant {r3['variant']}, expected {label_io.COMPLETED_VARIANT}"
-            )
+        r3 = banks[gait]
         r2 = label_bank.build_gait_bank(dyn, clip, variant="R2")
         table[gait] = label_differences(r2, r3)
         d = table[gait]
@@ -96,4 +103,4 @@ def _plot(gait: str, r3: dict, r2: dict, path: Path) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments import cli
 from omnimimic_jax import robot
 from omnimimic_jax.motion import augment, csv_format, load_set
 from omnimimic_jax.motion import clip as clip_lib
@@ -115,4 +116,4 @@ def _plot(clips, out: Path, set_name: str) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

@@ -32,7 +32,7 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
-from experiments import configs
+from experiments import cli, configs
 from experiments.train import build_env
 from omnimimic_jax import export
 from omnimimic_jax.env.config import evaluation_config
@@ -261,4 +261,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

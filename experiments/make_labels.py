@@ -16,12 +16,12 @@ import argparse
 import concurrent.futures as futures
 import multiprocessing
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from experiments import cli
 from omnimimic_jax.dynamics import Go2Dynamics
 from omnimimic_jax.labels import bank as label_bank
 from omnimimic_jax.labels import io as label_io
@@ -154,4 +154,4 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
 
 
 if __name__ == "__main__":
-    sys.exit(0 if main() else 1)
+    cli.run(main)

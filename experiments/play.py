@@ -15,13 +15,16 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
+
+from experiments import cli
+from omnimimic_jax.errors import InputError
 
 FPS = 25  # video frames per second (every second control step)
 KEY_UP, KEY_DOWN, KEY_LEFT, KEY_RIGHT = 265, 264, 263, 262
@@ -40,16 +43,48 @@ def _parse(argv):
     return parser.parse_args(argv)
 
 
+VIDEO_SUFFIXES = (".gif", ".mp4")
+
+
+def check_arguments(args, policy) -> None:
+    """Refuse, before anything runs, what would fail (or silently mislead) later: a gait the policy does
+    not know, a non-finite or out-of-range command (the export's own bounds), a duration that is not a
+    positive number of control steps, and a video path that cannot be written."""
+    policy.gait_one_hot(args.gait)
+    bounds = policy.description["command"]["max_abs"]
+    for axis, value, bound in zip(("vx", "vy", "wz"), args.command, bounds, strict=True):
+        if not math.isfinite(value) or abs(value) > bound:
+            raise InputError(
+                f"--command: {axis} = {value} is outside this policy's command range [-{bound}, {bound}] "
+                f"({args.policy_dir}/policy.json, command.max_abs)"
+            )
+    if not math.isfinite(args.seconds) or args.seconds < policy.control_dt:
+        raise InputError(
+            f"--seconds {args.seconds}: expected a duration of at least one control step "
+            f"({policy.control_dt} s)"
+        )
+    if args.video is not None:
+        video = args.video
+        if video.suffix not in VIDEO_SUFFIXES:
+            raise InputError(f"--video {video}: expected a {' or '.join(VIDEO_SUFFIXES)} path")
+        if not video.parent.is_dir():
+            raise InputError(f"--video {video}: the directory {video.parent} does not exist")
+        if video.suffix == ".mp4" and shutil.which("ffmpeg") is None:
+            raise InputError(f"--video {video}: writing .mp4 needs ffmpeg on PATH; use a .gif path instead")
+
+
 def run_headless(sim, command, gait, steps: int) -> dict:
     import numpy as np
 
     velocities = []
+    fell_at = None
     t0 = time.perf_counter()
     for t in range(steps):
         sim.control_step(command, gait)
         velocities.append(sim.base_velocity())
         if sim.fallen():
-            print(f"fell at {t * sim.policy.control_dt:.2f} s")
+            fell_at = t * sim.policy.control_dt
+            print(f"fell at {fell_at:.2f} s")
             break
     elapsed = time.perf_counter() - t0
     rate = len(velocities) / elapsed
@@ -58,6 +93,7 @@ def run_headless(sim, command, gait, steps: int) -> dict:
         "control_hz": rate,
         "realtime_factor": rate * sim.policy.control_dt,
         "mean_velocity": window.mean(0),
+        "fell_at": fell_at,
     }
 
 
@@ -80,9 +116,7 @@ def record_video(sim, command, gait, steps: int, path: Path) -> None:
     renderer.close()
     if path.suffix == ".gif":
         frames[0].save(path, save_all=True, append_images=frames[1:], duration=1000 // FPS, loop=0)
-    elif path.suffix == ".mp4":
-        if shutil.which("ffmpeg") is None:
-            raise SystemExit(f"{path}: writing .mp4 needs ffmpeg on PATH; use a .gif path instead")
+    elif path.suffix == ".mp4":  # check_arguments made sure ffmpeg is there
         with tempfile.TemporaryDirectory() as tmp:
             for i, frame in enumerate(frames):
                 frame.save(f"{tmp}/{i:05d}.png")
@@ -138,7 +172,7 @@ def main(argv: list[str] | None = None) -> dict | None:
     from omnimimic_jax.native import NativeSim
 
     policy = NumpyPolicy.load(args.policy_dir)
-    policy.gait_one_hot(args.gait)  # refuses an unknown gait before anything runs
+    check_arguments(args, policy)
     sim = NativeSim(policy)
     steps = round(args.seconds / policy.control_dt)
     iteration = policy.description["iteration"]
@@ -156,9 +190,10 @@ def main(argv: list[str] | None = None) -> dict | None:
         f"({result['realtime_factor']:.1f}x real time); mean base-frame velocity after 1 s: "
         f"vx {v[0]:+.2f} m/s, vy {v[1]:+.2f} m/s, wz {v[2]:+.2f} rad/s"
     )
+    if result["fell_at"] is not None:  # a headless run is a check: a fall is its failure
+        raise SystemExit(f"the robot fell at {result['fell_at']:.2f} s ({args.gait}, command {args.command})")
     return result
 
 
 if __name__ == "__main__":
-    main()
-    sys.exit(0)
+    cli.run(main)

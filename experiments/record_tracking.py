@@ -18,6 +18,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from experiments import cli
 from experiments.configs import find_config
 from experiments.train import REPO_ROOT, build_env
 from omnimimic_jax import export, provenance, tracking
@@ -68,4 +69,4 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

@@ -14,6 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from experiments import cli
 from omnimimic_jax.learn.checkpoint import finished, latest_run
 
 
@@ -38,4 +39,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.run(main)

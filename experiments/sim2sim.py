@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments import configs
+from experiments import cli, configs
 from experiments.train import build_env
 from omnimimic_jax import export
 from omnimimic_jax.deploy import NumpyPolicy
@@ -128,4 +128,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

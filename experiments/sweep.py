@@ -29,14 +29,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import datetime
 import itertools
 import json
 import re
-import sys
 from pathlib import Path
 
-from experiments import configs, train
+from experiments import cli, configs, train
 from omnimimic_jax import settings
 from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.learn.checkpoint import saved_iteration
@@ -322,7 +320,7 @@ def main(argv: list[str] | None = None) -> dict:
     sweeps_dir = args.runs_dir / "sweeps" / args.name
     sweep_dir = latest_sweep(sweeps_dir, spec) if args.continue_latest else None
     if sweep_dir is None:
-        sweep_dir = sweeps_dir / datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+        sweep_dir = train.new_run_dir(sweeps_dir)
     else:
         todo = [_continued(sweep_dir / v.label, v) for v in todo]
     sweep_dir.mkdir(parents=True, exist_ok=True)
@@ -360,5 +358,4 @@ def _continued(run_dir: Path, v: Variant) -> Variant:
 
 
 if __name__ == "__main__":
-    main()
-    sys.exit(0)
+    cli.run(main)

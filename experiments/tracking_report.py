@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments import cli
 from experiments.learning_report import final_training_summary, read_metrics
 from omnimimic_jax import robot
 from omnimimic_jax.atomic import write_atomic
@@ -281,4 +282,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main)

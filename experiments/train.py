@@ -37,15 +37,15 @@ import dataclasses
 import datetime
 import json
 import signal
-import sys
 import time
 from pathlib import Path
 
 import jax
 import numpy as np
 
-from experiments import configs
+from experiments import cli, configs
 from omnimimic_jax import export, provenance, robot
+from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
 from omnimimic_jax.labels import io as label_io
@@ -226,7 +226,6 @@ class _Run:
         self.cfg = cfg
         self.dir = run_dir
         self.config_dict = configs.to_dict(cfg)
-        (run_dir / "config.json").write_text(json.dumps(self.config_dict, indent=1))
         self.checkpoints = RunCheckpoints(run_dir / "checkpoints", cfg.keep_checkpoints, cfg.checkpoint_every)
         self.portable = run_dir / PORTABLE_FILE
         self.session: dict = {}
@@ -236,7 +235,7 @@ class _Run:
     def restore(self, trainer: Trainer, fresh):
         """``fresh`` (a new state) continued from the latest checkpoint, else (a run carried from another
         machine) from the portable state."""
-        if self.checkpoints.latest_step() is None and self.portable.is_file():
+        if not self.checkpoints.manager.all_steps() and self.portable.is_file():
             state = trainer.shard(read_portable(self.portable, fresh))
             print(
                 f"resumed {self.dir} at iteration {int(state.iteration)} from {PORTABLE_FILE}: parameters, "
@@ -245,14 +244,19 @@ class _Run:
                 flush=True,
             )
             return state
-        state, _ = self.checkpoints.restore(fresh)
+        state, _, _ = self.checkpoints.restore_readable(fresh)
         print(f"resumed {self.dir} at iteration {int(state.iteration)}", flush=True)
         return state
 
     def open(self, device: str, start: int) -> None:
-        """Log this invocation in ``sessions.jsonl`` and open the metrics and TensorBoard logs."""
+        """The run can start: write its ``config.json`` (so a run that failed before this point is never
+        taken for one to continue), log this invocation in ``sessions.jsonl`` and open the metrics and
+        TensorBoard logs."""
         from tensorboardX import SummaryWriter
 
+        write_atomic(
+            self.dir / "config.json", lambda fh: fh.write(json.dumps(self.config_dict, indent=1).encode())
+        )
         self.session = {
             "commit": provenance.commit(),
             "device": device,
@@ -416,9 +420,7 @@ def _lockstep_start(runs: list[_Run], states) -> int:
     return next(iter(starts.values()))
 
 
-def main(argv: list[str] | None = None) -> dict:
-    """The command line (see the module docstring). Returns the last metrics of the run; with several
-    NAMEs, a dict of them by name."""
+def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "names",
@@ -443,7 +445,13 @@ def main(argv: list[str] | None = None) -> dict:
         help="continue the run of NAME under --runs-dir trained last, else start one: the same command "
         "line then chains a run over several time-limited jobs",
     )
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """The command line (see the module docstring). Returns the last metrics of the run; with several
+    NAMEs, a dict of them by name."""
+    args = _parse_args(argv)
     if args.continue_latest and args.resume is not None:
         raise SystemExit("--continue picks the run itself: give it or --resume RUN_DIR, not both")
     if len(args.names) > 1 and args.resume is not None:
@@ -469,6 +477,15 @@ class _Plan:
     finished: dict | None  # the last metrics of a run that has already ended (nothing to train)
 
 
+def new_run_dir(experiment_dir: Path) -> Path:
+    """A fresh ``<YYYY-mm-dd_HH-MM-SS>`` run directory name under ``experiment_dir`` (suffixed if taken)."""
+    stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    path, n = experiment_dir / stamp, 1
+    while path.exists():
+        path, n = experiment_dir / f"{stamp}_{n}", n + 1
+    return path
+
+
 def _plan(name: str, args: argparse.Namespace) -> _Plan:
     """What the command line asks of experiment ``name``: a new run, or the continuation of one."""
     updates = {
@@ -482,8 +499,15 @@ def _plan(name: str, args: argparse.Namespace) -> _Plan:
     if resume_dir is None or args.continue_latest:
         requested = configs.requested(name, args.set, **updates)
     if resume_dir is None:
-        stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-        return _Plan(requested, args.runs_dir / name / stamp, resume=False, finished=None)
+        return _Plan(requested, new_run_dir(args.runs_dir / name), resume=False, finished=None)
+    done = saved_iteration(resume_dir)
+    if done is None:
+        if not args.continue_latest:
+            raise SystemExit(f"--resume {resume_dir}: no checkpoint or {PORTABLE_FILE} there to resume from")
+        # Started once but never checkpointed (it failed or was stopped first): it holds nothing to
+        # continue, so --continue starts a new run beside it and leaves its files as they are.
+        print(f"{resume_dir} has no checkpoint to continue from: starting a new run", flush=True)
+        return _Plan(requested, new_run_dir(args.runs_dir / name), resume=False, finished=None)
     saved = json.loads((resume_dir / "config.json").read_text())
     cfg = configs.from_dict(saved)
     if cfg.name != name:
@@ -494,11 +518,11 @@ def _plan(name: str, args: argparse.Namespace) -> _Plan:
         raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
     changes = {k: updates[k] for k in RESUME_MAY_CHANGE if updates[k] is not None}
     cfg = dataclasses.replace(cfg, **changes)
-    done = saved_iteration(resume_dir)
-    if done is not None and done >= cfg.iterations:
+    if done >= cfg.iterations:
         # A run that has ended (a job's --continue line repeated): nothing to build or compile.
         print(f"{resume_dir} has finished: iteration {done} of {cfg.iterations} (--iterations to go on)")
-        lines = (resume_dir / "metrics.jsonl").read_text().splitlines()
+        metrics = resume_dir / "metrics.jsonl"
+        lines = metrics.read_text().splitlines() if metrics.is_file() else []
         return _Plan(cfg, resume_dir, True, json.loads(lines[-1]) if lines else {"iteration": float(done)})
     return _Plan(cfg, resume_dir, resume=True, finished=None)
 
@@ -511,8 +535,8 @@ def check_continued_config(run_dir: Path, saved: dict, requested: configs.Experi
     """``--continue`` with settings that differ from the run's own (``saved``, its ``config.json``) would
     silently train something else: refuse, naming the fields."""
     # The saved config as loaded (fields added since it was written take their defaults).
-    saved = _flat(configs.to_dict(configs.from_dict(saved)))
-    wanted = _flat(configs.to_dict(requested))
+    saved = configs.flat_dict(configs.to_dict(configs.from_dict(saved)))
+    wanted = configs.flat_dict(configs.to_dict(requested))
     differ = sorted(
         k
         for k in saved.keys() | wanted.keys()
@@ -526,16 +550,5 @@ def check_continued_config(run_dir: Path, saved: dict, requested: configs.Experi
         )
 
 
-def _flat(tree: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out |= _flat(value, f"{prefix}{key}.")
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 if __name__ == "__main__":
-    main()
-    sys.exit(0)
+    cli.run(main)

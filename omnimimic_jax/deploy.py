@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from omnimimic_jax import export, observation
+from omnimimic_jax.observation import GAITS
 
 
 def _elu(x):
@@ -67,9 +68,10 @@ class NumpyPolicy:
         return cls(description, arrays, str(directory))
 
     def gait_one_hot(self, gait: str) -> np.ndarray:
+        """The gait code as the env builds it: one-hot over :data:`omnimimic_jax.motion.GAITS`."""
         if gait not in self.gaits:
             raise ValueError(f"gait '{gait}': this policy knows {self.gaits}")
-        return np.eye(len(self.gaits))[self.gaits.index(gait)]
+        return np.eye(len(GAITS))[GAITS.index(gait)]
 
     def observation(self, ang_vel_body, quat_wxyz, joint_pos, joint_vel, last_action, command, gait):
         """The raw [49] observation (before normalization) from sensor quantities; see the module doc."""
@@ -94,8 +96,8 @@ class NumpyPolicy:
         p = self.params
         if self.network["kind"] == "dense":
             return _mlp(p["MLP_0"], x)
-        z = x[..., -len(self.gaits) :]
-        o = x[..., : -len(self.gaits)]
+        z = x[..., -len(GAITS) :]
+        o = x[..., : -len(GAITS)]
         a_shared = _mlp(p["shared"], x)
         w = _softmax(z @ p["gate"]["kernel"] + p["gate"]["bias"])
         r = np.stack([np.tanh(_mlp(p[f"residuals_{k}"], o)) for k in range(self.network["branches"])], -2)

@@ -18,12 +18,15 @@ a message naming the file and the field.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 from omnimimic_jax import observation, provenance, robot
 from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.errors import InputError
+from omnimimic_jax.observation import GAITS
 
 FORMAT = "omnimimic-policy"
 VERSION = 1
@@ -33,7 +36,7 @@ NORMALIZER_EPS = 1e-8
 NORMALIZER_CLIP = 5.0
 
 
-class ExportError(ValueError):
+class ExportError(InputError):
     """A policy export that cannot be used; the message names the file and the field."""
 
 
@@ -142,7 +145,94 @@ def write_export(out_dir: Path | str, actor_params, obs_mean, obs_var, log_std, 
     return out_dir
 
 
-REQUIRED_FIELDS = ("format", "version", "observation", "gaits", "joints", "default_joint_pos", "network")
+REQUIRED_FIELDS = (
+    "format",
+    "version",
+    "observation",
+    "gaits",
+    "joints",
+    "default_joint_pos",
+    "action_scale",
+    "kp",
+    "kd",
+    "effort_limit",
+    "control_dt",
+    "command",
+    "network",
+)
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _check_number(desc: dict, field: str, where: Path, minimum: float, strict: bool = True) -> None:
+    x = desc[field]
+    ok = _is_number(x) and (x > minimum if strict else x >= minimum)
+    if not ok:
+        bound = f"{'>' if strict else '>='} {minimum:g}"
+        raise ExportError(f"{where}: field '{field}' is {x!r}, expected a finite number {bound}")
+
+
+def _check_numbers(values, field: str, where: Path, length: int, positive: bool = False) -> None:
+    ok = isinstance(values, list) and len(values) == length and all(_is_number(v) for v in values)
+    if not ok or (positive and min(values) <= 0):
+        kind = "positive finite numbers" if positive else "finite numbers"
+        raise ExportError(f"{where}: field '{field}' is {values!r}, expected a list of {length} {kind}")
+
+
+def validate_description(desc: dict, where: Path) -> None:
+    """Refuse a ``policy.json`` whose fields the loaders use are missing or out of range, naming the field:
+    the PD law's gains, scale, limits and time step, the joint order (it must be
+    :data:`omnimimic_jax.robot.JOINT_NAMES`: the actor's inputs and outputs follow it), the gaits (as many
+    as the observation's one-hot code), the command bounds and the network kind."""
+    for field in REQUIRED_FIELDS:
+        if field not in desc:
+            raise ExportError(f"{where}: field '{field}' is missing")
+    if desc["format"] != FORMAT:
+        raise ExportError(f"{where}: field 'format' is '{desc['format']}', expected '{FORMAT}'")
+    if desc["version"] != VERSION:
+        raise ExportError(f"{where}: field 'version' is {desc['version']}, this code reads {VERSION}")
+    if desc["joints"] != list(robot.JOINT_NAMES):
+        raise ExportError(
+            f"{where}: field 'joints' is {desc['joints']!r}, expected the robot's joint order "
+            f"{list(robot.JOINT_NAMES)}"
+        )
+    n = len(robot.JOINT_NAMES)
+    _check_numbers(desc["default_joint_pos"], "default_joint_pos", where, n)
+    _check_numbers(desc["effort_limit"], "effort_limit", where, n, positive=True)
+    for field in ("kp", "action_scale", "control_dt"):
+        _check_number(desc, field, where, 0.0)
+    _check_number(desc, "kd", where, 0.0, strict=False)
+    command = desc["command"]
+    if not isinstance(command, dict) or "max_abs" not in command:
+        raise ExportError(f"{where}: field 'command' is {command!r}, expected an object with 'max_abs'")
+    _check_numbers(command["max_abs"], "command.max_abs", where, 3, positive=True)
+    obs = desc["observation"]
+    if (
+        not isinstance(obs, dict)
+        or not isinstance(obs.get("terms"), list)
+        or not isinstance(obs.get("size"), int)
+    ):
+        raise ExportError(f"{where}: field 'observation' needs an integer 'size' and a list of 'terms'")
+    gaits = desc["gaits"]
+    known = (
+        isinstance(gaits, list) and gaits and all(g in GAITS for g in gaits) and len(set(gaits)) == len(gaits)
+    )
+    if not known:
+        raise ExportError(
+            f"{where}: field 'gaits' is {gaits!r}, expected a non-empty list of distinct gaits of "
+            f"{list(GAITS)}"
+        )
+    code = [t for t in obs["terms"] if isinstance(t, dict) and t.get("name") == "gait_one_hot"]
+    if code and code[0].get("size") != len(GAITS):
+        raise ExportError(
+            f"{where}: field 'observation.terms': the gait code 'gait_one_hot' has {code[0].get('size')} "
+            f"entries, expected {len(GAITS)} (one per gait of {list(GAITS)}, in that order)"
+        )
+    kind = desc["network"].get("kind") if isinstance(desc["network"], dict) else None
+    if kind not in ("smp", "dense"):
+        raise ExportError(f"{where}: field 'network.kind' is {kind!r}, expected 'smp' or 'dense'")
 
 
 def export_dir(source: Path | str) -> Path:
@@ -163,18 +253,17 @@ def read_export(directory: Path | str) -> tuple[dict, dict[str, np.ndarray]]:
         desc = json.loads(json_path.read_text())
     except json.JSONDecodeError as e:
         raise ExportError(f"{json_path}: not valid JSON ({e})") from e
-    for field in REQUIRED_FIELDS:
-        if field not in desc:
-            raise ExportError(f"{json_path}: field '{field}' is missing")
-    if desc["format"] != FORMAT:
-        raise ExportError(f"{json_path}: field 'format' is '{desc['format']}', expected '{FORMAT}'")
-    if desc["version"] != VERSION:
-        raise ExportError(f"{json_path}: field 'version' is {desc['version']}, this code reads {VERSION}")
+    if not isinstance(desc, dict):
+        raise ExportError(f"{json_path}: expected a JSON object, got {type(desc).__name__}")
+    validate_description(desc, json_path)
     try:
-        with np.load(npz_path) as data:
+        with np.load(npz_path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
-    except Exception as e:  # zipfile / pickle errors of a truncated file
-        raise ExportError(f"{npz_path}: cannot be read ({e})") from e
+    except Exception as e:  # zipfile / zlib errors of a truncated or foreign file
+        raise ExportError(
+            f"{npz_path}: cannot be read ({type(e).__name__}: truncated, damaged or not written by "
+            "experiments.export); export the run again"
+        ) from e
     size = desc["observation"]["size"]
     expected = {"obs_mean": (size,), "obs_var": (size,), "log_std": (len(desc["joints"]),)}
     for name, shape in expected.items():

@@ -10,6 +10,7 @@ from typing import NamedTuple
 
 from omnimimic_jax import frames
 
+GAITS = ("trot", "pace", "canter", "pronk")  # the order of the one-hot gait code
 COMMAND_OBS_SCALE = (2.0, 2.0, 0.25)  # APEX's command scaling
 ANG_VEL_OBS_SCALE = 0.25
 JOINT_VEL_OBS_SCALE = 0.05
@@ -30,7 +31,7 @@ ACTOR_OBS_TERMS = (
     ObsTerm("joint_vel", 12, JOINT_VEL_OBS_SCALE, "joint velocities, rad/s, joint order"),
     ObsTerm("last_action", 12, 1.0, "the previous policy output a (unscaled)"),
     ObsTerm("command", 3, COMMAND_OBS_SCALE, "commanded vx, vy (m/s, base frame), wz (rad/s)"),
-    ObsTerm("gait_one_hot", 4, 1.0, "one-hot gait code, order of 'gaits'"),
+    ObsTerm("gait_one_hot", len(GAITS), 1.0, "one-hot gait code, in the order trot, pace, canter, pronk"),
 )
 ACTOR_OBS_SIZE = sum(t.size for t in ACTOR_OBS_TERMS)  # 49
 

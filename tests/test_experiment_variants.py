@@ -1,6 +1,7 @@
 """Baselines and ablations differ from the full method in exactly their named components."""
 
 import dataclasses
+import json
 import re
 from pathlib import Path
 
@@ -109,3 +110,16 @@ def test_data_variants_train_together_with_the_full_method(bank_dir):
         ValueError, match=r"differs from trainer 0 in structural setting\(s\) env.episode.conditions"
     ):
         StackedTrainer([train.build_trainer(cfgs[0]), train.build_trainer(ablation)])
+
+
+def test_config_view_prints_the_resolved_config_and_the_differences(capsys):
+    """``python -m experiments.configs NAME [--set ...] [--json] [--diff OTHER]``."""
+    tree = configs.main(["trot_pace_canter_pronk", "--set", "env.guidance.decay_base=0.99"])
+    assert "  guidance:\n" in tree and "    decay_base: 0.99\n" in tree
+    assert json.loads(configs.main(["apex_baseline", "--json"]))["learner"]["actor"] == "dense"
+    diff = configs.main(["trot_pace_canter_pronk", "--diff", "ablation_c"]).splitlines()
+    assert diff[0].split() == ["key", "trot_pace_canter_pronk", "->", "ablation_c"]
+    rows = {line.split()[0]: line.split()[1:] for line in diff[1:]}
+    assert set(rows) == {"name", *configs.NO_DMA}
+    assert rows["env.episode.conditions"] == ["[0,", "1,", "2,", "3]", "->", "[0,", "1]"]
+    capsys.readouterr()

@@ -46,12 +46,31 @@ def test_missing_data_error_lists_every_place_and_the_url(tmp_path, monkeypatch)
     monkeypatch.setenv(sources.ENV_VAR, str(tmp_path / "env_dir"))
     monkeypatch.setattr(sources, "REPO_ROOT", tmp_path / "repo")
     with pytest.raises(sources.MotionDataNotFound) as err:
-        sources.resolve_motion_dir(ms, tmp_path / "cli_dir")
+        sources.resolve_motion_dir(ms, None)
     text = str(err.value)
     for where in ("--motion-dir", sources.ENV_VAR, "motion_bank/sources", "../shared/motions/apex"):
         assert where in text
-    assert str(tmp_path / "cli_dir") in text and "missing gait_switch/" in text
+    assert str(tmp_path / "env_dir") in text and "missing gait_switch/" in text
     assert ms.url in text
+
+
+def test_an_explicit_motion_dir_never_falls_back(tmp_path, monkeypatch):
+    """``--motion-dir`` that does not exist, or lacks the files, is refused by name even where another
+    candidate holds the data (make_labels used to fall back silently and overwrite the bank)."""
+    ms = sources.load_motion_set(DEFAULT)
+    env = tmp_path / "env"
+    (env / "gait_switch").mkdir(parents=True)
+    (env / ms.files[0]).write_text("x")
+    monkeypatch.setenv(sources.ENV_VAR, str(env))
+    with pytest.raises(
+        sources.MotionDataNotFound, match=f"--motion-dir {tmp_path / 'nowhere'}: no such directory"
+    ):
+        sources.resolve_motion_dir(ms, tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(
+        sources.MotionDataNotFound, match=f"--motion-dir {tmp_path / 'empty'}: .* needs {ms.files[0]}"
+    ):
+        sources.resolve_motion_dir(ms, tmp_path / "empty")
 
 
 def test_search_order_cli_then_env(tmp_path, monkeypatch):

@@ -16,6 +16,7 @@ import numpy as np
 from flax import struct
 
 from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.errors import InputError
 from omnimimic_jax.motion.clip import CONDITIONS
 from omnimimic_jax.motion.sources import REPO_ROOT
 
@@ -63,7 +64,7 @@ META_KEYS = (
 )
 
 
-class LabelBankError(ValueError):
+class LabelBankError(InputError):
     """A label-bank file is missing, malformed, or built from other inputs."""
 
 
@@ -96,8 +97,11 @@ def read_bank(
     try:
         with np.load(path, allow_pickle=False) as npz:
             data = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError) as err:
-        raise LabelBankError(f"{path}: not a readable .npz label bank ({err})") from err
+    except Exception as err:  # numpy, zipfile and zlib raise many kinds for a damaged file
+        raise LabelBankError(
+            f"{path}: not a readable .npz label bank ({type(err).__name__}: truncated, damaged or not "
+            "written by make_labels); rebuild it with `make labels`"
+        ) from err
     for key in (*META_KEYS, *ARRAY_SCHEMA):
         if key not in data:
             raise LabelBankError(f"{path}: field '{key}' is missing")

@@ -19,6 +19,10 @@ import numpy as np
 import orbax.checkpoint as ocp
 
 from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.errors import InputError
+
+# What Orbax leaves in a finished step directory of ours (a step without them is damaged or foreign).
+STEP_FILES = ("_CHECKPOINT_METADATA", "state/_METADATA", "config/metadata")
 
 
 def _leaves(tree) -> dict:
@@ -29,6 +33,21 @@ def _leaves(tree) -> dict:
 def _rebuild(like, leaves: dict):
     paths, treedef = jax.tree_util.tree_flatten_with_path(like)
     return jax.tree_util.tree_unflatten(treedef, [leaves.get(jax.tree_util.keystr(p), x) for p, x in paths])
+
+
+class CheckpointError(InputError):
+    """No checkpoint or portable state of a run can be read; the message names the files."""
+
+
+def step_is_intact(step_dir: Path) -> bool:
+    """Whether ``step_dir`` holds what a finished save of ours writes (:data:`STEP_FILES`, the JSON ones
+    parseable): a cheap check before a restore of minutes is tried on it."""
+    try:
+        return all((step_dir / f).is_file() for f in STEP_FILES) and all(
+            isinstance(json.loads((step_dir / f).read_text()), dict) for f in ("_CHECKPOINT_METADATA",)
+        )
+    except (OSError, ValueError):
+        return False
 
 
 class NonFiniteStateError(RuntimeError):
@@ -61,6 +80,35 @@ class RunCheckpoints:
 
     def latest_step(self) -> int | None:
         return self.manager.latest_step()
+
+    def intact_steps(self) -> list[int]:
+        """Saved steps whose directory looks complete (:func:`step_is_intact`), newest first."""
+        return sorted(
+            (s for s in self.manager.all_steps() if step_is_intact(self.directory / str(s))), reverse=True
+        )
+
+    def restore_readable(self, like):
+        """``(state, config, step)`` of the newest checkpoint that restores, trying older ones after a
+        damaged one (each skipped with a message naming it); :class:`CheckpointError` when none does."""
+        failures = []
+        for step in sorted(self.manager.all_steps(), reverse=True):
+            where = self.directory / str(step)
+            if not step_is_intact(where):
+                failures.append(f"{where}: incomplete (missing or unreadable {', '.join(STEP_FILES)})")
+            else:
+                try:
+                    state, config = self.restore(like, step)
+                    if failures:
+                        print(f"skipped damaged checkpoint(s): {'; '.join(failures)}", flush=True)
+                    return state, config, step
+                except Exception as err:  # Orbax raises many kinds for a damaged step
+                    failures.append(f"{where}: not readable ({type(err).__name__}: {str(err)[:120]})")
+            print(f"checkpoint {failures[-1]}; trying an older one", flush=True)
+        raise CheckpointError(
+            f"{self.directory}: no readable checkpoint"
+            + (f" ({'; '.join(failures)})" if failures else "")
+            + ": start a new run, or copy a run's portable.npz beside it"
+        )
 
     def due(self, step: int) -> bool:
         """Whether ``step`` is on the save interval (a save there without ``force`` writes)."""
@@ -124,13 +172,19 @@ def saved_iteration(run_dir: Path | str) -> int | None:
     run_dir = Path(run_dir)
     if (run_dir / "checkpoints").is_dir():
         manager = ocp.CheckpointManager((run_dir / "checkpoints").absolute())
-        step = manager.latest_step()
+        steps = [s for s in manager.all_steps() if step_is_intact(run_dir / "checkpoints" / str(s))]
         manager.close()
-        if step is not None:
-            return int(step)
+        if steps:
+            return int(max(steps))
     if (run_dir / PORTABLE_FILE).is_file():
-        with np.load(run_dir / PORTABLE_FILE) as npz:
-            return int(npz[".iteration"])
+        try:
+            with np.load(run_dir / PORTABLE_FILE, allow_pickle=False) as npz:
+                return int(npz[".iteration"])
+        except Exception as err:  # numpy and zipfile raise many kinds for a damaged file
+            raise CheckpointError(
+                f"{run_dir / PORTABLE_FILE}: not a readable portable state ({type(err).__name__}): copy it "
+                "again from the run it came from"
+            ) from err
     return None
 
 
@@ -161,15 +215,21 @@ def read_portable(path: Path | str, like):
     randomization and the AMP replay buffer are ``like``'s (fresh), so the run goes on, not exactly."""
     path = Path(path)
     part = _portable_part(like)
-    with np.load(path) as npz:
-        saved = {k: npz[k] for k in npz.files}
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            saved = {k: npz[k] for k in npz.files}
+    except Exception as err:  # numpy and zipfile raise many kinds for a damaged file
+        raise CheckpointError(
+            f"{path}: not a readable portable state ({type(err).__name__}; damaged or not written by "
+            "experiments.train): copy it again from the run, or resume from an Orbax checkpoint"
+        ) from err
     expected = _leaves(part)
     missing = sorted(set(expected) - set(saved))
     if missing:
-        raise ValueError(f"{path}: portable state lacks {missing[:5]} (a run of another configuration?)")
+        raise CheckpointError(f"{path}: portable state lacks {missing[:5]} (a run of another configuration?)")
     for key, x in expected.items():
         if saved[key].shape != x.shape:
-            raise ValueError(f"{path}: '{key}' has shape {saved[key].shape}, expected {x.shape}")
+            raise CheckpointError(f"{path}: '{key}' has shape {saved[key].shape}, expected {x.shape}")
     restored = _rebuild(part, {k: jax.numpy.asarray(saved[k], dtype=x.dtype) for k, x in expected.items()})
     amp = None if like.amp is None else restored.amp.replace(buffer=like.amp.buffer)
     return restored.replace(env_state=like.env_state, env_params=like.env_params, amp=amp)

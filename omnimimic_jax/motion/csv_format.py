@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from omnimimic_jax.errors import InputError
+
 NUM_BASE_COLUMNS = 40
 ALLOWED_WIDTHS = (40, 52)
 LIN_VEL = slice(0, 3)
@@ -28,7 +30,7 @@ QUAT_NORM_TOLERANCE = 1e-3
 MIN_FRAMES = 10  # central differences and a stride estimate need a few frames
 
 
-class MotionFormatError(ValueError):
+class MotionFormatError(InputError):
     """A motion file breaks the format: the message names the file, the row and the column."""
 
 

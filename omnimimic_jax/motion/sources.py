@@ -22,13 +22,15 @@ import tomllib
 import warnings
 from pathlib import Path
 
+from omnimimic_jax.errors import InputError
+from omnimimic_jax.observation import GAITS
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 MANIFEST_PATH = REPO_ROOT / "motion_bank" / "manifest.toml"
 ENV_VAR = "OMNIMIMIC_MOTION_DIR"
-GAITS = ("trot", "pace", "canter", "pronk")  # order of the one-hot gait code
 
 
-class MotionDataNotFound(FileNotFoundError):
+class MotionDataNotFound(InputError, FileNotFoundError):
     """No candidate directory holds the clip files of a motion set."""
 
 
@@ -36,7 +38,7 @@ class ChecksumMismatch(UserWarning):
     """A clip file differs from the published one."""
 
 
-class ManifestError(ValueError):
+class ManifestError(InputError):
     """The manifest is malformed: the message names the file, the entry and the field."""
 
 
@@ -139,7 +141,20 @@ def candidate_dirs(cli_dir: str | Path | None = None) -> list[tuple[str, Path | 
 
 
 def resolve_motion_dir(motion_set: MotionSet, cli_dir: str | Path | None = None) -> Path:
-    """The first candidate directory holding every file of ``motion_set``; see the module docstring."""
+    """The first candidate directory holding every file of ``motion_set``; see the module docstring. A
+    directory given explicitly (``cli_dir``, ``--motion-dir``) is the only one looked in: a typo there
+    must not fall back to another copy of the data silently."""
+    if cli_dir:
+        path = Path(cli_dir)
+        if not path.is_dir():
+            raise MotionDataNotFound(f"--motion-dir {path}: no such directory")
+        missing = [f for f in motion_set.files if not (path / f).is_file()]
+        if missing:
+            raise MotionDataNotFound(
+                f"--motion-dir {path}: motion set '{motion_set.name}' needs {', '.join(missing)} there "
+                f"(relative to the directory, as in the APEX data's imitation_data/; {motion_set.url})"
+            )
+        return path
     looked = []
     for label, path in candidate_dirs(cli_dir):
         if path is None:
