@@ -143,9 +143,9 @@ def measure(
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", type=int, nargs="+", default=[4096])
-    parser.add_argument("--iterations", type=int, default=30)
-    parser.add_argument("--bank", default=None)
+    parser.add_argument("--envs", type=int, nargs="+", default=[4096], help="env counts to time")
+    parser.add_argument("--iterations", type=int, default=30, help="Brax PPO iterations per size")
+    parser.add_argument("--bank", default=None, help="label-bank directory (default: the config's)")
     args = parser.parse_args(argv)
     for n in args.envs:
         r = measure(n, args.iterations, args.bank)

@@ -103,13 +103,25 @@ def time_bare(env, num_envs, steps, seed=0):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", type=int, nargs="+", default=[1024, 4096, 8192, 16384])
-    parser.add_argument("--steps", type=int, default=100)
-    parser.add_argument("--bank", default=str(io.DEFAULT_DIR))
-    parser.add_argument("--iterations", type=int, default=config.SolverConfig.iterations)
-    parser.add_argument("--ls-iterations", type=int, default=config.SolverConfig.ls_iterations)
-    parser.add_argument("--unroll", type=int, default=1)
-    parser.add_argument("--out", default=None)
+    parser.add_argument(
+        "--envs", type=int, nargs="+", default=[1024, 4096, 8192, 16384], help="env counts to time"
+    )
+    parser.add_argument("--steps", type=int, default=100, help="control steps per timed scan")
+    parser.add_argument("--bank", default=str(io.DEFAULT_DIR), help="label-bank directory")
+    parser.add_argument(
+        "--iterations",
+        type=int,
+        default=config.SolverConfig.iterations,
+        help="MJX Newton iterations per physics step",
+    )
+    parser.add_argument(
+        "--ls-iterations",
+        type=int,
+        default=config.SolverConfig.ls_iterations,
+        help="MJX line-search iterations",
+    )
+    parser.add_argument("--unroll", type=int, default=1, help="unroll of the substep scan")
+    parser.add_argument("--out", default=None, help="write the rows as JSON here")
     args = parser.parse_args(argv)
     commit = provenance.commit()
     device = jax.devices()[0]

@@ -23,9 +23,11 @@ from omnimimic_jax import provenance
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--set", default="trot_pace_canter_pronk")
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--set", default="trot_pace_canter_pronk", help="motion set to label")
+    parser.add_argument(
+        "--workers", type=int, default=min(2, os.cpu_count() or 1), help="label-building processes"
+    )
+    parser.add_argument("--repeats", type=int, default=3, help="end-to-end runs (fresh interpreter each)")
     args = parser.parse_args(argv)
     commit = provenance.commit()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; commit {commit}")

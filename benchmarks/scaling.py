@@ -148,17 +148,35 @@ def write_json(result: dict, path: Path) -> None:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--devices", type=int, nargs="+", default=[1, 2, 4, 8])
-    parser.add_argument("--envs-per-device", type=int, default=4096)
-    parser.add_argument("--iterations", type=int, default=100)
-    parser.add_argument("--experiment", default="trot_pace_canter_pronk", choices=sorted(configs.EXPERIMENTS))
-    parser.add_argument("--bank", default=None)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--tolerance", type=float, default=0.05)
-    parser.add_argument("--out", type=Path, default=None)
-    parser.add_argument("--plot", type=Path, default=None)
-    parser.add_argument("--resume", action="store_true")
+    parser.add_argument(
+        "--devices", type=int, nargs="+", default=[1, 2, 4, 8], help="device counts to measure"
+    )
+    parser.add_argument("--envs-per-device", type=int, default=4096, help="envs on each device")
+    parser.add_argument("--iterations", type=int, default=100, help="training iterations per device count")
+    parser.add_argument(
+        "--experiment",
+        default="trot_pace_canter_pronk",
+        choices=sorted(configs.EXPERIMENTS),
+        help="named experiment to train",
+    )
+    parser.add_argument("--bank", default=None, help="label-bank directory (default: the config's)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field, as experiments.train --set",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="training seed")
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.05,
+        help="allowed learning-curve shortfall of N devices against one",
+    )
+    parser.add_argument("--out", type=Path, default=None, help="write the measurements as JSON here")
+    parser.add_argument("--plot", type=Path, default=None, help="write the learning curves as a PNG here")
+    parser.add_argument("--resume", action="store_true", help="keep the device counts already in --out")
     args = parser.parse_args(argv)
     if args.iterations < 2:
         parser.error("--iterations: at least 2 (the first carries the compile)")

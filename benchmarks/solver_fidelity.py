@@ -76,9 +76,16 @@ def mjx_step_fn(m):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bank", default=str(io.DEFAULT_DIR))
-    parser.add_argument("--states", type=int, default=64)
-    parser.add_argument("--settings", nargs="+", default=["1,4", "4,8"])
+    parser.add_argument(
+        "--bank", default=str(io.DEFAULT_DIR), help="label-bank directory of the reference states"
+    )
+    parser.add_argument("--states", type=int, default=64, help="reference states compared")
+    parser.add_argument(
+        "--settings",
+        nargs="+",
+        default=["1,4", "4,8"],
+        help="MJX solver settings 'ITERATIONS,LS_ITERATIONS' to compare",
+    )
     args = parser.parse_args(argv)
     fp = load_motion_set("trot_pace_canter_pronk").fingerprint()
     bank = io.load_device_bank(("trot", "pace", "canter", "pronk"), args.bank, robot.model_hash(), fp)

@@ -190,9 +190,14 @@ def measure(
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", type=int, nargs="+", default=[4096, 8192])
-    parser.add_argument("--iterations", type=int, default=5)
-    parser.add_argument("--experiment", default="trot_pace_canter_pronk", choices=sorted(configs.EXPERIMENTS))
+    parser.add_argument("--envs", type=int, nargs="+", default=[4096, 8192], help="env counts to time")
+    parser.add_argument("--iterations", type=int, default=5, help="timed iterations after the compile call")
+    parser.add_argument(
+        "--experiment",
+        default="trot_pace_canter_pronk",
+        choices=sorted(configs.EXPERIMENTS),
+        help="named experiment to time",
+    )
     parser.add_argument(
         "--stack",
         nargs="+",
@@ -209,10 +214,18 @@ def main(argv=None):
         metavar="K",
         help="after the single run, time K variants of --experiment as one program (--envs each)",
     )
-    parser.add_argument("--bank", default=None)
-    parser.add_argument("--brax-iterations", type=int, default=30)
-    parser.add_argument("--out", default=None)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--bank", default=None, help="label-bank directory (default: the config's)")
+    parser.add_argument(
+        "--brax-iterations", type=int, default=30, help="Brax PPO iterations on the same env (0: skip Brax)"
+    )
+    parser.add_argument("--out", default=None, help="write the rows as JSON here")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field, as experiments.train --set",
+    )
     args = parser.parse_args(argv)
     if args.stack is not None and len(args.stack) < 2:
         parser.error(f"--stack: expected two or more experiment names, got {args.stack}")

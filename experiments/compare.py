@@ -274,8 +274,13 @@ def compare(results: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("eval_dirs", type=Path, nargs="+")
-    parser.add_argument("--out", type=Path)
+    parser.add_argument(
+        "eval_dirs",
+        type=Path,
+        nargs="+",
+        help="evaluation directories, each holding a results.json of experiments.evaluate",
+    )
+    parser.add_argument("--out", type=Path, help="write the tables as Markdown here (default: print them)")
     args = parser.parse_args(argv)
     results = []
     for d in args.eval_dirs:

@@ -4,6 +4,9 @@ domain randomization and noise off.
     python -m experiments.evaluate RUN_DIR_OR_EXPORT [--protocols reference grid9 fine qualitative]
                                    [--out DIR] [--chunk 16384] [--trajectories 128]
 
+By default every protocol but ``fine`` runs, and ``fine`` too where JAX sees a GPU (it is 208,444
+rollouts: about 6 minutes on an H100, about 11 hours on two CPU cores; name it to run it anyway).
+
 RUN_DIR_OR_EXPORT: a run directory of ``experiments.train`` (its ``policy/`` export is used) or an export
 directory; the experiment config is read beside the export or one level up. Protocols:
 
@@ -210,22 +213,54 @@ def common_reference_labels(cfg: ExperimentConfig, bank: str | None = None) -> E
     return dataclasses.replace(cfg, bank_dir=str(bank), label_variant=COMMON_LABEL_VARIANT)
 
 
+def default_protocols(backend: str) -> list[str]:
+    """Every protocol on a GPU; on a CPU all but ``fine`` (208,444 rollouts: hours on two cores)."""
+    return [p for p in PROTOCOLS if backend == "gpu" or p != "fine"]
+
+
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        epilog="Default protocols: reference, grid9 and qualitative; fine as well where a GPU is present "
+        "(on an H100: reference ~37 s, grid9 ~43 s, fine ~6 min; on two CPU cores: reference ~90 s, grid9 "
+        "~10 min, fine about 11 h, so ask for it explicitly).",
+    )
     parser.add_argument("source", type=Path, help="run directory or export directory")
-    parser.add_argument("--protocols", nargs="+", default=list(PROTOCOLS), choices=PROTOCOLS)
-    parser.add_argument("--out", type=Path)
+    parser.add_argument(
+        "--protocols",
+        nargs="+",
+        default=None,
+        choices=PROTOCOLS,
+        help="protocols to run (default: reference grid9 qualitative, and fine where a GPU is present)",
+    )
+    parser.add_argument("--out", type=Path, help="output directory (default: SOURCE/evaluation)")
     parser.add_argument("--chunk", type=int, default=16384, help="rollouts per batch of the grids")
-    parser.add_argument("--trajectories", type=int, default=128)
+    parser.add_argument(
+        "--trajectories", type=int, default=128, help="reference-aligned trajectories per gait and direction"
+    )
     parser.add_argument("--steps", type=int, default=grid.GRID_STEPS, help="control steps per grid rollout")
-    parser.add_argument("--grid9-values", type=int, nargs=3, default=[9, 9, 9])
-    parser.add_argument("--fine-values", type=int, nargs=3, default=list(FINE_VALUES))
+    parser.add_argument(
+        "--grid9-values",
+        type=int,
+        nargs=3,
+        default=[9, 9, 9],
+        help="values per axis of the coarse grid (vx vy wz)",
+    )
+    parser.add_argument(
+        "--fine-values",
+        type=int,
+        nargs=3,
+        default=list(FINE_VALUES),
+        help="values per axis of the fine grid (vx vy wz)",
+    )
     parser.add_argument(
         "--bank",
         help="R3 label-bank directory of the targets (default: the run config's if it holds R3 labels, else "
         "motion_bank/labels)",
     )
     args = parser.parse_args(argv)
+    if args.protocols is None:
+        args.protocols = default_protocols(jax.default_backend())
     policy_dir = export.export_dir(args.source)
     description, arrays = export.read_export(policy_dir)
     cfg = common_reference_labels(find_config(policy_dir), args.bank)

@@ -23,8 +23,8 @@ from omnimimic_jax.learn.checkpoint import RunCheckpoints
 
 def main(argv: list[str] | None = None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument("out_dir", type=Path)
+    parser.add_argument("run_dir", type=Path, help="run directory of experiments.train")
+    parser.add_argument("out_dir", type=Path, help="directory to write policy.json and policy.npz into")
     parser.add_argument("--step", type=int, help="checkpoint step (default: the latest)")
     args = parser.parse_args(argv)
     config_path = args.run_dir / "config.json"

@@ -26,10 +26,12 @@ from omnimimic_jax.motion import load_set
 
 def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--set", default="trot_pace_canter_pronk")
-    parser.add_argument("--bank", default=str(label_io.DEFAULT_DIR))
-    parser.add_argument("--motion-dir", default=None)
-    parser.add_argument("--out", default="runs/inspect")
+    parser.add_argument("--set", default="trot_pace_canter_pronk", help="motion set the bank was built from")
+    parser.add_argument("--bank", default=str(label_io.DEFAULT_DIR), help="R3 label-bank directory")
+    parser.add_argument(
+        "--motion-dir", default=None, help="directory of the APEX clips (default: the usual search path)"
+    )
+    parser.add_argument("--out", default="runs/inspect", help="directory for the PNGs")
     args = parser.parse_args(argv)
 
     dyn = Go2Dynamics()

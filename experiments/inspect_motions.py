@@ -26,9 +26,13 @@ CONDITION_NAMES = {(1, 1): "forward", (-1, 1): "reversed", (1, -1): "reflected",
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("set", nargs="?", default="trot_pace_canter_pronk")
-    parser.add_argument("--motion-dir", default=None)
-    parser.add_argument("--out", default="runs/inspect")
+    parser.add_argument(
+        "set", nargs="?", default="trot_pace_canter_pronk", help="motion set of motion_bank/manifest.toml"
+    )
+    parser.add_argument(
+        "--motion-dir", default=None, help="directory of the APEX clips (default: the usual search path)"
+    )
+    parser.add_argument("--out", default="runs/inspect", help="directory for the PNGs")
     args = parser.parse_args(argv)
 
     loaded = load_set(args.set, args.motion_dir)

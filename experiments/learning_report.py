@@ -214,9 +214,9 @@ def final_training_summary(rows: list[dict], last: int = 100) -> dict:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("run_dir", type=Path, help="run directory of experiments.train")
     parser.add_argument("--policy", type=Path, help="export directory (default: RUN_DIR/policy)")
-    parser.add_argument("--out", type=Path)
+    parser.add_argument("--out", type=Path, help="output directory (default: RUN_DIR)")
     parser.add_argument("--bank", help="label-bank directory (default: the run config's)")
     args = parser.parse_args(argv)
     out = args.out or args.run_dir

@@ -94,13 +94,33 @@ def summarize(results: dict[str, dict], seconds: float) -> str:
 
 def main(argv: list[str] | None = None) -> dict[str, dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--set", default="trot_pace_canter_pronk")
-    parser.add_argument("--variant", default=label_io.COMPLETED_VARIANT, choices=label_io.VARIANTS)
-    parser.add_argument("--seeds", default="inverse_dynamics", choices=label_bank.SEED_SOURCES)
+    parser.add_argument(
+        "--set", default="trot_pace_canter_pronk", help="motion set of motion_bank/manifest.toml"
+    )
+    parser.add_argument(
+        "--variant",
+        default=label_io.COMPLETED_VARIANT,
+        choices=label_io.VARIANTS,
+        help="label variant: R1 masks backward labels, R2 naive reversal, R3 completed (DMA)",
+    )
+    parser.add_argument(
+        "--seeds",
+        default="inverse_dynamics",
+        choices=label_bank.SEED_SOURCES,
+        help="forward seeds: inverse dynamics on the clip, or tracked-policy rollouts",
+    )
     parser.add_argument("--seed-dir", default=None, help="tracked seeds: <seed-dir>/<gait>.npz")
-    parser.add_argument("--motion-dir", default=None)
-    parser.add_argument("--out", default=str(label_io.DEFAULT_DIR))
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument(
+        "--motion-dir",
+        default=None,
+        help="directory of the APEX clips, and only it (default: the usual search path)",
+    )
+    parser.add_argument(
+        "--out", default=str(label_io.DEFAULT_DIR), help="bank directory to write <gait>.npz into"
+    )
+    parser.add_argument(
+        "--workers", type=int, default=min(2, os.cpu_count() or 1), help="label-building processes"
+    )
     args = parser.parse_args(argv)
     if args.seeds == "tracked" and args.seed_dir is None:
         parser.error("--seeds tracked needs --seed-dir")

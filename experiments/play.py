@@ -34,12 +34,27 @@ STEP = 0.25  # command change per key press
 
 def _parse(argv):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("policy_dir", type=Path)
-    parser.add_argument("--gait", default="trot")
-    parser.add_argument("--command", type=float, nargs=3, default=[1.0, 0.0, 0.0], metavar=("VX", "VY", "WZ"))
-    parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--video", type=Path)
-    parser.add_argument("--headless", action="store_true")
+    parser.add_argument(
+        "policy_dir", type=Path, help="export directory (policy.json + policy.npz) or a run directory"
+    )
+    parser.add_argument("--gait", default="trot", help="gait to play")
+    parser.add_argument(
+        "--command",
+        type=float,
+        nargs=3,
+        default=[1.0, 0.0, 0.0],
+        metavar=("VX", "VY", "WZ"),
+        help="command (vx m/s, vy m/s, wz rad/s), within the export's command.max_abs",
+    )
+    parser.add_argument("--seconds", type=float, default=10.0, help="duration of a headless run or a video")
+    parser.add_argument(
+        "--video", type=Path, help="record a .gif (Pillow) or .mp4 (ffmpeg) here instead of a viewer"
+    )
+    parser.add_argument(
+        "--headless",
+        action="store_true",
+        help="no viewer: run the loop and print rate and mean velocity (exit 1 on a fall)",
+    )
     return parser.parse_args(argv)
 
 
@@ -169,9 +184,10 @@ def main(argv: list[str] | None = None) -> dict | None:
     if args.video is not None:
         os.environ.setdefault("MUJOCO_GL", "egl")
     from omnimimic_jax.deploy import NumpyPolicy
+    from omnimimic_jax.export import export_dir
     from omnimimic_jax.native import NativeSim
 
-    policy = NumpyPolicy.load(args.policy_dir)
+    policy = NumpyPolicy.load(export_dir(args.policy_dir))  # a run directory's policy/, or the export
     check_arguments(args, policy)
     sim = NativeSim(policy)
     steps = round(args.seconds / policy.control_dt)

@@ -61,7 +61,12 @@ def record_one(source: Path, out: Path, starts: int, settle: int) -> dict:
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("sources", type=Path, nargs="+", help="run or export directories")
-    parser.add_argument("--out", type=Path, default=REPO_ROOT / "motion_bank" / "tracked_seeds")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=REPO_ROOT / "motion_bank" / "tracked_seeds",
+        help="directory for the tracked seeds <gait>.npz",
+    )
     parser.add_argument("--starts", type=int, default=8, help="rollouts per clip, evenly spaced starts")
     parser.add_argument("--settle", type=int, default=25, help="frames after a start before it is used")
     args = parser.parse_args(argv)

@@ -22,11 +22,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     questions = parser.add_subparsers(dest="question", required=True)
     ask_finished = questions.add_parser("finished", help="exit 0 when every NAME's latest run has finished")
-    ask_finished.add_argument("runs_dir", type=Path)
-    ask_finished.add_argument("names", nargs="+")
+    ask_finished.add_argument("runs_dir", type=Path, help="runs directory (as experiments.train --runs-dir)")
+    ask_finished.add_argument("names", nargs="+", help="experiment names")
     ask_latest = questions.add_parser("latest", help="print NAME's latest run directory")
-    ask_latest.add_argument("runs_dir", type=Path)
-    ask_latest.add_argument("name")
+    ask_latest.add_argument("runs_dir", type=Path, help="runs directory (as experiments.train --runs-dir)")
+    ask_latest.add_argument("name", help="experiment name")
     args = parser.parse_args(argv)
     if args.question == "finished":
         return 0 if finished(args.runs_dir, *args.names) else 1

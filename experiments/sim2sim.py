@@ -81,11 +81,11 @@ def markdown(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("policy_dir", type=Path)
+    parser.add_argument("policy_dir", type=Path, help="export directory or a run directory")
     parser.add_argument("--subset", default="2,4,6", help="indices (0-8) of each axis's nine grid values")
-    parser.add_argument("--steps", type=int, default=grid.GRID_STEPS)
-    parser.add_argument("--gaits", nargs="+")
-    parser.add_argument("--out", type=Path)
+    parser.add_argument("--steps", type=int, default=grid.GRID_STEPS, help="control steps per rollout")
+    parser.add_argument("--gaits", nargs="+", help="gaits to compare (default: all of the policy's)")
+    parser.add_argument("--out", type=Path, help="output directory (default: beside the export)")
     args = parser.parse_args(argv)
     cfg = configs.find_config(args.policy_dir)
     description, arrays = export.read_export(args.policy_dir)

@@ -283,7 +283,12 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--num-envs", type=int, help="envs of every variant")
     parser.add_argument("--seed", type=int, help="seed (the first of --seeds)")
     parser.add_argument("--bank", help="label-bank directory of every variant")
-    parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "runs")
+    parser.add_argument(
+        "--runs-dir",
+        type=Path,
+        default=REPO_ROOT / "runs",
+        help="runs directory; sweeps go to RUNS_DIR/sweeps/NAME/<stamp>/",
+    )
     parser.add_argument("--time-limit", type=float, help="seconds: checkpoint and stop before this")
     parser.add_argument(
         "--continue",

@@ -233,11 +233,23 @@ def markdown(report: dict) -> str:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seed-dir", type=Path, default=REPO_ROOT / "motion_bank" / "tracked_seeds")
-    parser.add_argument("--id-bank", type=Path, default=label_io.DEFAULT_DIR)
-    parser.add_argument("--tracked-bank", type=Path, default=REPO_ROOT / "motion_bank" / "labels_tracked")
-    parser.add_argument("--gaits", nargs="+", default=list(GAITS))
-    parser.add_argument("--out", type=Path)
+    parser.add_argument(
+        "--seed-dir",
+        type=Path,
+        default=REPO_ROOT / "motion_bank" / "tracked_seeds",
+        help="directory of the tracked seeds",
+    )
+    parser.add_argument(
+        "--id-bank", type=Path, default=label_io.DEFAULT_DIR, help="bank built from inverse-dynamics seeds"
+    )
+    parser.add_argument(
+        "--tracked-bank",
+        type=Path,
+        default=REPO_ROOT / "motion_bank" / "labels_tracked",
+        help="bank built from tracked seeds",
+    )
+    parser.add_argument("--gaits", nargs="+", default=list(GAITS), help="gaits to report")
+    parser.add_argument("--out", type=Path, help="output directory (default: artifacts/tracking)")
     parser.add_argument("--runs", type=Path, nargs="*", default=[], help="tracking runs' directories")
     args = parser.parse_args(argv)
     report = {

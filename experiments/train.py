@@ -136,6 +136,25 @@ def _new_trainer(cfg: configs.ExperimentConfig) -> Trainer:
     return Trainer(build_env(cfg), cfg.learner, cfg.num_envs)
 
 
+# TensorBoard groups (metrics.jsonl keeps the flat names): the per-term rewards are already style/...,
+# task/... and amp/...; the rest by what they measure.
+TENSORBOARD_GROUPS = {
+    "style": ("style_reward",),
+    "task": ("task_reward", "lin_vel_error", "yaw_rate_error"),
+    "episodes": ("episode_ends", "terminations", "nonfinite"),
+    "ppo": ("surrogate", "value_loss", "entropy", "kl", "learning_rate", "action_std"),
+    "schedules": ("curriculum_p", "d_t", "alpha", "rho", "gate"),
+    "throughput": ("env_steps", "env_steps_per_s", "iteration_s"),
+}
+_TAGS = {name: f"{group}/{name}" for group, names in TENSORBOARD_GROUPS.items() for name in names}
+
+
+def tensorboard_tag(key: str) -> str:
+    """The TensorBoard tag of a ``metrics.jsonl`` key: ``kl`` -> ``ppo/kl``, ``d_t`` -> ``schedules/d_t``;
+    grouped keys (``style/joint_imitation``) and unknown ones stay as they are."""
+    return _TAGS.get(key, key)
+
+
 def flatten_metrics(metrics, prefix: str = "") -> dict[str, float]:
     out = {}
     for f in dataclasses.fields(metrics):
@@ -273,7 +292,7 @@ class _Run:
         self._log.write(json.dumps(row) + "\n")
         self._log.flush()
         for key, value in row.items():
-            self._writer.add_scalar(key, value, iteration)
+            self._writer.add_scalar(tensorboard_tag(key), value, iteration)
 
     def save(self, iteration: int, state, force: bool) -> None:
         """A checkpoint at ``iteration`` (on the interval, or with ``force``), then the policy export (with
@@ -430,13 +449,24 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
         "their clips or label banks (tracking_trot tracking_pace ...; data_r1 data_r2) train together as "
         "one program on one device",
     )
-    parser.add_argument("--iterations", type=int)
-    parser.add_argument("--num-envs", type=int)
-    parser.add_argument("--seed", type=int)
+    parser.add_argument("--iterations", type=int, help="total training iterations (default: the config's)")
+    parser.add_argument("--num-envs", type=int, help="parallel envs (default: the config's)")
+    parser.add_argument("--seed", type=int, help="training seed")
     parser.add_argument("--resume", type=Path, help="run directory to continue (one NAME)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field: --set dotted.key=value (repeatable)",
+    )
     parser.add_argument("--bank", help="label-bank directory (default: the config's bank_dir)")
-    parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "runs")
+    parser.add_argument(
+        "--runs-dir",
+        type=Path,
+        default=REPO_ROOT / "runs",
+        help="runs directory; a run goes to RUNS_DIR/NAME/<stamp>/",
+    )
     parser.add_argument("--time-limit", type=float, help="seconds: checkpoint and stop before this")
     parser.add_argument(
         "--continue",

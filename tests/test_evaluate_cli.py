@@ -30,6 +30,8 @@ def test_grid_evaluation_writes_results_and_resumes(tmp_path, bank_dir, capsys):
     assert out.count("grid9: rollouts") == 2  # 2 commands x 4 gaits in chunks of 4
     g9 = first["grid9"]
     assert set(g9["per_gait"]) == {"trot", "pace", "canter", "pronk"} and g9["mean"] > 0
+    # Per-axis agreement (vx, vy, wz) on this grid too, as the fine grid reports it.
+    assert len(g9["all_gaits_agreement"]) == 3 and set(g9["per_gait_agreement"]) == set(g9["per_gait"])
     # The training budget of the shipped policy's run, for experiments.compare's budget marks.
     assert (first["budget_iterations"], first["num_envs"]) == (2400, 4096)
     table = (tmp_path / "table.md").read_text()
@@ -73,3 +75,8 @@ def test_qualitative_protocol_renders_filmstrips(tmp_path, bank_dir):
     for e in entries:
         assert isinstance(e["success"], bool) and len(e["mean_velocity"]) == 3
     assert (tmp_path / "qualitative_trot.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_fine_grid_runs_by_default_only_on_a_gpu():
+    assert evaluate.default_protocols("cpu") == ["reference", "grid9", "qualitative"]
+    assert evaluate.default_protocols("gpu") == list(evaluate.PROTOCOLS)

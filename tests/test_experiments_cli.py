@@ -103,3 +103,21 @@ def test_progress_line_says_when_imitation_terms_are_not_rewarded():
     )
     assert "[r^S from D; imitation terms logged, not rewarded: q 0.0064]" in amp_line
     assert "D ref +0.90 pol -0.40 r^S 0.600" in amp_line
+
+
+def test_tensorboard_tags_group_every_metric():
+    """Every scalar the trainer logs lands in a TensorBoard group (style/, task/, episodes/, ppo/,
+    schedules/, throughput/, amp/); metrics.jsonl keeps the flat names."""
+    import dataclasses
+
+    from experiments import train
+    from omnimimic_jax.learn.trainer import IterationMetrics
+
+    groups = {*train.TENSORBOARD_GROUPS, "amp"}
+    for f in dataclasses.fields(IterationMetrics):
+        if f.name in ("iteration", "style", "task", "amp"):  # the step, and groups of their own
+            continue
+        assert train.tensorboard_tag(f.name).split("/")[0] in groups, f.name
+    assert train.tensorboard_tag("kl") == "ppo/kl" and train.tensorboard_tag("d_t") == "schedules/d_t"
+    assert train.tensorboard_tag("style/joint_imitation") == "style/joint_imitation"
+    assert train.tensorboard_tag("env_steps_per_s") == "throughput/env_steps_per_s"
