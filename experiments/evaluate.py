@@ -57,6 +57,8 @@ PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
 # the full method's, whose bank is ExperimentConfig.bank_dir (the fallback of common_reference_labels).
 COMMON_LABEL_VARIANT = COMPLETED_VARIANT
 FINE_VALUES = (41, 41, 31)
+# Fig. 6 of the paper: OmniMimic's all-gait agreement (%) on the fine grid, vx, vy, wz.
+PAPER_FINE_AGREEMENT = (90.0, 86.2, 79.4)
 # Table II of the paper (Mean rows; per gait in PAPER_PER_GAIT): q, h, x_ee, Cmd, Grid-9^3.
 PAPER_COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")
 _AMP, _APEX, _OURS = "AMP", "APEX", "OmniMimic"
@@ -196,8 +198,9 @@ def table_markdown(results: dict) -> str:
                   f"TD {m['td']:.3f} N s."]  # fmt: skip
     if "fine" in results:
         f = results["fine"]["all_gaits_agreement"]
+        p = PAPER_FINE_AGREEMENT
         lines += ["", f"Fine-grid all-gait agreement (%): vx {f[0]:.1f}, vy {f[1]:.1f}, wz {f[2]:.1f} "
-                  "(paper: vx 90.0, vy 86.2, wz 79.4)."]  # fmt: skip
+                  f"(paper: vx {p[0]}, vy {p[1]}, wz {p[2]})."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 

@@ -121,3 +121,17 @@ def test_tensorboard_tags_group_every_metric():
     assert train.tensorboard_tag("kl") == "ppo/kl" and train.tensorboard_tag("d_t") == "schedules/d_t"
     assert train.tensorboard_tag("style/joint_imitation") == "style/joint_imitation"
     assert train.tensorboard_tag("env_steps_per_s") == "throughput/env_steps_per_s"
+
+
+def test_the_shipped_model_card_is_generated_from_the_results_files():
+    """``assets/policies/<name>/README.md`` is what ``experiments.model_card`` writes from the committed
+    results: regenerate it after a new evaluation (the test fails while it is stale or hand-edited)."""
+    from experiments import model_card
+    from omnimimic_jax.motion.sources import REPO_ROOT
+
+    policy = REPO_ROOT / "assets" / "policies" / "trot_pace_canter_pronk"
+    card = model_card.model_card(
+        policy.relative_to(REPO_ROOT), REPO_ROOT / "artifacts" / "trot_pace_canter_pronk"
+    )
+    assert card == (policy / "README.md").read_text()
+    assert "## Known limits" in card and "vy agreement 58.0 % on the fine grid, the paper's 86.2 %" in card
