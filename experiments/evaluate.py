@@ -47,7 +47,7 @@ from experiments.train import build_env
 from omnimimic_jax import export, provenance
 from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.env.config import evaluation_config
-from omnimimic_jax.evaluation import filmstrip, grid, metrics, plots
+from omnimimic_jax.evaluation import filmstrip, grid, metrics, paper, plots
 from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 from omnimimic_jax.labels.io import COMPLETED_VARIANT
@@ -57,8 +57,7 @@ PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
 # the full method's, whose bank is ExperimentConfig.bank_dir (the fallback of common_reference_labels).
 COMMON_LABEL_VARIANT = COMPLETED_VARIANT
 FINE_VALUES = (41, 41, 31)
-# Fig. 6 of the paper: OmniMimic's all-gait agreement (%) on the fine grid, vx, vy, wz.
-PAPER_FINE_AGREEMENT = (90.0, 86.2, 79.4)
+PAPER_FINE_AGREEMENT = paper.FINE_AGREEMENT  # OmniMimic's all-gait agreement (%) on the fine grid
 # Table II of the paper (Mean rows; per gait in PAPER_PER_GAIT): q, h, x_ee, Cmd, Grid-9^3.
 PAPER_COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")
 _AMP, _APEX, _OURS = "AMP", "APEX", "OmniMimic"

@@ -71,6 +71,17 @@ def _plot(gait: str, r3: dict, r2: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    fig = label_figure(gait, r3, r2)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def label_figure(gait: str, r3: dict, r2: dict):
+    """One gait's labels (bank arrays of :func:`omnimimic_jax.labels.io.read_bank`) over the first 2 s of
+    each condition: vertical foot forces, calf torques, load shares and touchdown impulses (rows), R3 with
+    the R2 naive reversal dotted in the reversed conditions. Returns the matplotlib figure."""
+    import matplotlib.pyplot as plt
+
     names = ("forward", "reversed", "reflected", "reversed-reflected")
     fps = float(r3["fps"])
     fig, axes = plt.subplots(4, 4, figsize=(15, 9), sharex=True)
@@ -100,8 +111,7 @@ def _plot(gait: str, r3: dict, r2: dict, path: Path) -> None:
         ax.set_ylabel(label)
     fig.suptitle(f"{gait}: R3 labels (dotted: R2 naive reversal)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    return fig
 
 
 if __name__ == "__main__":

@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from omnimimic_jax.evaluation import paper
+
 AXES = ("vx", "vy", "wz")
-PAPER_ALL_GAIT_AGREEMENT = (90.0, 86.2, 79.4)  # OmniMimic, Fig. 6 text
 
 
 def _pyplot():
@@ -26,7 +27,7 @@ def radar(per_gait: dict[str, list[float]], all_gaits: list[float], path: Path) 
     angles = np.linspace(0, 2 * np.pi, len(AXES), endpoint=False)
     closed = np.concatenate([angles, angles[:1]])
     fig, ax = plt.subplots(figsize=(5.5, 5.5), subplot_kw={"polar": True})
-    series = {**per_gait, "all gaits": all_gaits, "paper (all gaits)": PAPER_ALL_GAIT_AGREEMENT}
+    series = {**per_gait, "all gaits": all_gaits, "paper (all gaits)": paper.FINE_AGREEMENT}
     for name, values in series.items():
         v = np.concatenate([values, values[:1]])
         style = {"lw": 2.5, "color": "k"} if name == "all gaits" else {"lw": 1.2}
