@@ -1,5 +1,8 @@
 """Command-grid protocol: exact commands, terminal-velocity hold, pooled RMSE."""
 
+import ctypes.util
+import os
+
 import numpy as np
 import pytest
 
@@ -79,10 +82,12 @@ def test_filmstrip_panel_draws_the_last_pose_opaque_and_ghosts_earlier_ones():
     from omnimimic_jax import robot
     from omnimimic_jax.evaluation import filmstrip
 
-    try:
-        renderer = filmstrip.FilmstripRenderer(size=(96, 128))
-    except Exception as err:  # no OpenGL context on this machine (MUJOCO_GL=egl needs libEGL)
-        pytest.skip(f"no headless OpenGL context: {err}")
+    # Skip only where the headless backend's library is not installed; any other failure is a failure.
+    backend = os.environ.get("MUJOCO_GL", "egl")
+    library = {"egl": "EGL", "osmesa": "OSMesa", "glfw": "GL"}.get(backend)
+    if library is not None and ctypes.util.find_library(library) is None:
+        pytest.skip(f"MUJOCO_GL={backend}: lib{library} is not installed, no headless OpenGL here")
+    renderer = filmstrip.FilmstripRenderer(size=(96, 128))
     model = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)

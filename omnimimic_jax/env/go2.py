@@ -51,6 +51,23 @@ BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visu
 CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
 
 
+def failure_flags(base_z, rot, hip_z, episode):
+    """The three failures that end an episode, each alone: (base contact, hip contact, tilt).
+
+    ``base_z`` (m) the base origin's height, ``rot`` [3, 3] the base-to-world rotation, ``hip_z`` [4] (m)
+    the hip bodies' heights. Base contact: the lowest corner of the base box (half extents
+    ``BASE_HALF_EXTENTS``) below ``episode.base_height_min``; hip contact: a hip below
+    ``episode.hip_height_min``; tilt: projected gravity's z (= -R[2, 2]) above ``episode.tilt_cos_max``
+    (-0.5: tilted beyond 60 degrees)."""
+    corners = np.array(np.meshgrid(*[[-1, 1]] * 3)).reshape(3, -1).T * np.asarray(BASE_HALF_EXTENTS)  # [8, 3]
+    base_lowest = jnp.min(base_z + jnp.asarray(corners) @ rot[2, :])
+    return (
+        base_lowest < episode.base_height_min,
+        jnp.min(hip_z) < episode.hip_height_min,
+        -rot[2, 2] > episode.tilt_cos_max,
+    )
+
+
 def frame_of(tables: ReferenceTables, name: str, ref: Reference):
     """Table ``name`` at the reference's (gait, condition, frame)."""
     return getattr(tables, name)[ref.gait, ref.condition, ref.frame]
@@ -415,15 +432,7 @@ class Go2Env:
 
         # Terminations and time-outs.
         ep = cfg.episode
-        corners = jnp.asarray(np.array(np.meshgrid(*[[-1, 1]] * 3)).reshape(3, -1).T * BASE_HALF_EXTENTS)
-        base_lowest = jnp.min(qpos[2] + corners @ rot.T[:, 2])
-        hip_lowest = jnp.min(data.xpos[self.hip_bodies, 2])
-        gravity_z = -rot[2, 2]
-        terminated = (
-            (base_lowest < ep.base_height_min)
-            | (hip_lowest < ep.hip_height_min)
-            | (gravity_z > ep.tilt_cos_max)
-        )
+        terminated = jnp.any(jnp.stack(failure_flags(qpos[2], rot, data.xpos[self.hip_bodies, 2], ep)))
         next_frame = ref.frame + 1
         clip_end = next_frame >= t.num_frames[ref.gait]
         timeout = state.episode_step + 1 >= ep.max_steps
