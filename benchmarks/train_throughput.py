@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from benchmarks import brax_ppo
+from benchmarks import brax_ppo, compile_guard
 from experiments import configs
 from experiments.train import build_trainer
 from omnimimic_jax import provenance
@@ -52,16 +52,19 @@ def time_call(fn, *args, repeats=3):
 
 def _time_iterations(program, state, iterations: int):
     """``(state, compile s, s per iteration)``: the first call of ``program.train_iteration`` (its
-    compile and one iteration), then the mean of ``iterations`` more; ``state`` is donated."""
+    compile and one iteration), then the mean of ``iterations`` more, a window that must hold no
+    compile (:mod:`benchmarks.compile_guard`); ``state`` is donated."""
     t0 = time.perf_counter()
     state, m = program.train_iteration(state)
     jax.block_until_ready(m)
     compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for _ in range(iterations):
-        state, m = program.train_iteration(state)
-    jax.block_until_ready(m)
-    return state, compile_s, (time.perf_counter() - t0) / iterations
+    with compile_guard.no_compiles(f"{iterations} timed iterations of {type(program).__name__}"):
+        t0 = time.perf_counter()
+        for _ in range(iterations):
+            state, m = program.train_iteration(state)
+        jax.block_until_ready(m)
+        per_iteration = (time.perf_counter() - t0) / iterations
+    return state, compile_s, per_iteration
 
 
 def timing_row(

@@ -118,3 +118,16 @@ def test_brax_ppo_trains_on_the_adapter_end_to_end(bank_dir, had_device_put_repl
     losses = ("training/policy_loss", "training/v_loss", "training/entropy_loss", "training/total_loss")
     assert all(np.isfinite(result["training_metrics"][key]) for key in losses)
     assert result["brax_env_steps_per_s"] > 0
+
+
+def test_the_compile_guard_fails_a_window_with_a_compile_and_passes_a_steady_one():
+    from benchmarks import compile_guard
+
+    f = jax.jit(lambda x: jnp.sin(x) * 2.0)
+    f(jnp.ones(3)).block_until_ready()  # compiled before the window
+    with compile_guard.no_compiles("steady"):
+        for _ in range(3):
+            f(jnp.ones(3)).block_until_ready()
+    with pytest.raises(compile_guard.CompileInWindow, match=r"forced recompile: .*compile event"):
+        with compile_guard.no_compiles("forced recompile"):
+            f(jnp.ones(5)).block_until_ready()  # a new shape: traced and compiled again
