@@ -274,9 +274,14 @@ def main(argv=None):
             b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set, args.experiment)
             r.update(b)
             r["ours_over_brax"] = r["env_steps_per_s"] / b["brax_env_steps_per_s"]
+            # Brax trains a dense actor and one critic: like for like only with --set learner.actor=dense.
+            actor = configs.requested(args.experiment, args.set).learner.actor
+            r["like_for_like"] = actor == "dense"
             print(
                 f"{n:6d} envs: Brax PPO {b['brax_env_steps_per_s']:11,.0f} env steps/s on the same env "
-                f"(shim {b['shim']}) | ours / Brax {r['ours_over_brax']:.2f}",
+                f"(median of {b['brax_steady_epochs']} steady epochs; shim {b['shim']}) | ours / Brax "
+                f"{r['ours_over_brax']:.2f}"
+                + ("" if r["like_for_like"] else f" (ours with the {actor} actor: not like for like)"),
                 flush=True,
             )
         if args.out:  # after every size, so a cut-off run keeps what it measured

@@ -110,11 +110,15 @@ def test_brax_adapter_sizes_and_reward_follow_the_env(trot_env):
 
 
 def test_brax_ppo_trains_on_the_adapter_end_to_end(bank_dir, had_device_put_replicated):
-    """Brax's own PPO trainer (with the shim) runs two training steps of 4 envs x 24 steps on our env
-    and reports finite losses: the benchmark's Brax column cannot first fail in a GPU call."""
-    result = brax_ppo.measure(num_envs=4, iterations=2, bank=str(bank_dir))
+    """Brax's own PPO trainer (with the shim, only its vmap wrapper, the adaptive-KL schedule and
+    bootstrap on time-out) runs four epochs of 4 envs x 24 steps on our env and reports finite losses:
+    the benchmark's Brax column cannot first fail in a GPU call."""
+    result = brax_ppo.measure(num_envs=4, iterations=2, bank=str(bank_dir), epochs=2)
     assert result["shim"] is (not had_device_put_replicated)
-    assert result["env_steps"] == 4 * configs.full_method().learner.ppo.steps_per_env * 2
+    # 2 warm-up + 2 timed epochs of one iteration (4 envs x 24 steps) each, and no compile in the timed
+    # ones (Brax's second epoch compiles again on this JAX: the guard caught it with one warm-up epoch).
+    assert result["env_steps"] == 4 * configs.full_method().learner.ppo.steps_per_env * 4
+    assert len(result["brax_sps_per_epoch"]) == 4 and result["brax_steady_epochs"] == 2
     losses = ("training/policy_loss", "training/v_loss", "training/entropy_loss", "training/total_loss")
     assert all(np.isfinite(result["training_metrics"][key]) for key in losses)
     assert result["brax_env_steps_per_s"] > 0
