@@ -298,3 +298,28 @@ def test_entry_points_print_one_error_line_and_exit_1(tmp_path):
             done.stderr
         )
     assert not (REPO / "MUJOCO_LOG.TXT").exists()
+
+
+def test_a_policy_of_fewer_gaits_keeps_the_gait_code_of_all_four(export_copy):
+    """Three of the four gaits listed (the probe that used to end in a broadcast error): the export
+    loads, and the NumPy actor builds the env's 4-entry one-hot code for each listed gait."""
+    from omnimimic_jax.deploy import NumpyPolicy
+
+    path = export_copy / export.POLICY_JSON
+    path.write_text(json.dumps(_edit(json.loads(path.read_text()), "gaits", ["trot", "pace", "canter"])))
+    policy = NumpyPolicy.load(export_copy)
+    np.testing.assert_array_equal(policy.gait_one_hot("pace"), [0.0, 1.0, 0.0, 0.0])
+    obs = policy.observation(
+        np.zeros(3), [1, 0, 0, 0], policy.default_joint_pos, np.zeros(12), np.zeros(12), [1, 0, 0], "canter"
+    )
+    assert obs.shape == (49,) and policy.act(obs).shape == (12,)
+    with pytest.raises(ValueError, match="gait 'pronk': this policy knows"):
+        policy.gait_one_hot("pronk")
+
+
+def test_a_headless_play_that_falls_exits_with_an_error(monkeypatch):
+    import omnimimic_jax.native as native
+
+    monkeypatch.setattr(native.NativeSim, "fallen", lambda self: True)
+    with pytest.raises(SystemExit, match=r"the robot fell at 0\.00 s \(trot"):
+        play.main([str(SHIPPED), "--headless", "--seconds", "0.2"])
