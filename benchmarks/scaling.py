@@ -46,9 +46,9 @@ import numpy as np
 
 from benchmarks.train_throughput import timing_row
 from experiments import configs
-from experiments.train import build_env
 from omnimimic_jax import provenance
 from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.learn.run import build_env
 from omnimimic_jax.learn.trainer import Trainer
 
 GROUPS = ("style_reward", "task_reward")

@@ -34,10 +34,10 @@ import numpy as np
 
 from benchmarks import brax_ppo, compile_guard
 from experiments import configs
-from experiments.train import build_trainer
 from omnimimic_jax import provenance
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.learn import ppo
+from omnimimic_jax.learn.run import build_trainer
 from omnimimic_jax.learn.stacked import StackedTrainer
 
 
@@ -145,15 +145,15 @@ def measure(
     steps = num_envs * cfg.learner.ppo.steps_per_env
 
     env_params = state.env_params.replace(progress=Progress.at(state.iteration, state.control_steps))
-    rollout = jax.jit(lambda s: trainer._rollout(s, env_params)[2])
+    rollout = jax.jit(lambda s: trainer.rollout(s, env_params)[2])
     t_rollout = time_call(rollout, state)
     traj = rollout(state)
     p = cfg.learner.ppo
 
     @jax.jit
     def advantage(s, tr):
-        v = jax.vmap(lambda c: trainer._values(s.params, s.critic_stats, c))(tr.critic_obs)
-        nv = jax.vmap(lambda c: trainer._values(s.params, s.critic_stats, c))(tr.next_critic_obs)
+        v = jax.vmap(lambda c: trainer.values(s.params, s.critic_stats, c))(tr.critic_obs)
+        nv = jax.vmap(lambda c: trainer.values(s.params, s.critic_stats, c))(tr.next_critic_obs)
         advs = [
             ppo.gae(tr.reward[..., g], v[:, g], nv[:, g], tr.done, tr.truncated, p.gamma, p.lam)[0]
             for g in range(2)
@@ -173,7 +173,7 @@ def measure(
         returns=jnp.zeros((2, n)),
     )
     update = jax.jit(
-        lambda s, b: trainer._update(
+        lambda s, b: trainer.update(
             s.params, s.opt_state, s.learning_rate, b, s.params.log_std, jax.random.PRNGKey(1)
         )[0]
     )

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 from omnimimic_jax.errors import InputError
 
@@ -34,3 +36,29 @@ def run(main: Callable[[], object]) -> None:
     if isinstance(result, bool):
         sys.exit(0 if result else 1)
     sys.exit(result if isinstance(result, int) else 0)
+
+
+def add_run_options(parser: argparse.ArgumentParser, what: str, runs_layout: str, continue_help: str) -> None:
+    """The options ``experiments.train`` and ``experiments.sweep`` share: the budget and seed of every
+    run (``what`` names it: "the run", "every variant"), ``--set``, ``--bank``, ``--runs-dir`` (laid out
+    as ``runs_layout``), ``--time-limit`` and ``--continue`` (``continue_help``)."""
+    from omnimimic_jax.motion.sources import REPO_ROOT
+
+    parser.add_argument(
+        "--iterations", type=int, help=f"total training iterations of {what} (default: the config's)"
+    )
+    parser.add_argument("--num-envs", type=int, help=f"parallel envs of {what} (default: the config's)")
+    parser.add_argument("--seed", type=int, help=f"training seed of {what}")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=f"override a config field of {what}: --set dotted.key=value (repeatable)",
+    )
+    parser.add_argument("--bank", help=f"label-bank directory of {what} (default: the config's bank_dir)")
+    parser.add_argument(
+        "--runs-dir", type=Path, default=REPO_ROOT / "runs", help=f"runs directory; {runs_layout}"
+    )
+    parser.add_argument("--time-limit", type=float, help="seconds: checkpoint and stop before this")
+    parser.add_argument("--continue", dest="continue_latest", action="store_true", help=continue_help)

@@ -22,8 +22,9 @@ import json
 from pathlib import Path
 
 from experiments import cli, configs
-from experiments.evaluate import COMMON_LABEL_VARIANT, PAPER_PER_GAIT
+from omnimimic_jax.evaluation import paper as published
 from omnimimic_jax.evaluation.reference_tracking import FORCE_SAMPLE, RMSE_POOLING
+from omnimimic_jax.experiment import COMMON_LABEL_VARIANT
 
 FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
 RESULTS_FILE = "results_file"  # the key main() adds to each results.json it reads: the file's path
@@ -216,7 +217,7 @@ def table2(by_experiment: dict) -> list[str]:
         used.append((method, pick(by_experiment, names)))
     for gait in ("trot", "pace", "canter", "pronk", "mean"):
         for method, r in used:
-            paper = PAPER_PER_GAIT[gait][method]
+            paper = published.PER_GAIT[gait][method]
             paper_cells = " | ".join(f"{p:.4f}" for p in paper)
             lines.append(f"| {gait} | {method} (paper) | {paper_cells} |")
             mine = None if r is None else r

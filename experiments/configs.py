@@ -11,48 +11,24 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import types
-import typing
-from pathlib import Path
-from typing import Any
 
-from omnimimic_jax.env.config import EnvConfig
-from omnimimic_jax.labels.io import COMPLETED_VARIANT
-from omnimimic_jax.learn.trainer import LearnerConfig
-
-
-@dataclasses.dataclass(frozen=True)
-class ExperimentConfig:
-    name: str = "trot_pace_canter_pronk"
-    motion_set: str = "trot_pace_canter_pronk"
-    bank_dir: str = "motion_bank/labels"
-    label_variant: str = COMPLETED_VARIANT  # the bank must hold this variant (R1 / R2 / R3, Table IV)
-    num_envs: int = 4096
-    iterations: int = 2400
-    seed: int = 0
-    checkpoint_every: int = 100  # iterations
-    keep_checkpoints: int = 3
-    env: EnvConfig = dataclasses.field(default_factory=EnvConfig)
-    learner: LearnerConfig = dataclasses.field(default_factory=LearnerConfig)
+from omnimimic_jax.errors import InputError
+from omnimimic_jax.experiment import (  # noqa: F401 - the config type and its tools, re-exported
+    ExperimentConfig,
+    apply_overrides,
+    config_differences,
+    find_config,
+    flat_dict,
+    from_dict,
+    replace_fields,
+    to_dict,
+    valid_keys,
+)
 
 
 def full_method() -> ExperimentConfig:
     """DOCE + SMP + DMA (the paper's variant D)."""
     return ExperimentConfig()
-
-
-def _replace(cfg, **changes):
-    """``dataclasses.replace`` along dotted paths: ``_replace(cfg, **{"env.command.sampler": "uniform"})``."""
-    for path, value in changes.items():
-        *parents, leaf = path.split(".")
-        chain = [cfg]
-        for name in parents:
-            chain.append(getattr(chain[-1], name))
-        new = dataclasses.replace(chain[-1], **{leaf: value})
-        for obj, name in zip(reversed(chain[:-1]), reversed(parents), strict=True):
-            new = dataclasses.replace(obj, **{name: new})
-        cfg = new
-    return cfg
 
 
 # What each variant changes relative to the full method (tests compare the configs field by field).
@@ -134,7 +110,7 @@ VARIANT_CHANGES |= {f"tracking_{gait}": _tracking(gait) for gait in TRACKING_GAI
 
 def _variant(name: str):
     def make() -> ExperimentConfig:
-        return _replace(full_method(), name=name, **VARIANT_CHANGES[name])
+        return replace_fields(full_method(), name=name, **VARIANT_CHANGES[name])
 
     make.__doc__ = f"The full method with {VARIANT_CHANGES[name]}."
     return make
@@ -148,72 +124,13 @@ EXPERIMENTS = {
 }
 
 
-def find_config(policy_dir) -> ExperimentConfig:
-    """The experiment config saved with an export: ``policy_dir/config.json`` or one level up (a run
-    directory holds ``config.json`` and ``policy/``)."""
-    policy_dir = Path(policy_dir)
-    for path in (policy_dir / "config.json", policy_dir.parent / "config.json"):
-        if path.is_file():
-            return from_dict(json.loads(path.read_text()))
-    raise SystemExit(f"{policy_dir}: no config.json here or one level up (the run's experiment config)")
-
-
 def get(name: str) -> ExperimentConfig:
     if name not in EXPERIMENTS:
-        raise SystemExit(f"unknown experiment '{name}'; available: {', '.join(sorted(EXPERIMENTS))}")
+        raise InputError(f"unknown experiment '{name}'; available: {', '.join(sorted(EXPERIMENTS))}")
     return EXPERIMENTS[name]()
 
 
-# --- overrides and JSON ---------------------------------------------------------------------------
-
-
-def valid_keys(cfg=None, prefix: str = "") -> list[str]:
-    cfg = cfg if cfg is not None else ExperimentConfig()
-    keys = []
-    for f in dataclasses.fields(cfg):
-        value = getattr(cfg, f.name)
-        if dataclasses.is_dataclass(value):
-            keys += valid_keys(value, f"{prefix}{f.name}.")
-        else:
-            keys.append(prefix + f.name)
-    return keys
-
-
-def _field_type(cls, name: str):
-    return typing.get_type_hints(cls)[name]
-
-
-def _parse(text: str, kind, key: str):
-    origin = typing.get_origin(kind)
-    try:
-        if kind is bool:
-            if text.lower() not in ("true", "false", "1", "0"):
-                raise ValueError
-            return text.lower() in ("true", "1")
-        if kind in (int, float, str):
-            return kind(text)
-        if origin is tuple:
-            items = [t for t in text.strip("()[] ").split(",") if t.strip()]
-            args = typing.get_args(kind)
-            item_type = args[0]
-            return tuple(item_type(t.strip()) for t in items)
-        if origin in (typing.Union, types.UnionType):
-            raise ValueError
-    except ValueError:
-        raise SystemExit(f"--set {key}={text}: expected a value of type {kind}") from None
-    raise SystemExit(f"--set {key}: fields of type {kind} cannot be set from the command line")
-
-
-def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
-    """Apply ``dotted.key=value`` overrides to a frozen config (a new config is returned)."""
-    for item in overrides:
-        if "=" not in item:
-            raise SystemExit(f"--set {item}: expected key=value")
-        key, text = item.split("=", 1)
-        if key not in valid_keys():
-            raise SystemExit(f"--set {key}: unknown key; valid keys:\n  " + "\n  ".join(valid_keys()))
-        cfg = _replace_path(cfg, key.split("."), text, key)
-    return cfg
+# --- what a command line asks for ----------------------------------------------------------------
 
 
 def requested(name: str, overrides=(), **fields) -> ExperimentConfig:
@@ -221,34 +138,6 @@ def requested(name: str, overrides=(), **fields) -> ExperimentConfig:
     None are left as the experiment has them): what a command line asks for."""
     cfg = apply_overrides(get(name), list(overrides))
     return dataclasses.replace(cfg, **{k: v for k, v in fields.items() if v is not None})
-
-
-def _replace_path(obj, path: list[str], text: str, key: str):
-    name = path[0]
-    if len(path) == 1:
-        return dataclasses.replace(obj, **{name: _parse(text, _field_type(type(obj), name), key)})
-    return dataclasses.replace(obj, **{name: _replace_path(getattr(obj, name), path[1:], text, key)})
-
-
-def to_dict(cfg) -> dict[str, Any]:
-    return json.loads(json.dumps(dataclasses.asdict(cfg)))
-
-
-def from_dict(data: dict, cls=ExperimentConfig):
-    """Rebuild a config from :func:`to_dict`'s output, refusing unknown fields."""
-    hints = typing.get_type_hints(cls)
-    kwargs = {}
-    for key, value in data.items():
-        if key not in hints:
-            raise ValueError(f"config field '{key}' is not a field of {cls.__name__}")
-        kind = hints[key]
-        if dataclasses.is_dataclass(kind):
-            kwargs[key] = from_dict(value, kind)
-        elif typing.get_origin(kind) is tuple:
-            kwargs[key] = tuple(value)
-        else:
-            kwargs[key] = value
-    return cls(**kwargs)
 
 
 # --- the command line: a resolved config, or the fields where two differ ----------------------------
@@ -263,23 +152,6 @@ def _tree_lines(tree: dict, indent: int = 0) -> list[str]:
         else:
             lines.append(f"{'  ' * indent}{key}: {json.dumps(value)}")
     return lines
-
-
-def flat_dict(tree: dict, prefix: str = "") -> dict[str, Any]:
-    """A nested dict (as :func:`to_dict` gives) as one level of dotted keys."""
-    out: dict[str, Any] = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out |= flat_dict(value, f"{prefix}{key}.")
-        else:
-            out[prefix + key] = value
-    return out
-
-
-def config_differences(a: ExperimentConfig, b: ExperimentConfig) -> list[tuple[str, Any, Any]]:
-    """(dotted key, value in a, value in b) for every field where two configs differ, in field order."""
-    fa, fb = flat_dict(to_dict(a)), flat_dict(to_dict(b))
-    return [(k, fa.get(k), fb.get(k)) for k in fa | fb if fa.get(k) != fb.get(k)]
 
 
 def main(argv: list[str] | None = None) -> str:

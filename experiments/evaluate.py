@@ -32,7 +32,6 @@ Writes ``OUT/results.json`` and ``OUT/table.md`` (Table II's layout, the paper's
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 from pathlib import Path
@@ -41,53 +40,18 @@ import jax
 import numpy as np
 
 from experiments import cli
-from experiments.configs import ExperimentConfig, find_config
-from experiments.learning_report import command_tracking
-from experiments.train import build_env
 from omnimimic_jax import export, provenance
 from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import filmstrip, grid, metrics, paper, plots
+from omnimimic_jax.evaluation.qualitative import command_tracking
 from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
-from omnimimic_jax.labels.io import COMPLETED_VARIANT
+from omnimimic_jax.experiment import common_reference_labels, find_config
+from omnimimic_jax.learn.run import build_env
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
-# The labels every evaluation compares against (Table IV: R1, R2 and R3 alike): DMA's completed labels,
-# the full method's, whose bank is ExperimentConfig.bank_dir (the fallback of common_reference_labels).
-COMMON_LABEL_VARIANT = COMPLETED_VARIANT
 FINE_VALUES = (41, 41, 31)
-PAPER_FINE_AGREEMENT = paper.FINE_AGREEMENT  # OmniMimic's all-gait agreement (%) on the fine grid
-# Table II of the paper (Mean rows; per gait in PAPER_PER_GAIT): q, h, x_ee, Cmd, Grid-9^3.
-PAPER_COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")
-_AMP, _APEX, _OURS = "AMP", "APEX", "OmniMimic"
-PAPER_PER_GAIT = {
-    "trot": {
-        _AMP: (0.2530, 0.0257, 0.0625, 0.4175, 1.0323),
-        _APEX: (0.2637, 0.0229, 0.0634, 0.2021, 0.7711),
-        _OURS: (0.2681, 0.0270, 0.0624, 0.2140, 0.1928),
-    },
-    "pace": {
-        _AMP: (0.2624, 0.0274, 0.0629, 0.3674, 0.9804),
-        _APEX: (0.2091, 0.0221, 0.0497, 0.2494, 0.8210),
-        _OURS: (0.2041, 0.0243, 0.0457, 0.2549, 0.2009),
-    },
-    "canter": {
-        _AMP: (0.3793, 0.0260, 0.0979, 0.4371, 1.1748),
-        _APEX: (0.4214, 0.0425, 0.0930, 0.3588, 0.7061),
-        _OURS: (0.4017, 0.0473, 0.0833, 0.2647, 0.2844),
-    },
-    "pronk": {
-        _AMP: (0.2534, 0.0774, 0.0558, 0.2533, 1.0079),
-        _APEX: (0.2423, 0.0702, 0.0567, 0.1664, 0.8273),
-        _OURS: (0.1769, 0.0443, 0.0374, 0.1729, 0.4738),
-    },
-    "mean": {
-        _AMP: (0.2870, 0.0391, 0.0698, 0.3688, 1.0488),
-        _APEX: (0.2841, 0.0394, 0.0657, 0.2442, 0.7814),
-        _OURS: (0.2627, 0.0357, 0.0572, 0.2266, 0.2880),
-    },
-}
 
 
 def grid_axis_mse(env, actor, gait_index: np.ndarray, commands: np.ndarray, steps: int) -> np.ndarray:
@@ -168,7 +132,7 @@ def grid_scores(mse: np.ndarray, gaits) -> dict:
 
 
 def table_markdown(results: dict) -> str:
-    ref, g9 = results.get("reference"), results.get("grid9")
+    ref = results.get("reference")
     at = results.get("evaluated_at", {})
     where = "; ".join(f"{name} at {value}" for name, value in at.items()) or (
         f"evaluated at {results['commit']} on {results['device']}"
@@ -181,15 +145,9 @@ def table_markdown(results: dict) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for gait in [*results["gaits"], "mean"]:
-        for method, row in PAPER_PER_GAIT[gait].items():
+        for method, row in paper.PER_GAIT[gait].items():
             lines.append(f"| {gait} | {method} (paper) | " + " | ".join(f"{v:.4f}" for v in row) + " |")
-        ours = []
-        for col in PAPER_COLUMNS:
-            if col == "grid9":
-                v = None if g9 is None else (g9["mean"] if gait == "mean" else g9["per_gait"][gait])
-            else:
-                v = None if ref is None else (ref["mean"] if gait == "mean" else ref["gait_mean"][gait])[col]
-            ours.append("n/a" if v is None else f"{v:.4f}")
+        ours = ["n/a" if v is None else f"{v:.4f}" for v in paper.ours(results, gait)]
         lines.append(f"| {gait} | **ours** | " + " | ".join(ours) + " |")
     if ref is not None:
         m = ref["mean"]
@@ -197,22 +155,10 @@ def table_markdown(results: dict) -> str:
                   f"TD {m['td']:.3f} N s."]  # fmt: skip
     if "fine" in results:
         f = results["fine"]["all_gaits_agreement"]
-        p = PAPER_FINE_AGREEMENT
+        p = paper.FINE_AGREEMENT
         lines += ["", f"Fine-grid all-gait agreement (%): vx {f[0]:.1f}, vy {f[1]:.1f}, wz {f[2]:.1f} "
                   f"(paper: vx {p[0]}, vy {p[1]}, wz {p[2]})."]  # fmt: skip
     return "\n".join(lines) + "\n"
-
-
-def common_reference_labels(cfg: ExperimentConfig, bank: str | None = None) -> ExperimentConfig:
-    """``cfg`` reading the evaluation's targets from the common R3 labels: the directory ``bank`` where
-    given, else the config's own bank if it holds R3 labels, else the default R3 bank
-    (``ExperimentConfig.bank_dir``, ``motion_bank/labels``). A data-ablation run (``data_r1``: backward
-    physical labels masked; ``data_r2``: naively reversed) is so scored against the same Force / Load /
-    TD targets as the full method; the kinematic fields of the three banks are the same."""
-    if bank is None:
-        own = cfg.label_variant == COMMON_LABEL_VARIANT
-        bank = cfg.bank_dir if own else ExperimentConfig.bank_dir
-    return dataclasses.replace(cfg, bank_dir=str(bank), label_variant=COMMON_LABEL_VARIANT)
 
 
 def default_protocols(backend: str) -> list[str]:

@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import gzip
-import itertools
 import json
 from pathlib import Path
 
@@ -33,35 +31,17 @@ import jax.numpy as jnp
 import numpy as np
 
 from experiments import cli, configs
-from experiments.train import build_env
 from omnimimic_jax import export
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
-from omnimimic_jax.evaluation.rollout import export_actor, first_done, pose_record, rollout
+from omnimimic_jax.evaluation.qualitative import command_tracking
+from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
+from omnimimic_jax.learn.run import build_env, final_training_summary, read_metrics
 
 FEET = ("FL", "FR", "RL", "RR")
 FOOT_PAIRS = {"diagonal FL-RR": (0, 3), "lateral FL-FR": (0, 1), "fore-aft FL-RL": (0, 2)}
 CONTACT_FORCE_N = 1.0
-TRACKING_STEPS = 300  # 6 s
-TRACKING_WINDOW = (50, 300)  # control steps: 1-6 s
 CONTACT_STEPS = 150  # 3 s
-
-
-def read_metrics(run_dir: Path) -> list[dict]:
-    """Per-iteration metrics, one row per iteration (a resumed run's rows replace the rows of the
-    iterations it repeated)."""
-    path = run_dir / "metrics.jsonl"
-    opener = open
-    if not path.is_file():
-        path, opener = run_dir / "metrics.jsonl.gz", gzip.open
-    if not path.is_file():
-        raise SystemExit(f"{run_dir}: no metrics.jsonl(.gz); is it a run directory of experiments.train?")
-    rows: dict[int, dict] = {}
-    with opener(path, "rt") as fh:
-        for line in fh:
-            row = json.loads(line)
-            rows[int(row["iteration"])] = row
-    return [rows[i] for i in sorted(rows)]
 
 
 def plot_curves(rows: list[dict], path: Path) -> None:
@@ -173,43 +153,6 @@ def plot_contacts(traces: dict, summary: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def command_tracking(env, actor, gait: str = "trot", poses: bool = False):
-    """The gait from standing for the 8 sign combinations of (+-1, +-1, +-1): one dict per command with
-    the mean body-frame velocity over 1-6 s. With ``poses``, also the qpos trajectories [T, 8, 19]."""
-    combos = np.array(list(itertools.product((1.0, -1.0), repeat=3)))
-    n = len(combos)
-    g = env.config.gaits.index(gait)
-    refs = Reference(
-        gait=jnp.full(n, g, jnp.int32), condition=jnp.zeros(n, jnp.int32), frame=jnp.zeros(n, jnp.int32)
-    )
-    rec, qpos = rollout(env, actor, refs, jnp.asarray(combos), TRACKING_STEPS, record=pose_record)
-    ends = first_done(rec.done)
-    lo, hi = TRACKING_WINDOW
-    out = []
-    for b in range(n):
-        stop = min(hi, int(ends[b]))
-        vel = np.asarray(rec.base_velocity[lo:stop, b], np.float64) if stop > lo else np.full((1, 3), np.nan)
-        mean = vel.mean(axis=0)
-        out.append(
-            {
-                "command": combos[b].tolist(),
-                "mean_velocity": mean.round(3).tolist(),
-                "abs_error": np.abs(mean - combos[b]).round(3).tolist(),
-                "fell_at_step": int(ends[b]) if ends[b] < TRACKING_STEPS else None,
-            }
-        )
-    return (out, np.asarray(qpos)) if poses else out
-
-
-def final_training_summary(rows: list[dict], last: int = 100) -> dict:
-    tail = rows[-last:]
-    keys = ["style_reward", "task_reward", "lin_vel_error", "yaw_rate_error", "action_std"]
-    keys += sorted(k for k in rows[0] if k.startswith(("style/", "task/")))
-    return {"iterations": int(rows[-1]["iteration"]), "last": len(tail)} | {
-        k: float(np.mean([r[k] for r in tail])) for k in keys
-    }
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -16,9 +16,10 @@ import json
 from pathlib import Path
 
 from experiments import cli, configs
-from experiments.evaluate import PAPER_COLUMNS, PAPER_FINE_AGREEMENT, PAPER_PER_GAIT
 from omnimimic_jax import export
 from omnimimic_jax.errors import InputError
+from omnimimic_jax.evaluation import paper
+from omnimimic_jax.evaluation.paper import COLUMNS, FINE_AGREEMENT, PER_GAIT
 from omnimimic_jax.motion.sources import REPO_ROOT
 
 AXES = ("vx", "vy", "wz")
@@ -41,17 +42,12 @@ def _sessions(path: Path) -> list[dict]:
 
 
 def _table_rows(results: dict) -> list[str]:
-    ref, g9 = results.get("reference"), results.get("grid9")
     rows = ["| gait | q (rad) | h (m) | x_ee (m) | Cmd | Grid-9^3 |", "|---|---|---|---|---|---|"]
     for gait in [*results["gaits"], "mean"]:
-        ours = []
-        for col, paper in zip(PAPER_COLUMNS, PAPER_PER_GAIT[gait]["OmniMimic"], strict=True):
-            if col == "grid9":
-                v = None if g9 is None else (g9["mean"] if gait == "mean" else g9["per_gait"][gait])
-            else:
-                v = None if ref is None else (ref["mean"] if gait == "mean" else ref["gait_mean"][gait])[col]
-            ours.append("n/a" if v is None else f"{v:.4f} ({paper:.4f})")
-        rows.append(f"| {gait} | " + " | ".join(ours) + " |")
+        pairs = zip(paper.ours(results, gait), PER_GAIT[gait]["OmniMimic"], strict=True)
+        rows.append(
+            f"| {gait} | " + " | ".join("n/a" if v is None else f"{v:.4f} ({p:.4f})" for v, p in pairs) + " |"
+        )
     return rows
 
 
@@ -60,7 +56,7 @@ def known_limits(results: dict, sim2sim: dict | None) -> list[str]:
     qualitative 8-sign protocol, and falls in native MuJoCo."""
     limits = []
     ref, g9, fine = results.get("reference"), results.get("grid9"), results.get("fine")
-    paper = dict(zip(PAPER_COLUMNS, PAPER_PER_GAIT["mean"]["OmniMimic"], strict=True))
+    paper = dict(zip(COLUMNS, PER_GAIT["mean"]["OmniMimic"], strict=True))
     if g9 is not None and g9["mean"] > paper["grid9"]:
         limits.append(
             f"Grid-9^3 {g9['mean']:.4f} against the paper's {paper['grid9']:.4f} (lower is better)."
@@ -74,7 +70,7 @@ def known_limits(results: dict, sim2sim: dict | None) -> list[str]:
                 + "."
             )
     if fine is not None:
-        for axis, ours, theirs in zip(AXES, fine["all_gaits_agreement"], PAPER_FINE_AGREEMENT, strict=True):
+        for axis, ours, theirs in zip(AXES, fine["all_gaits_agreement"], FINE_AGREEMENT, strict=True):
             if ours < theirs:
                 i = AXES.index(axis)
                 per_gait = ", ".join(f"{g} {a[i]:.1f}" for g, a in fine["per_gait_agreement"].items())
@@ -145,7 +141,7 @@ def _evaluation(results: dict) -> list[str]:
         ]
     if results.get("fine"):
         f = results["fine"]
-        paper = zip(f["all_gaits_agreement"], PAPER_FINE_AGREEMENT, strict=True)
+        paper = zip(f["all_gaits_agreement"], FINE_AGREEMENT, strict=True)
         lines += [
             "",
             "Fine-grid agreement (%, 41 x 41 x 31 commands per gait; the paper's in parentheses):",

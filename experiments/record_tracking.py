@@ -19,10 +19,11 @@ import jax
 import numpy as np
 
 from experiments import cli
-from experiments.configs import find_config
-from experiments.train import REPO_ROOT, build_env
 from omnimimic_jax import export, provenance, tracking
 from omnimimic_jax.evaluation.rollout import export_actor
+from omnimimic_jax.experiment import find_config
+from omnimimic_jax.learn.run import build_env
+from omnimimic_jax.motion.sources import REPO_ROOT
 
 
 def record_one(source: Path, out: Path, starts: int, settle: int) -> dict:

@@ -21,12 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from experiments import cli, configs
-from experiments.train import build_env
 from omnimimic_jax import export
 from omnimimic_jax.deploy import NumpyPolicy
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import grid
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
+from omnimimic_jax.learn.run import build_env
 from omnimimic_jax.native import NativeSim
 
 

@@ -32,13 +32,15 @@ import dataclasses
 import itertools
 import json
 import re
+import subprocess
+import sys
 from pathlib import Path
 
-from experiments import cli, configs, train
+from experiments import cli, configs
 from omnimimic_jax import settings
 from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.learn import run as runs_lib
 from omnimimic_jax.learn.checkpoint import saved_iteration
-from omnimimic_jax.motion.sources import REPO_ROOT
 
 SWEEP_FILE = "sweep.json"
 # Top-level fields a variant may change: they select its tables (label bank, clips) or its seed.
@@ -183,8 +185,7 @@ def latest_sweep(sweeps_dir: Path, spec: dict) -> Path | None:
 
 def final_metrics(run_dir: Path, last: int = LAST_ITERATIONS) -> dict:
     """Means of the summary's training metrics over the run's last ``last`` iterations (``metrics.jsonl``)."""
-    path = run_dir / "metrics.jsonl"
-    rows = [json.loads(line) for line in path.read_text().splitlines()] if path.is_file() else []
+    rows = runs_lib.read_metrics(run_dir) if (run_dir / "metrics.jsonl").is_file() else []
     if not rows:
         return {}
     rows = rows[-last:]
@@ -278,23 +279,11 @@ def main(argv: list[str] | None = None) -> dict:
     )
     parser.add_argument("--product", action="store_true", help="cross the --vary keys instead of zipping")
     parser.add_argument("--seeds", type=int, default=1, help="repeat each variant over this many seeds")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="for every variant")
-    parser.add_argument("--iterations", type=int, help="iterations of every variant")
-    parser.add_argument("--num-envs", type=int, help="envs of every variant")
-    parser.add_argument("--seed", type=int, help="seed (the first of --seeds)")
-    parser.add_argument("--bank", help="label-bank directory of every variant")
-    parser.add_argument(
-        "--runs-dir",
-        type=Path,
-        default=REPO_ROOT / "runs",
-        help="runs directory; sweeps go to RUNS_DIR/sweeps/NAME/<stamp>/",
-    )
-    parser.add_argument("--time-limit", type=float, help="seconds: checkpoint and stop before this")
-    parser.add_argument(
-        "--continue",
-        dest="continue_latest",
-        action="store_true",
-        help="continue the latest sweep of NAME asked with the same variants, else start one",
+    cli.add_run_options(
+        parser,
+        "every variant",
+        "sweeps go to RUNS_DIR/sweeps/NAME/<stamp>/",
+        "continue the latest sweep of NAME asked with the same variants, else start one",
     )
     parser.add_argument(
         "--evaluate",
@@ -325,7 +314,7 @@ def main(argv: list[str] | None = None) -> dict:
     sweeps_dir = args.runs_dir / "sweeps" / args.name
     sweep_dir = latest_sweep(sweeps_dir, spec) if args.continue_latest else None
     if sweep_dir is None:
-        sweep_dir = train.new_run_dir(sweeps_dir)
+        sweep_dir = runs_lib.new_run_dir(sweeps_dir)
     else:
         todo = [_continued(sweep_dir / v.label, v) for v in todo]
     sweep_dir.mkdir(parents=True, exist_ok=True)
@@ -336,17 +325,15 @@ def main(argv: list[str] | None = None) -> dict:
     runs = [sweep_dir / v.label for v in todo]
     done = [saved_iteration(r) or 0 for r in runs]
     if any(d < v.cfg.iterations for d, v in zip(done, todo, strict=True)):
-        train.train_together([v.cfg for v in todo], runs, [d > 0 for d in done], args.time_limit)
+        runs_lib.train_together([v.cfg for v in todo], runs, [d > 0 for d in done], args.time_limit)
     finished = [(saved_iteration(r) or 0) >= v.cfg.iterations for r, v in zip(runs, todo, strict=True)]
     if args.evaluate and all(finished):
-        from experiments import evaluate
-
         for run in runs:
             results = run / "evaluation" / "results.json"
             have = set(json.loads(results.read_text())) if results.is_file() else set()
             missing = [p for p in args.evaluate if p not in have]
             if missing:
-                evaluate.main([str(run), "--protocols", *missing, "--out", str(run / "evaluation")])
+                evaluate_run(run, missing)
     elif args.evaluate:
         print("sweep: not every variant has finished; evaluate after the last --continue", flush=True)
     summary = summarize(sweep_dir, args.name, spec, todo)
@@ -354,11 +341,17 @@ def main(argv: list[str] | None = None) -> dict:
     return summary
 
 
+def evaluate_run(run_dir: Path, protocols: list[str]) -> None:
+    """``python -m experiments.evaluate RUN --protocols ... --out RUN/evaluation`` in its own process."""
+    argv = [sys.executable, "-m", "experiments.evaluate", str(run_dir), "--protocols", *protocols]
+    subprocess.run([*argv, "--out", str(run_dir / "evaluation")], check=True)
+
+
 def _continued(run_dir: Path, v: Variant) -> Variant:
     """A variant of a continued sweep: refused if its run directory holds other settings."""
     saved_path = run_dir / "config.json"
     if saved_path.is_file():
-        train.check_continued_config(run_dir, json.loads(saved_path.read_text()), v.cfg)
+        runs_lib.check_continued_config(run_dir, json.loads(saved_path.read_text()), v.cfg)
     return v
 
 

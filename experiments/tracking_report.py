@@ -23,12 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from experiments import cli
-from experiments.learning_report import final_training_summary, read_metrics
 from omnimimic_jax import robot
 from omnimimic_jax.atomic import write_atomic
 from omnimimic_jax.evaluation import metrics
 from omnimimic_jax.labels import events
 from omnimimic_jax.labels import io as label_io
+from omnimimic_jax.learn.run import final_training_summary, read_metrics
 from omnimimic_jax.motion.sources import GAITS, REPO_ROOT
 
 FORWARD, REVERSED = 0, 1

@@ -36,6 +36,20 @@ ACTOR_OBS_TERMS = (
 ACTOR_OBS_SIZE = sum(t.size for t in ACTOR_OBS_TERMS)  # 49
 
 
+def term_slice(name: str, terms=ACTOR_OBS_TERMS) -> slice:
+    """Where term ``name`` lies in an observation laid out as ``terms`` (e.g. the gait code,
+    ``term_slice("gait_one_hot")`` = ``slice(45, 49)``); every module asks here instead of counting."""
+    start = 0
+    for term in terms:
+        if term.name == name:
+            return slice(start, start + term.size)
+        start += term.size
+    raise KeyError(f"observation term '{name}': not one of {[t.name for t in terms]}")
+
+
+GAIT_CODE = term_slice("gait_one_hot")
+
+
 def actor_terms(ang_vel_body, quat_wxyz, joint_pos_rel, joint_vel, last_action, command, gait_one_hot):
     """The scaled terms of :data:`ACTOR_OBS_TERMS`, in order (concatenate them for the [49] observation).
 

@@ -8,8 +8,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from experiments import configs, train
+from experiments import configs
 from omnimimic_jax.learn import amp
+from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
 from omnimimic_jax.observation import MOTION_FEATURE_SIZE, motion_features
 
@@ -123,7 +124,7 @@ def test_amp_baseline_iteration_uses_the_discriminator_score(tmp_path, bank_dir)
         bank_dir=str(bank_dir),
         learner=dataclasses.replace(cfg.learner, amp=dataclasses.replace(cfg.learner.amp, hidden=(32, 16))),
     )
-    trainer = train.build_trainer(cfg)
+    trainer = run_lib.build_trainer(cfg)
     state0 = trainer.init(jax.random.PRNGKey(0))
     d0 = jax.device_get(state0.amp.params)
     state1, metrics = trainer.train_iteration(state0)

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from omnimimic_jax.env import doce, guidance, rewards, schedules
+from omnimimic_jax.env import config, doce, guidance, rewards, schedules
 
 
 def test_style_terms():
@@ -73,7 +73,7 @@ def test_task_terms():
 
 
 def test_guidance_torque_equations_2_and_3():
-    w = guidance.GuidanceWeights()
+    w = config.GuidanceConfig()  # Table I's weights
     kd = 0.5
     qdot_ref = jnp.full(12, 2.0)
     tau_comp, tau_seed = jnp.full(12, 10.0), jnp.full(12, 20.0)
@@ -177,3 +177,28 @@ def test_domain_randomization_ranges_and_nominal():
     )
     ev = config.evaluation_config(config.EnvConfig())
     assert not ev.guidance.enabled and not ev.domain.enabled and ev.noise.level == 0.0
+
+
+def test_terms_are_scaled_by_name():
+    """Each named term times the RewardScales field of the same name and dt, whatever the fields' order."""
+    from omnimimic_jax.env.state import StyleTerms, TaskTerms
+
+    scales = config.RewardScales()
+    raw = TaskTerms(*[jnp.asarray(float(k + 1)) for k in range(9)])  # 1, 2, ..., 9 in field order
+    out = rewards.scaled(raw, scales, 0.02)
+    assert float(out.lin_vel_tracking) == pytest.approx(2.0 * 0.02 * 1.0)
+    assert float(out.height) == pytest.approx(-10.0 * 0.02 * 3.0)
+    assert float(out.impact_reduction) == pytest.approx(2.5e-3 * 0.02 * 9.0)
+    style = rewards.scaled(StyleTerms(*[jnp.asarray(1.0)] * 4), scales, 0.02)
+    assert float(style.joint_imitation) == pytest.approx(3.5 * 0.02) and float(
+        style.physics
+    ) == pytest.approx(0.02)
+
+
+def test_load_shares():
+    from omnimimic_jax.env.go2 import load_shares
+
+    fz = jnp.array([100.0, 50.0, 50.0, 0.0])
+    np.testing.assert_allclose(load_shares(fz, fz.sum(), 15.0), [0.5, 0.25, 0.25, 0.0])
+    light = jnp.array([3.0, 2.0, 0.0, 0.0])  # 5 N < 5 % of 15 kg x 9.81 = 7.4 N: unloaded
+    np.testing.assert_array_equal(load_shares(light, light.sum(), 15.0), 0.0)

@@ -9,8 +9,11 @@ import jax
 import numpy as np
 import pytest
 
-from experiments import configs, evaluate, train
+from experiments import configs
+from omnimimic_jax import experiment
 from omnimimic_jax.env import batch, config, go2
+from omnimimic_jax.errors import InputError
+from omnimimic_jax.learn import run as run_lib
 
 
 def _flat(tree, prefix=""):
@@ -47,7 +50,7 @@ def test_ablation_chain_adds_one_component_at_a_time():
     assert dataclasses.replace(apex, name="ablation_a") == a  # Table III's A is Table II's APEX
     # AMP: APEX's dense actor and uniform commands, the discriminator's style, no guidance, 10,000 its.
     amp = configs.get("amp_baseline")
-    like_apex = configs._replace(
+    like_apex = configs.replace_fields(
         amp,
         name="apex_baseline",
         iterations=2400,
@@ -69,8 +72,8 @@ def test_condition_restriction_in_resets(trot_env):
 
 def test_label_variant_is_checked(bank_dir):
     cfg = dataclasses.replace(configs.get("data_r2"), bank_dir=str(bank_dir))
-    with pytest.raises(SystemExit, match="holds label variant R3, but experiment 'data_r2' needs R2") as err:
-        train.build_env(cfg)
+    with pytest.raises(InputError, match="holds label variant R3, but experiment 'data_r2' needs R2") as err:
+        run_lib.build_env(cfg)
     # The remedy names a new directory, never the one holding other labels.
     assert "--variant R2 --out DIR" in str(err.value) and "--bank DIR" in str(err.value)
 
@@ -84,11 +87,11 @@ def test_evaluation_refuses_a_bank_of_other_labels_than_r3(bank_dir, tmp_path):
             data = {k: npz[k] for k in npz.files}
         data["variant"] = np.asarray("R1")
         np.savez(r1_dir / path.name, **data)
-    cfg = evaluate.common_reference_labels(configs.get("data_r1"), str(r1_dir))
+    cfg = experiment.common_reference_labels(configs.get("data_r1"), str(r1_dir))
     with pytest.raises(
-        SystemExit, match=re.escape(f"{r1_dir}: holds label variant R1, but experiment 'data_r1' needs R3")
+        InputError, match=re.escape(f"{r1_dir}: holds label variant R1, but experiment 'data_r1' needs R3")
     ) as err:
-        train.build_env(cfg)
+        run_lib.build_env(cfg)
     assert "evaluate: --bank DIR" in str(err.value) and "--variant R3 --out DIR" in str(err.value)
 
 
@@ -102,14 +105,14 @@ def test_data_variants_train_together_with_the_full_method(bank_dir):
         dataclasses.replace(configs.get(n), bank_dir=str(bank_dir), label_variant="R3", num_envs=4)
         for n in names
     ]
-    stacked = StackedTrainer([train.build_trainer(cfg) for cfg in cfgs])
+    stacked = StackedTrainer([run_lib.build_trainer(cfg) for cfg in cfgs])
     assert stacked.run_params.tables.qpos.shape[0] == 3
     # An ablation changes the env's structure (its reference conditions): it does not stack.
     ablation = dataclasses.replace(cfgs[0], env=configs.get("ablation_c").env)
     with pytest.raises(
         ValueError, match=r"differs from trainer 0 in structural setting\(s\) env.episode.conditions"
     ):
-        StackedTrainer([train.build_trainer(cfgs[0]), train.build_trainer(ablation)])
+        StackedTrainer([run_lib.build_trainer(cfgs[0]), run_lib.build_trainer(ablation)])
 
 
 def test_config_view_prints_the_resolved_config_and_the_differences(capsys):

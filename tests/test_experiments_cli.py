@@ -5,6 +5,7 @@ import pytest
 
 from experiments import inspect_labels, inspect_motions, make_labels
 from omnimimic_jax.labels import io as label_io
+from omnimimic_jax.learn import run as run_lib
 
 
 def test_inspect_motions(tmp_path, capsys, default_set):
@@ -85,7 +86,7 @@ def test_inspect_labels_r2_vs_r3(built_bank, tmp_path, capsys):
 
 
 def test_progress_line_says_when_imitation_terms_are_not_rewarded():
-    from experiments.train import progress_line
+    from omnimimic_jax.learn.run import progress_line
 
     metrics = {
         "iteration": 7,
@@ -110,17 +111,16 @@ def test_tensorboard_tags_group_every_metric():
     schedules/, throughput/, amp/); metrics.jsonl keeps the flat names."""
     import dataclasses
 
-    from experiments import train
     from omnimimic_jax.learn.trainer import IterationMetrics
 
-    groups = {*train.TENSORBOARD_GROUPS, "amp"}
+    groups = {*run_lib.TENSORBOARD_GROUPS, "amp"}
     for f in dataclasses.fields(IterationMetrics):
         if f.name in ("iteration", "style", "task", "amp"):  # the step, and groups of their own
             continue
-        assert train.tensorboard_tag(f.name).split("/")[0] in groups, f.name
-    assert train.tensorboard_tag("kl") == "ppo/kl" and train.tensorboard_tag("d_t") == "schedules/d_t"
-    assert train.tensorboard_tag("style/joint_imitation") == "style/joint_imitation"
-    assert train.tensorboard_tag("env_steps_per_s") == "throughput/env_steps_per_s"
+        assert run_lib.tensorboard_tag(f.name).split("/")[0] in groups, f.name
+    assert run_lib.tensorboard_tag("kl") == "ppo/kl" and run_lib.tensorboard_tag("d_t") == "schedules/d_t"
+    assert run_lib.tensorboard_tag("style/joint_imitation") == "style/joint_imitation"
+    assert run_lib.tensorboard_tag("env_steps_per_s") == "throughput/env_steps_per_s"
 
 
 def test_the_shipped_model_card_is_generated_from_the_results_files():

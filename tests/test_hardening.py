@@ -22,6 +22,7 @@ from omnimimic_jax import export, robot
 from omnimimic_jax.errors import InputError
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn import checkpoint
+from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.motion import csv_format, sources
 
 REPO = Path(__file__).resolve().parents[1]
@@ -95,7 +96,7 @@ def test_no_readable_checkpoint_and_a_damaged_portable_state_name_the_files(two_
     manager = checkpoint.RunCheckpoints(run / "checkpoints")
     for step in (1, 2):
         (run / "checkpoints" / str(step) / "state" / "_METADATA").write_text("garbage")
-    trainer = train.build_trainer(configs.from_dict(json.loads((run / "config.json").read_text())))
+    trainer = run_lib.build_trainer(configs.from_dict(json.loads((run / "config.json").read_text())))
     fresh = trainer.init(__import__("jax").random.PRNGKey(0))
     with pytest.raises(checkpoint.CheckpointError, match=f"{run / 'checkpoints'}: no readable checkpoint"):
         manager.restore_readable(fresh)

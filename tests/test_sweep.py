@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments import sweep, train
+from experiments import configs, sweep, train
 from omnimimic_jax import export, settings
 from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.learn.checkpoint import latest_run
@@ -47,10 +47,17 @@ def _solo(bank_dir, runs_dir, *sets) -> dict[str, np.ndarray]:
     return _policy(latest_run(runs_dir / NAME))
 
 
+# One sweep of an env setting and a learner setting together (zipped): variant 0 the defaults, variant 1
+# both changed. Were either setting read as a compile-time constant, variant 1 would train with the other
+# variant's value and not match its solo run.
+VARY = ["--vary", "env.guidance.decay_base=0.998,0.9", "--vary", "learner.ppo.entropy_coef=0.01,0.05"]
+CHANGED = ["env.guidance.decay_base=0.9", "learner.ppo.entropy_coef=0.05"]
+
+
 @pytest.fixture(scope="module")
 def env_sweep(tmp_path_factory, bank_dir):
     runs = tmp_path_factory.mktemp("sweep_runs")
-    summary = sweep.main([NAME, "--vary", "env.guidance.decay_base=0.998,0.9", *_common(bank_dir, runs)])
+    summary = sweep.main([NAME, *VARY, *_common(bank_dir, runs)])
     return runs, summary
 
 
@@ -70,30 +77,39 @@ def test_sweep_of_an_env_and_a_learner_setting_equal_solo_runs(env_sweep, tmp_pa
     runs, summary = env_sweep
     rows = summary["variants"]
     assert [r["values"] for r in rows] == [
-        {"env.guidance.decay_base": "0.998"},
-        {"env.guidance.decay_base": "0.9"},
+        {"env.guidance.decay_base": "0.998", "learner.ppo.entropy_coef": "0.01"},
+        {"env.guidance.decay_base": "0.9", "learner.ppo.entropy_coef": "0.05"},
     ]
-    swept = [_policy(runs / "sweeps" / NAME / _sweep_stamp(runs) / r["label"]) for r in rows]
+    assert [r["label"] for r in rows] == ["v0_base", "v1_decay_base-0.9_entropy_coef-0.05"]
+    stamp = _sweep_stamp(runs)
+    swept = [_policy(runs / "sweeps" / NAME / stamp / r["label"]) for r in rows]
     default = _solo(bank_dir, tmp_path / "solo_default")
-    fast = _solo(bank_dir, tmp_path / "solo_decay", "env.guidance.decay_base=0.9")
-    assert _close(swept[0], default) and _close(swept[1], fast)
-    assert not _close(default, fast, atol=1e-6)  # the setting changed the run
-    for row, value in zip(rows, (0.998, 0.9), strict=True):  # each run's config.json has its own value
-        saved = json.loads(
-            (runs / "sweeps" / NAME / _sweep_stamp(runs) / row["label"] / "config.json").read_text()
-        )
+    changed = _solo(bank_dir, tmp_path / "solo_changed", *CHANGED)
+    assert _close(swept[0], default) and _close(swept[1], changed)
+    assert not _close(default, changed, atol=1e-6)  # the settings changed the run
+    for row, value in zip(rows, (0.998, 0.9), strict=True):  # each run's config.json has its own values
+        saved = json.loads((runs / "sweeps" / NAME / stamp / row["label"] / "config.json").read_text())
         assert saved["env"]["guidance"]["decay_base"] == value and row["done"] == 2
         assert np.isfinite(row["training"]["task_reward"]) and row["training"]["over_iterations"] == 2
-
-    learner_runs = tmp_path / "learner_sweep"
-    summary = sweep.main(
-        [NAME, "--vary", "learner.ppo.entropy_coef=0.01,0.05", *_common(bank_dir, learner_runs)]
+    assert (
+        json.loads((runs / "sweeps" / NAME / stamp / rows[1]["label"] / "config.json").read_text())[
+            "learner"
+        ]["ppo"]["entropy_coef"]
+        == 0.05
     )
-    stamp = _sweep_stamp(learner_runs)
-    swept = [_policy(learner_runs / "sweeps" / NAME / stamp / r["label"]) for r in summary["variants"]]
-    entropic = _solo(bank_dir, tmp_path / "solo_entropy", "learner.ppo.entropy_coef=0.05")
-    assert _close(swept[0], default) and _close(swept[1], entropic)
-    assert not _close(default, entropic, atol=1e-6)
+
+
+def test_the_throughput_benchmark_times_a_sweep(env_sweep, bank_dir):
+    """``benchmarks.train_throughput --sweep K``'s row: K variants of the prior decay as one program (the
+    program the sweep above compiled, so the persistent cache serves it)."""
+    from benchmarks import train_throughput
+
+    cfgs = train_throughput.sweep_configs(NAME, 2, 4, str(bank_dir))
+    assert [c.env.guidance.decay_base for c in cfgs] == pytest.approx([0.998, 0.997])
+    row = train_throughput.measure_sweep(cfgs, iterations=1)
+    steps = configs.get(NAME).learner.ppo.steps_per_env
+    assert (row["envs"], row["variants"], row["total_envs"]) == (4, 2, 8)
+    assert row["env_steps_per_s"] == pytest.approx(8 * steps / row["iteration_s"]) and row["compile_s"] > 0
 
 
 def _sweep_stamp(runs_dir) -> str:
@@ -128,20 +144,20 @@ def test_values_split_and_product_with_seeds():
 
 def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, bank_dir, monkeypatch):
     runs, _ = env_sweep
-    args = [NAME, "--vary", "env.guidance.decay_base=0.998,0.9", "--continue"]
+    args = [NAME, *VARY, "--continue"]
     sweep.main([*args, *_common(bank_dir, tmp_path, iterations=1)])
     evaluated = []
 
-    def fake_evaluate(argv):  # Grid-9^3 takes minutes on the CPU: record the call, write a result
-        evaluated.append(argv[0])
-        out = Path(argv[0]) / "evaluation"
+    def fake_evaluate(
+        run_dir, protocols
+    ):  # Grid-9^3 takes minutes on the CPU: record the call, write a result
+        evaluated.append((run_dir, protocols))
+        out = Path(run_dir) / "evaluation"
         out.mkdir(parents=True, exist_ok=True)
         grid9 = {"mean": 0.5, "per_gait": {"trot": 0.5}, "all_gaits_agreement": [90.0, 60.0, 85.0]}
         (out / "results.json").write_text(json.dumps({"grid9": grid9}))
 
-    from experiments import evaluate
-
-    monkeypatch.setattr(evaluate, "main", fake_evaluate)
+    monkeypatch.setattr(sweep, "evaluate_run", fake_evaluate)
     summary = sweep.main([*args, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
     stamp = _sweep_stamp(tmp_path)
     for row in summary["variants"]:
@@ -152,9 +168,9 @@ def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, 
     assert len(evaluated) == 2
     table = (tmp_path / "sweeps" / NAME / stamp / "sweep.md").read_text()
     assert (
-        "| v1_decay_base-0.9 | 0.9 | 2/2 |" in table
+        "| v1_decay_base-0.9_entropy_coef-0.05 | 0.9 | 0.05 | 2/2 |" in table
         and "| v0_base | 0.998 |" in table
-        and "0.5000 | 90.0 | 60.0 | 85.0 |" in table
     )
+    assert "0.5000 | 90.0 | 60.0 | 85.0 |" in table
     sweep.main([*args, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
     assert len(evaluated) == 2  # finished and evaluated: nothing runs again

@@ -19,6 +19,7 @@ from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.rollout import rollout
 from omnimimic_jax.labels import bank as label_bank
 from omnimimic_jax.labels import io as label_io
+from omnimimic_jax.learn import run as run_lib
 
 
 def test_select_frames_takes_the_latest_settled_live_start():
@@ -186,7 +187,7 @@ def test_tracking_experiment_trains_and_records_on_the_cpu(tmp_path, bank_dir, c
     cfg = configs.get("tracking_trot")
     assert cfg.env.reference_observation and cfg.env.gaits == ("trot",) and cfg.learner.actor == "dense"
     with pytest.raises(ValueError, match=r"tracking policies use learner\.actor = 'dense'"):
-        train._new_trainer(
+        run_lib._new_trainer(
             dataclasses.replace(
                 cfg, bank_dir=str(bank_dir), learner=configs.get("trot_pace_canter_pronk").learner
             )

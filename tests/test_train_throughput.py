@@ -61,19 +61,16 @@ def test_stack_times_the_policies_together_and_writes_the_row(tmp_path, bank_dir
     assert "rollout_s" not in row and "brax_env_steps_per_s" not in row  # per-phase and Brax: single only
 
 
-def test_single_experiment_row_has_its_phases_and_a_sweep_its_ratio(bank_dir, capsys):
-    row, swept = _at_four_envs(bank_dir, "--experiment", "tracking_trot", "--sweep", "2")
-    printed = capsys.readouterr().out
-    assert "     4 envs:" in printed and "sweep 2 x 4 envs:" in printed and "x one run" in printed
+def test_single_experiment_row_has_its_phases(bank_dir, capsys):
+    (row,) = _at_four_envs(bank_dir, "--experiment", "tracking_trot")
+    assert "     4 envs:" in capsys.readouterr().out
     cfg = configs.requested("tracking_trot", (), num_envs=4, bank_dir=str(bank_dir))
     assert row["env_steps_per_s"] == pytest.approx(4 * cfg.learner.ppo.steps_per_env / row["iteration_s"])
     assert all(row[k] > 0 for k in ("rollout_s", "advantage_s", "update_s", "compile_s"))
     assert "policies" not in row and "brax_env_steps_per_s" not in row
-    assert (swept["envs"], swept["variants"], swept["total_envs"]) == (4, 2, 8)
-    assert swept["env_steps_per_s"] == pytest.approx(8 * cfg.learner.ppo.steps_per_env / swept["iteration_s"])
-    assert swept["over_one"] == pytest.approx(swept["iteration_s"] / row["iteration_s"])
+    # --sweep K's variants (timed end to end in tests/test_sweep.py): the prior decay spread below its own.
     decays = [c.env.guidance.decay_base for c in train_throughput.sweep_configs("tracking_trot", 3, 4, None)]
-    assert decays == pytest.approx([0.99, 0.989, 0.988])  # the tracking configs' own decay, then below
+    assert decays == pytest.approx([0.99, 0.989, 0.988])
 
 
 @pytest.fixture

@@ -14,6 +14,8 @@ from experiments import configs, train
 from experiments import export as export_cli
 from experiments import runs as runs_cli
 from omnimimic_jax import export, provenance
+from omnimimic_jax.errors import InputError
+from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.learn.checkpoint import (
     RunCheckpoints,
     finished,
@@ -25,7 +27,7 @@ from omnimimic_jax.learn.checkpoint import (
 
 def _final_state(run_dir):
     cfg = configs.from_dict(json.loads((run_dir / "config.json").read_text()))
-    trainer = train.build_trainer(cfg)
+    trainer = run_lib.build_trainer(cfg)
     like = trainer.init(np.zeros(2, dtype=np.uint32))
     state, saved_cfg = RunCheckpoints(run_dir / "checkpoints").restore(like)
     assert saved_cfg["name"] == "trot_pace_canter_pronk"
@@ -62,7 +64,7 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     # Both runs and the resume went through one compiled iteration (a restored state has exactly a fresh
     # one's types; one weak-typed leaf compiled it again on every resume).
     cfg_b = configs.from_dict(json.loads((run_b / "config.json").read_text()))
-    assert train.build_trainer(cfg_b)._compiled._cache_size() == 1
+    assert run_lib.build_trainer(cfg_b)._compiled._cache_size() == 1
     a, b = _final_state(run_a), _final_state(run_b)
     assert int(a.iteration) == int(b.iteration) == 4
     assert float(a.control_steps) == float(b.control_steps) == 4 * 24
@@ -94,8 +96,8 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
         + json.dumps({**sessions[1], "commit": "second"})
         + "\n"
     )
-    assert [train.session_commit(run_b, i) for i in (1, 2, 3, 4)] == ["first", "first", "second", "second"]
-    assert train.session_commit(tmp_path, 4) is None
+    assert [run_lib.session_commit(run_b, i) for i in (1, 2, 3, 4)] == ["first", "first", "second", "second"]
+    assert run_lib.session_commit(tmp_path, 4) is None
 
 
 def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, bank_dir, capsys, monkeypatch):
@@ -138,7 +140,7 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     assert last["iteration"] == 2 and "has finished: iteration 2 of 2" in capsys.readouterr().out
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
     # Settings unlike the run's are refused with the field named, before anything is trained.
-    with pytest.raises(SystemExit, match=r"learner\.ppo\.learning_rate \(run: 0\.001, asked: 0\.0005\)"):
+    with pytest.raises(InputError, match=r"learner\.ppo\.learning_rate \(run: 0\.001, asked: 0\.0005\)"):
         train.main([*chained, "--set", "learner.ppo.learning_rate=0.0005"])
     with pytest.raises(SystemExit, match="not both"):
         train.main([*chained, "--resume", str(run)])
@@ -161,7 +163,7 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
         shutil.copy(run / name, carried / name)
     assert (run / "portable.npz").stat().st_size < 16 * 2**20
     assert [saved_iteration(d) for d in (run, carried, tmp_path / "empty")] == [2, 2, None]
-    trainer = train.build_trainer(configs.from_dict(json.loads((run / "config.json").read_text())))
+    trainer = run_lib.build_trainer(configs.from_dict(json.loads((run / "config.json").read_text())))
     fresh = trainer.init(np.zeros(2, dtype=np.uint32))
     restored = read_portable(carried / "portable.npz", fresh)
     for x, y in zip(jax_leaves(restored.params), jax_leaves(saved.params), strict=True):
@@ -183,7 +185,7 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
     last = train.main(["trot_pace_canter_pronk", "--resume", str(carried), "--iterations", "3"])
     assert "from portable.npz" in capsys.readouterr().out and last["iteration"] == 3
     with pytest.raises(ValueError, match="portable state lacks"):
-        amp_like = train.build_trainer(
+        amp_like = run_lib.build_trainer(
             dataclasses.replace(configs.get("amp_baseline"), num_envs=8, bank_dir=str(bank_dir))
         ).init(np.zeros(2, dtype=np.uint32))
         read_portable(carried / "portable.npz", amp_like)
@@ -209,12 +211,12 @@ def test_config_overrides_are_checked():
         cfg.env.command.sampler == "uniform" and cfg.learner.ppo.learning_rate == 5e-4 and cfg.num_envs == 16
     )
     assert cfg.env.command.c_max == (1.0, 1.0, 1.0)
-    with pytest.raises(SystemExit, match=r"unknown key; valid keys:(.|\n)*env\.command\.sampler"):
+    with pytest.raises(InputError, match=r"unknown key; valid keys:(.|\n)*env\.command\.sampler"):
         configs.apply_overrides(cfg, ["env.command.smapler=uniform"])
-    with pytest.raises(SystemExit, match="expected a value of type <class 'int'>"):
+    with pytest.raises(InputError, match="expected a value of type <class 'int'>"):
         configs.apply_overrides(cfg, ["num_envs=lots"])
     assert configs.from_dict(configs.to_dict(cfg)) == cfg
-    with pytest.raises(SystemExit, match="unknown experiment 'nope'"):
+    with pytest.raises(InputError, match="unknown experiment 'nope'"):
         configs.get("nope")
     defaults = configs.get("trot_pace_canter_pronk")
     assert (defaults.num_envs, defaults.iterations) == (4096, 2400)
@@ -229,16 +231,17 @@ def test_two_devices_shard_the_envs_and_match_one_device(bank_dir, tmp_path):
     """Envs sharded over 2 (forced) CPU devices give the same iteration as 1 device; the scaling
     benchmark runs in the same process (1 and 2 devices at 4 envs each) and resumes from its JSON.
     The one-device iteration runs here, in the test process: its trainer is the CLI smoke test's
-    (``train.build_trainer`` keeps one per setting), so it compiles nothing again."""
+    (``run.build_trainer`` keeps one per setting), so it compiles nothing again."""
     out_json, out_png = tmp_path / "scaling.json", tmp_path / "scaling.png"
     two_npz = tmp_path / "two.npz"
     script = f"""
 import jax, numpy as np
-from experiments import configs, train
+from experiments import configs
+from omnimimic_jax.learn import run as run_lib
 cfg = configs.get("trot_pace_canter_pronk")
 import dataclasses
 cfg = dataclasses.replace(cfg, num_envs=8, bank_dir={str(bank_dir)!r})
-two = train.build_trainer(cfg)
+two = run_lib.build_trainer(cfg)
 assert len(two.devices) == 2, two.devices
 s2, m2 = two.train_iteration(two.init(jax.random.PRNGKey(0)))
 shards = {{d.id for d in s2.env_state.data.qpos.sharding.device_set}}
@@ -262,7 +265,7 @@ scaling.main([*argv, "--resume"])  # both sizes kept: nothing trained again
     import jax
 
     cfg = dataclasses.replace(configs.get("trot_pace_canter_pronk"), num_envs=8, bank_dir=str(bank_dir))
-    one_device = train.build_trainer(cfg)
+    one_device = run_lib.build_trainer(cfg)
     assert len(one_device.devices) == 1
     s1, m1 = one_device.train_iteration(one_device.init(jax.random.PRNGKey(0)))
     with np.load(two_npz) as npz:
@@ -310,7 +313,7 @@ def test_a_diverged_run_stops_and_saves_nothing(tmp_path, bank_dir, monkeypatch)
 
     monkeypatch.setattr(Trainer, "train_iteration", diverging)
     common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
-    with pytest.raises(SystemExit, match=r"iteration 3: .*not finite.*latest checkpoint is step 2"):
+    with pytest.raises(InputError, match=r"iteration 3: .*not finite.*latest checkpoint is step 2"):
         train.main(["trot_pace_canter_pronk", *common, "--iterations", "6", "--set", "checkpoint_every=2"])
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 2
@@ -358,7 +361,7 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
 
     def restored(name):
         cfg = configs.from_dict(json.loads((runs[name] / "config.json").read_text()))
-        trainer = train.build_trainer(cfg)
+        trainer = run_lib.build_trainer(cfg)
         fresh = trainer.init(jax.random.PRNGKey(cfg.seed))
         return trainer, fresh, RunCheckpoints(runs[name] / "checkpoints").restore(fresh)[0]
 
@@ -399,7 +402,7 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
 
     # Runs at different iterations do not train together; trainers that differ beyond their clips either.
     train.main(["tracking_trot", *common, "--iterations", "3"])
-    with pytest.raises(SystemExit, match=r"lockstep.*at 3 of 4.*at 2 of 4"):
+    with pytest.raises(InputError, match=r"lockstep.*at 3 of 4.*at 2 of 4"):
         train.main([*names, *common, "--iterations", "4"])
     other = Trainer(pace.env, dataclasses.replace(pace.config, gamma_r=0.5), 4)
     with pytest.raises(

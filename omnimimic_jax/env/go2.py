@@ -20,6 +20,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+from flax import struct
 from mujoco import mjx
 from mujoco.mjx._src import support as mjx_support
 
@@ -49,6 +50,60 @@ CRITIC_OBS_SIZE = 81
 LIN_VEL_OBS_SCALE = 2.0
 BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visual geom)
 CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
+
+
+@struct.dataclass
+class Guide:
+    """The guidance stage's outputs for one env (Eq. 2-3): what the simulation and the rewards read."""
+
+    g_cmd: jnp.ndarray  # command compatibility
+    gate: jnp.ndarray  # g_t
+    valid: jnp.ndarray  # b_t of the reference frame
+    confidence: jnp.ndarray  # c_t
+    q_ref: jnp.ndarray  # [12] reference joint angles (rad)
+    residual: jnp.ndarray  # [12] alpha(i) g_t clip(dtau_phy) (N m)
+    d_t: jnp.ndarray  # the prior's applied decay (0 where guidance is off)
+
+
+@struct.dataclass
+class Measurement:
+    """The measured quantities of one env's new state (after the substeps)."""
+
+    data: mjx.Data  # with fresh kinematics
+    finite: jnp.ndarray  # qpos, qvel and foot forces are finite
+    rot: jnp.ndarray  # [3, 3] base-to-world rotation
+    lin_vel_body: jnp.ndarray  # [3] base linear velocity in the base frame (m/s)
+    feet: jnp.ndarray  # [4, 3] world foot positions (m)
+    feet_heading: jnp.ndarray  # [4, 3] base-relative feet in the heading frame (m)
+    foot_vel: jnp.ndarray  # [4, 3] foot velocity over the step (m/s)
+    foot_force: jnp.ndarray  # [4, 3] world contact forces at the step's end (N)
+    foot_force_step_mean: jnp.ndarray  # [4, 3] their mean over the substeps (zeros unless kept)
+    contact: jnp.ndarray  # [4] bool, normal force above the threshold
+    total_fz: jnp.ndarray  # total vertical force of the measured forces (N)
+    load_share: jnp.ndarray  # [4] vertical load shares
+    force_heading: jnp.ndarray  # [4, 3] measured forces in the heading frame (N)
+    hip_z: jnp.ndarray  # [4] hip body heights (m)
+
+
+@struct.dataclass
+class StepOutputs:
+    """What a step reports about itself (kept through an auto-reset): rewards, measured velocity, AMP
+    features, torque and the named terms."""
+
+    reward: jnp.ndarray  # [2] (style, task)
+    base_velocity: jnp.ndarray  # [3] (v_x, v_y, w_z)
+    motion_transition: jnp.ndarray  # [2, F]
+    joint_torque: jnp.ndarray  # [12]
+    style: StyleTerms
+    task: TaskTerms
+    physics: PhysicsTerms
+
+
+def load_shares(fz, total_fz, total_mass: float):
+    """Vertical load shares [4] of foot forces ``fz`` [4] (N): fz / sum(fz) while the feet carry more
+    than 5 % of the robot's weight (``total_mass`` kg), else zeros."""
+    loaded = total_fz > 0.05 * total_mass * robot.GRAVITY
+    return jnp.where(loaded, fz / jnp.where(loaded, total_fz, 1.0), 0.0)
 
 
 def failure_flags(base_z, rot, hip_z, episode):
@@ -144,7 +199,7 @@ class Go2Env:
     def _draw_command(self, cfg: EnvConfig, t: ReferenceTables, key, ref: Reference, progress):
         cmd = cfg.command
         signs = jnp.asarray(CONDITION_SIGNS)[ref.condition]
-        p = schedules.linear_progress(progress.iteration, cmd.curriculum_iterations)
+        p = schedules.at(cfg, progress).curriculum_p
         c = self.command_sampler(
             key, frame_of(t, "command", ref), signs[0], signs[1], p, jnp.asarray(cmd.c_max)
         )
@@ -290,34 +345,102 @@ class Go2Env:
         return jnp.stack(forces)
 
     def step(self, params: EnvParams, state: EnvState, action: jnp.ndarray) -> EnvState:
+        """One control step, as the stages of the module docstring: guidance, simulation, measurement,
+        style and task terms, the episode's end, the reference and command advance, auto-reset."""
         cfg, t = self.resolve(params)
-        ref = state.ref
         model = self._domain_model(params.domain)
-        progress = params.progress
         key, k_noise, k_cmd, k_push, k_reset = jax.random.split(state.key, 5)
-
-        data = mjx.com_pos(model, mjx.kinematics(model, state.data))
-        feet_start = data.site_xpos[self.foot_sites]
-        last_foot_pos = jnp.where(state.episode_step == 0, feet_start, state.last_foot_pos)
-
-        # Guidance (Eq. 2-3), the per-step part.
-        robot_yaw = frames.quat_yaw(data.qpos[3:7])
-        features_start = motion_features(
-            data.qpos, data.qvel, frames.world_to_heading(feet_start - data.qpos[:3], robot_yaw).reshape(-1)
+        sched = schedules.at(cfg, params.progress)
+        data, last_foot_pos, robot_yaw, features_start = self._start(model, state)
+        guide = self._guidance(cfg, t, model, data, state, robot_yaw, sched)
+        kp = cfg.kp * params.domain.kp_factor
+        kd = cfg.kd * params.domain.kd_factor
+        q_target = self.default_pose + cfg.action_scale * action
+        data, taus, guides, substep_forces = self.simulate(
+            model,
+            data,
+            q_target,
+            kp,
+            kd,
+            params.domain.motor_offset,
+            guide.d_t,
+            guide.q_ref,
+            guide.residual,
+            cfg.kp,
         )
-        ref_cmd = frame_of(t, "command", ref)
-        g_cmd = guidance.command_compatibility(state.command, ref_cmd, jnp.asarray(cfg.command.tolerance))
+        m = self._measure(cfg, model, data, substep_forces, last_foot_pos)
+        style, physics_terms, impulse = self._style_terms(cfg, t, state, m, guide, params.progress)
+        physics_terms = physics_terms.replace(guide_norm=jnp.linalg.norm(guides[-1]))
+        task = self._task_terms(cfg, t, state, m, action, taus[-1])
+        terminated, truncated, next_frame = self._episode_end(cfg, t, state, m)
+        next_ref, command, resample_in = self._advance_command(
+            cfg, t, state, next_frame, k_cmd, params.progress
+        )
+        pushed = self._push(cfg.domain, state.episode_step, m.data.qvel, k_push)
+        next_state = self._next_state(state, m, pushed, next_ref, command, resample_in, action, impulse, key)
+        outputs = StepOutputs(
+            reward=jnp.stack([sum(jax.tree.leaves(style)), sum(jax.tree.leaves(task))]),
+            base_velocity=jnp.stack([m.lin_vel_body[0], m.lin_vel_body[1], m.data.qvel[5]]),
+            motion_transition=jnp.stack(
+                [features_start, motion_features(m.data.qpos, m.data.qvel, m.feet_heading.reshape(-1))]
+            ),
+            joint_torque=jnp.mean(taus, axis=0),
+            style=style,
+            task=task,
+            physics=physics_terms,
+        )
+        return self._finish(
+            params, cfg, t, next_state, outputs, m.finite, terminated, truncated, k_noise, k_reset
+        )
+
+    def _start(self, model, state: EnvState):
+        """Kinematics of the incoming state: ``(data, last_foot_pos, yaw, motion features)``, fresh right
+        after a reset too (the feet's previous position is then the current one)."""
+        data = mjx.com_pos(model, mjx.kinematics(model, state.data))
+        feet = data.site_xpos[self.foot_sites]
+        last_foot_pos = jnp.where(state.episode_step == 0, feet, state.last_foot_pos)
+        yaw = frames.quat_yaw(data.qpos[3:7])
+        heading = frames.world_to_heading(feet - data.qpos[:3], yaw).reshape(-1)
+        return data, last_foot_pos, yaw, motion_features(data.qpos, data.qvel, heading)
+
+    @staticmethod
+    def _next_state(state, m: Measurement, qvel, next_ref, command, resample_in, action, impulse, key):
+        """The state after the step, before observations and auto-reset (``qvel`` after any push)."""
+        return state.replace(
+            data=m.data.replace(qvel=qvel),
+            ref=next_ref,
+            command=command,
+            resample_in=resample_in,
+            episode_step=state.episode_step + 1,
+            last_action=action,
+            last_joint_vel=m.data.qvel[6:],
+            last_foot_pos=m.feet,
+            last_foot_vz=m.foot_vel[:, 2],
+            last_contact=m.contact,
+            foot_force=m.foot_force,
+            foot_force_step_mean=m.foot_force_step_mean,
+            impulse_accum=impulse[0],
+            impulse_ref=impulse[1],
+            impulse_timer=impulse[2],
+            key=key,
+        )
+
+    def _guidance(self, cfg, t, model, data, state: EnvState, robot_yaw, sched) -> Guide:
+        """Eq. 2-3, the per-step part: command compatibility, the gate, and the physical residual
+        alpha(i) g_t clip(dtau_phy) (computed where any run of the program applies it)."""
+        ref, g = state.ref, cfg.guidance
+        g_cmd = guidance.command_compatibility(
+            state.command, frame_of(t, "command", ref), jnp.asarray(cfg.command.tolerance)
+        )
         ref_contact = frame_of(t, "contact", ref)
         gate = guidance.guidance_gate(
             g_cmd,
             frame_of(t, "stable_support", ref),
             frame_of(t, "near_touchdown", ref),
             (jnp.sum(ref_contact) > 0).astype(jnp.float32),
-            cfg.guidance.stable_weight,
+            g.stable_weight,
         )
         valid, conf = frame_of(t, "valid", ref), frame_of(t, "confidence", ref)
-        g = cfg.guidance
-        weights = guidance.GuidanceWeights(g.w_v, g.w_tau, g.w_s, g.w_f, g.gamma_tau)
         dtau_phy = jnp.zeros(12)
         if self.config.guidance.physical_residual:  # structural: computed if any run of the program uses it
             jac = self._foot_joint_jacobians(model, data, robot_yaw)
@@ -326,32 +449,25 @@ class Go2Env:
             measured = self.measured_foot_force(state.foot_force, state.foot_force_step_mean)
             force_actual_h = frames.world_to_heading(measured, robot_yaw)
             feedback = guidance.force_feedback(jac, frame_of(t, "force_heading", ref), force_actual_h, eta)
+            tau_ref, tau_seed = frame_of(t, "tau", ref), frame_of(t, "tau_seed", ref)
             dtau_phy = settings.factor(g.physical_residual) * guidance.physical_residual(
-                weights,
-                cfg.kd,
-                frame_of(t, "qvel", ref)[6:],
-                valid,
-                conf,
-                frame_of(t, "tau", ref),
-                frame_of(t, "tau_seed", ref),
-                feedback,
+                g, cfg.kd, frame_of(t, "qvel", ref)[6:], valid, conf, tau_ref, tau_seed, feedback
             )
-        d_t = schedules.exponential_decay(progress.control_steps, g.decay_base, g.decay_per)
-        alpha = schedules.half_cosine_decay(progress.iteration, 0.0, g.alpha_stop)
-        enabled = settings.factor(g.enabled)
+        limit = g.gamma_tau * self.effort_limit
+        residual = sched.alpha * gate * jnp.clip(dtau_phy, -limit, limit)
         q_ref = frame_of(t, "qpos", ref)[7:]
-        residual = (
-            alpha
-            * gate
-            * jnp.clip(dtau_phy, -g.gamma_tau * self.effort_limit, g.gamma_tau * self.effort_limit)
+        return Guide(
+            g_cmd=g_cmd,
+            gate=gate,
+            valid=valid,
+            confidence=conf,
+            q_ref=q_ref,
+            residual=residual,
+            d_t=sched.d_t,
         )
-        kp = cfg.kp * params.domain.kp_factor
-        kd = cfg.kd * params.domain.kd_factor
-        q_target = self.default_pose + cfg.action_scale * action
 
-        data, taus, guides, substep_forces = self.simulate(
-            model, data, q_target, kp, kd, params.domain.motor_offset, enabled * d_t, q_ref, residual, cfg.kp
-        )
+    def _measure(self, cfg, model, data, substep_forces, last_foot_pos) -> Measurement:
+        """The new state's measured quantities (kinematics, base velocity, feet, contact forces)."""
         data = mjx.kinematics(model, data)
         foot_force = self.foot_forces(model, data)
         finite = (
@@ -359,80 +475,77 @@ class Go2Env:
             & jnp.all(jnp.isfinite(data.qvel))
             & jnp.all(jnp.isfinite(foot_force))
         )
-
-        # Measured quantities of the new state.
         qpos, qvel = data.qpos, data.qvel
-        quat = qpos[3:7]
-        yaw = frames.quat_yaw(quat)
-        rot = frames.quat_to_matrix(quat)
-        lin_vel_body = rot.T @ qvel[:3]
+        yaw = frames.quat_yaw(qpos[3:7])
+        rot = frames.quat_to_matrix(qpos[3:7])
         feet = data.site_xpos[self.foot_sites]
-        feet_heading = frames.world_to_heading(feet - qpos[:3], yaw)
-        foot_vel = (feet - last_foot_pos) / cfg.control_dt
-        contact = foot_force[:, 2] > cfg.physics_reward.contact_threshold
         foot_force_step_mean = jnp.mean(substep_forces, axis=0)
         measured = self.measured_foot_force(foot_force, foot_force_step_mean)
-        fz = measured[:, 2]
-        total_fz = jnp.sum(fz)
-        loaded = total_fz > 0.05 * self.total_mass * robot.GRAVITY
-        load_share = jnp.where(loaded, fz / jnp.where(loaded, total_fz, 1.0), 0.0)
-        force_h = frames.world_to_heading(measured, yaw)
+        total_fz = jnp.sum(measured[:, 2])
+        return Measurement(
+            data=data,
+            finite=finite,
+            rot=rot,
+            lin_vel_body=rot.T @ qvel[:3],
+            feet=feet,
+            feet_heading=frames.world_to_heading(feet - qpos[:3], yaw),
+            foot_vel=(feet - last_foot_pos) / cfg.control_dt,
+            foot_force=foot_force,
+            foot_force_step_mean=foot_force_step_mean,
+            contact=foot_force[:, 2] > cfg.physics_reward.contact_threshold,
+            total_fz=total_fz,
+            load_share=load_shares(measured[:, 2], total_fz, self.total_mass),
+            force_heading=frames.world_to_heading(measured, yaw),
+            hip_z=data.xpos[self.hip_bodies, 2],
+        )
 
-        # Style rewards.
+    def _style_terms(self, cfg, t, state: EnvState, m: Measurement, guide: Guide, progress):
+        """The style group (APEX's imitation terms and Eq. 4's physics reward), scaled by name; with the
+        physics terms and the touchdown-impulse trackers."""
+        ref, sig = state.ref, cfg.sigmas
         stand = jnp.linalg.norm(state.command[:2]) < cfg.command.stand_threshold
-        q_imit = jnp.where(stand, self.default_pose, q_ref)
+        q_imit = jnp.where(stand, self.default_pose, guide.q_ref)
         feet_imit = jnp.where(stand, self.default_feet_heading, frame_of(t, "feet_heading", ref))
-        sig = cfg.sigmas
-        compatible = 1.0 - cfg.imitation_command_gate * (1.0 - g_cmd)
-        joint_r = compatible * rewards.joint_imitation(qpos[7:], q_imit, sig.joint_imitation)
-        feet_r = compatible * rewards.feet_imitation(feet_heading, feet_imit, sig.feet_imitation)
-        orient_r = rewards.orientation_imitation(
-            frames.tilt_quat(quat), frame_of(t, "tilt_quat", ref), sig.orientation_imitation
+        compatible = 1.0 - cfg.imitation_command_gate * (1.0 - guide.g_cmd)
+        qpos = m.data.qpos
+        physics, physics_terms, impulse = self._physics_reward(
+            cfg, t, state, ref, progress, guide.g_cmd, guide.gate, m.contact, m.load_share, m.total_fz,
+            m.force_heading, guide.valid, guide.confidence,
+        )  # fmt: skip
+        raw = StyleTerms(
+            joint_imitation=compatible * rewards.joint_imitation(qpos[7:], q_imit, sig.joint_imitation),
+            feet_imitation=compatible * rewards.feet_imitation(m.feet_heading, feet_imit, sig.feet_imitation),
+            orientation_imitation=rewards.orientation_imitation(
+                frames.tilt_quat(qpos[3:7]), frame_of(t, "tilt_quat", ref), sig.orientation_imitation
+            ),
+            physics=physics,
         )
-        phys, physics_terms, impulse = self._physics_reward(
-            cfg, t, state, ref, progress, g_cmd, gate, contact, load_share, total_fz, force_h, valid, conf
-        )
-        physics_terms = physics_terms.replace(guide_norm=jnp.linalg.norm(guides[-1]))
+        return rewards.scaled(raw, cfg.rewards, cfg.control_dt), physics_terms, impulse
 
-        # Task rewards.
-        lin_r = rewards.lin_vel_tracking(state.command[:2], lin_vel_body[:2], sig.lin_vel_tracking)
-        ang_r = rewards.ang_vel_tracking(state.command[2], qvel[5], sig.ang_vel_tracking)
-        height_e = rewards.height_error(qpos[2], frame_of(t, "qpos", ref)[2])
-        task_terms_raw = (
-            lin_r,
-            ang_r,
-            height_e,
-            rewards.ang_vel_xy(qvel[3:6]),
-            rewards.torque_magnitude(taus[-1]),
-            rewards.joint_acceleration(qvel[6:], state.last_joint_vel, cfg.control_dt),
-            rewards.action_rate(action, state.last_action),
-            rewards.feet_slip(contact, state.last_contact, foot_vel[:, :2]),
-            rewards.impact_reduction(foot_vel[:, 2], state.last_foot_vz),
+    def _task_terms(self, cfg, t, state: EnvState, m: Measurement, action, last_torque) -> TaskTerms:
+        """The task group (velocity tracking and APEX's regularizers), scaled by name."""
+        sig, qpos, qvel = cfg.sigmas, m.data.qpos, m.data.qvel
+        raw = TaskTerms(
+            lin_vel_tracking=rewards.lin_vel_tracking(
+                state.command[:2], m.lin_vel_body[:2], sig.lin_vel_tracking
+            ),
+            ang_vel_tracking=rewards.ang_vel_tracking(state.command[2], qvel[5], sig.ang_vel_tracking),
+            height=rewards.height_error(qpos[2], frame_of(t, "qpos", state.ref)[2]),
+            ang_vel_xy=rewards.ang_vel_xy(qvel[3:6]),
+            torques=rewards.torque_magnitude(last_torque),
+            joint_acceleration=rewards.joint_acceleration(qvel[6:], state.last_joint_vel, cfg.control_dt),
+            action_rate=rewards.action_rate(action, state.last_action),
+            feet_slip=rewards.feet_slip(m.contact, state.last_contact, m.foot_vel[:, :2]),
+            impact_reduction=rewards.impact_reduction(m.foot_vel[:, 2], state.last_foot_vz),
         )
-        s, dt = cfg.rewards, cfg.control_dt
-        style = StyleTerms(
-            joint_imitation=s.joint_imitation * dt * joint_r,
-            feet_imitation=s.feet_imitation * dt * feet_r,
-            orientation_imitation=s.orientation_imitation * dt * orient_r,
-            physics=s.physics * dt * phys,
-        )
-        task_scales = (
-            s.lin_vel_tracking,
-            s.ang_vel_tracking,
-            s.height,
-            s.ang_vel_xy,
-            s.torques,
-            s.joint_acceleration,
-            s.action_rate,
-            s.feet_slip,
-            s.impact_reduction,
-        )
-        task = TaskTerms(*[scale * dt * v for scale, v in zip(task_scales, task_terms_raw, strict=True)])
-        reward = jnp.stack([sum(jax.tree.leaves(style)), sum(jax.tree.leaves(task))])
+        return rewards.scaled(raw, cfg.rewards, cfg.control_dt)
 
-        # Terminations and time-outs.
-        ep = cfg.episode
-        terminated = jnp.any(jnp.stack(failure_flags(qpos[2], rot, data.xpos[self.hip_bodies, 2], ep)))
+    def _episode_end(self, cfg, t, state: EnvState, m: Measurement):
+        """``(terminated, truncated, next_frame)``: a failure (or non-finite physics) terminates; the
+        episode's step limit (and, with ``clip_end_timeout``, the clip's last frame) truncates; else the
+        reference frame advances (wrapping at the clip's end)."""
+        ep, ref = cfg.episode, state.ref
+        terminated = jnp.any(jnp.stack(failure_flags(m.data.qpos[2], m.rot, m.hip_z, ep)))
         next_frame = ref.frame + 1
         clip_end = next_frame >= t.num_frames[ref.gait]
         timeout = state.episode_step + 1 >= ep.max_steps
@@ -442,84 +555,56 @@ class Go2Env:
         else:
             next_frame = jnp.where(clip_end, 0, next_frame)
         truncated = timeout & ~terminated
-        terminated = terminated | ~finite
-        done = terminated | truncated
+        return terminated | ~m.finite, truncated, next_frame
 
-        # Advance the reference, redraw commands, push.
-        next_ref = ref.replace(frame=next_frame)
+    def _advance_command(self, cfg, t, state: EnvState, next_frame, key, progress):
+        """``(next_ref, command, resample_in)``: the reference at its next frame, and the command, redrawn
+        every ``resample_steps`` (the reference's own with ``follow_reference``)."""
+        next_ref = state.ref.replace(frame=next_frame)
         resample = state.resample_in <= 1
-        command = jnp.where(resample, self._draw_command(cfg, t, k_cmd, next_ref, progress), state.command)
+        command = jnp.where(resample, self._draw_command(cfg, t, key, next_ref, progress), state.command)
         if cfg.command.follow_reference:
             command = frame_of(t, "command", next_ref)
         resample_in = jnp.where(resample, cfg.command.resample_steps, state.resample_in - 1)
-        dr = cfg.domain
-        interval = jnp.maximum(dr.push_interval, 1)
+        return next_ref, command, resample_in.astype(jnp.int32)
+
+    @staticmethod
+    def _push(dr, episode_step, qvel, key):
+        """Every ``push_interval`` steps (with randomization on), the base's v_xy and angular velocity set
+        to U(+-push_lin_vel) and U(+-push_ang_vel); ``qvel`` [18] otherwise unchanged."""
         push = (
             jnp.asarray(dr.enabled, dtype=bool)
             & (dr.push_interval > 0)
-            & ((state.episode_step + 1) % interval == 0)
+            & ((episode_step + 1) % jnp.maximum(dr.push_interval, 1) == 0)
         )
-        kv, kw = jax.random.split(k_push)
+        kv, kw = jax.random.split(key)
         v_xy = jax.random.uniform(kv, (2,), minval=-dr.push_lin_vel, maxval=dr.push_lin_vel)
         w = jax.random.uniform(kw, (3,), minval=-dr.push_ang_vel, maxval=dr.push_ang_vel)
-        pushed = qvel.at[0:2].set(v_xy).at[3:6].set(w)
-        data = data.replace(qvel=jnp.where(push, pushed, qvel))
+        return jnp.where(push, qvel.at[0:2].set(v_xy).at[3:6].set(w), qvel)
 
-        next_state = state.replace(
-            data=data,
-            ref=next_ref,
-            command=command,
-            resample_in=resample_in.astype(jnp.int32),
-            episode_step=state.episode_step + 1,
-            last_action=action,
-            last_joint_vel=qvel[6:],
-            last_foot_pos=feet,
-            last_foot_vz=foot_vel[:, 2],
-            last_contact=contact,
-            foot_force=foot_force,
-            foot_force_step_mean=foot_force_step_mean,
-            impulse_accum=impulse[0],
-            impulse_ref=impulse[1],
-            impulse_timer=impulse[2],
-            style=style,
-            task=task,
-            physics=physics_terms,
-            key=key,
-        )
-        obs, critic = self._observe(cfg, t, next_state, k_noise)
+    def _finish(
+        self, params, cfg, t, next_state, out: StepOutputs, finite, terminated, truncated, k_obs, k_reset
+    ):
+        """The step's observations and outputs (zeros where the physics went non-finite), then auto-reset:
+        an env that is done continues from a fresh episode but reports this step's outputs."""
+        obs, critic = self._observe(cfg, t, next_state, k_obs)
         safe = lambda x: jnp.where(finite, x, jnp.zeros_like(x))  # noqa: E731
-        next_state = next_state.replace(
-            obs=safe(obs),
-            critic_obs=safe(critic),
-            terminal_critic_obs=safe(critic),
-            reward=safe(reward),
-            base_velocity=safe(jnp.stack([lin_vel_body[0], lin_vel_body[1], qvel[5]])),
-            motion_transition=safe(
-                jnp.stack([features_start, motion_features(qpos, qvel, feet_heading.reshape(-1))])
-            ),
-            joint_torque=safe(jnp.mean(taus, axis=0)),
-            style=jax.tree.map(safe, style),
-            task=jax.tree.map(safe, task),
+        done = terminated | truncated
+        out = jax.tree.map(safe, out)
+        flags = dict(
             done=done.astype(jnp.float32),
             terminated=terminated.astype(jnp.float32),
             truncated=truncated.astype(jnp.float32),
             nonfinite=(~finite).astype(jnp.float32),
+            terminal_critic_obs=safe(critic),
         )
-        fresh = self.reset(params, k_reset)
-        fresh = fresh.replace(
-            reward=next_state.reward,
-            base_velocity=next_state.base_velocity,
-            motion_transition=next_state.motion_transition,
-            joint_torque=next_state.joint_torque,
-            foot_force_step_mean=next_state.foot_force_step_mean,
-            style=next_state.style,
-            task=next_state.task,
-            physics=next_state.physics,
-            done=next_state.done,
-            terminated=next_state.terminated,
-            truncated=next_state.truncated,
-            nonfinite=next_state.nonfinite,
-            terminal_critic_obs=next_state.terminal_critic_obs,
+        reported = dict(
+            reward=out.reward, base_velocity=out.base_velocity, motion_transition=out.motion_transition,
+            joint_torque=out.joint_torque, style=out.style, task=out.task, physics=out.physics, **flags,
+        )  # fmt: skip
+        next_state = next_state.replace(obs=safe(obs), critic_obs=safe(critic), **reported)
+        fresh = self.reset(params, k_reset).replace(
+            foot_force_step_mean=next_state.foot_force_step_mean, **reported
         )
         return jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, next_state)
 
@@ -613,9 +698,9 @@ class Go2Env:
         stable = frame_of(t, "stable_support", ref)
         is_change = t.is_change_gait[ref.gait] * jnp.any(ref_change != 0)
         masks = jnp.stack([1.0, stable, stable, stable, jnp.any(ended).astype(jnp.float32), is_change])
-        change_weight = schedules.half_cosine_ramp(progress.iteration, cfg.change_start, cfg.change_stop)
-        beta = jnp.asarray(cfg.beta).at[5].multiply(change_weight)  # beta_change(i), Table I
-        rho = schedules.half_cosine_ramp(progress.iteration, cfg.rho_start, cfg.rho_stop)
+        sched = schedules.at(env_cfg, progress)
+        beta = jnp.asarray(cfg.beta).at[5].multiply(sched.change_weight)  # beta_change(i), Table I
+        rho = sched.rho
         value, r = rewards.physics_reward(
             errors, masks, beta, jnp.asarray(cfg.sigma), cfg.lam, rho, g_cmd, valid * conf
         )

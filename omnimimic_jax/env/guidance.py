@@ -13,20 +13,9 @@ both sit in one frame). Shapes are for one env; units N m, N, rad.
 from __future__ import annotations
 
 import jax.numpy as jnp
-from flax import struct
 
 from omnimimic_jax import robot
-
-
-@struct.dataclass
-class GuidanceWeights:
-    """(w_v, w_tau, w_s, w_f) and gamma_tau of Table I."""
-
-    w_v: float = 0.12
-    w_tau: float = 0.016
-    w_s: float = 0.004
-    w_f: float = 0.03
-    gamma_tau: float = 0.05
+from omnimimic_jax.env.config import GuidanceConfig
 
 
 def command_compatibility(command, reference_command, tolerance):
@@ -51,15 +40,17 @@ def force_feedback(joint_jacobians, force_ref_heading, force_actual_heading, eta
 
 
 def physical_residual(
-    weights: GuidanceWeights, kd, ref_joint_vel, valid, confidence, tau_comp, tau_seed, feedback
+    weights: GuidanceConfig, kd, ref_joint_vel, valid, confidence, tau_comp, tau_seed, feedback
 ):
-    """dtau_phy [12] of Eq. 3 (``valid`` = b_t in {0, 1}, ``confidence`` = c_t)."""
+    """dtau_phy [12] of Eq. 3 (``valid`` = b_t in {0, 1}, ``confidence`` = c_t); ``weights`` supplies
+    (w_v, w_tau, w_s, w_f) of Table I (a :class:`~omnimimic_jax.env.config.GuidanceConfig`)."""
     prior = weights.w_tau * confidence * tau_comp + weights.w_s * (1.0 - confidence) * tau_seed
     return weights.w_v * kd * ref_joint_vel + valid * prior + weights.w_f * feedback
 
 
-def guidance_torque(weights: GuidanceWeights, d_t, alpha, gate, kp, q_ref, q, dtau_phy):
-    """tau_guide [12] of Eq. 2; only the physical residual is clipped, to gamma_tau tau_max."""
+def guidance_torque(weights: GuidanceConfig, d_t, alpha, gate, kp, q_ref, q, dtau_phy):
+    """tau_guide [12] of Eq. 2; only the physical residual is clipped, to gamma_tau tau_max (``weights``:
+    a :class:`~omnimimic_jax.env.config.GuidanceConfig`)."""
     limit = weights.gamma_tau * jnp.asarray(robot.EFFORT_LIMIT)
     tau_kin = kp * (q_ref - q)
     return d_t * (tau_kin + alpha * gate * jnp.clip(dtau_phy, -limit, limit))

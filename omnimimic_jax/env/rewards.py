@@ -7,8 +7,21 @@ tracking + APEX's regularizers). Shapes are for one env; feet are ordered FL, FR
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax.numpy as jnp
 from flax import struct
+
+
+def scaled(raw, scales, dt: float):
+    """Named terms ``raw`` (a :class:`~omnimimic_jax.env.state.StyleTerms` or ``TaskTerms`` of unscaled
+    values) each multiplied by the field of the same name in ``scales`` (a
+    :class:`~omnimimic_jax.env.config.RewardScales`) and the control ``dt`` (s): adding a term touches the
+    terms' struct and the scales' struct, by name, nowhere else."""
+    return type(raw)(
+        **{f.name: getattr(scales, f.name) * dt * getattr(raw, f.name) for f in dataclasses.fields(raw)}
+    )
+
 
 # --- style: APEX imitation terms --------------------------------------------------------------------
 

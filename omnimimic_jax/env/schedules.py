@@ -6,6 +6,7 @@ All take and return JAX or NumPy scalars/arrays, so they work inside jitted code
 from __future__ import annotations
 
 import jax.numpy as jnp
+from flax import struct
 
 
 def half_cosine_ramp(i, start: float, stop: float):
@@ -27,3 +28,29 @@ def exponential_decay(n_steps, base: float = 0.998, per: float = 100.0):
 def linear_progress(i, horizon: float):
     """DOCE progress p = min(i / I_c, 1)."""
     return jnp.clip(i / horizon, 0.0, 1.0)
+
+
+@struct.dataclass
+class Schedules:
+    """Every training schedule of Table I at one point of training (the env applies them, the trainer
+    logs them: one computation for both)."""
+
+    curriculum_p: jnp.ndarray  # DOCE's p = min(i / I_c, 1)
+    d_t: jnp.ndarray  # the prior's decay 0.998^(n_t / 100) as applied: 0 where guidance is off
+    alpha: jnp.ndarray  # alpha(i): the physical residual's half-cosine decay
+    rho: jnp.ndarray  # rho(i): the physics reward's half-cosine ramp
+    change_weight: jnp.ndarray  # beta_change(i) / beta_change: the signed-contact-change ramp (canter)
+
+
+def at(config, progress) -> Schedules:
+    """The schedules of an :class:`~omnimimic_jax.env.config.EnvConfig` (Python or traced settings) at
+    ``progress`` (an :class:`~omnimimic_jax.env.state.Progress`: iteration i and control steps n_t)."""
+    g, pr, i = config.guidance, config.physics_reward, progress.iteration
+    return Schedules(
+        curriculum_p=linear_progress(i, config.command.curriculum_iterations),
+        d_t=exponential_decay(progress.control_steps, g.decay_base, g.decay_per)
+        * jnp.asarray(g.enabled, jnp.float32),
+        alpha=half_cosine_decay(i, 0.0, g.alpha_stop),
+        rho=half_cosine_ramp(i, pr.rho_start, pr.rho_stop),
+        change_weight=half_cosine_ramp(i, pr.change_start, pr.change_stop),
+    )

@@ -20,7 +20,9 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-NUM_GAITS = 4
+from omnimimic_jax.observation import GAITS
+
+NUM_GAITS = len(GAITS)  # the gait code closes the observation (observation.GAIT_CODE)
 ACTION_SIZE = 12
 DENSE_WIDTHS = (512, 256, 128)
 SMP_SHARED_WIDTHS = (512, 160, 128)

@@ -28,7 +28,7 @@ from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE, Go2Env
 from omnimimic_jax.env.reference import ReferenceTables
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
 from omnimimic_jax.learn import amp, networks, normalizer, ppo
-from omnimimic_jax.observation import ACTOR_OBS_SIZE
+from omnimimic_jax.observation import GAIT_CODE
 from omnimimic_jax.settings import sweepable
 
 STYLE_REWARDS = ("imitation", "amp")
@@ -240,13 +240,17 @@ class Trainer:
     def _policy(self, params: Params, stats, obs):
         return self.actor.apply(params.actor, normalizer.normalize(stats, obs))
 
-    def _values(self, params: Params, stats, critic_obs):
+    def values(self, params: Params, stats, critic_obs):
+        """The style and task critics' values [2, B] of raw critic observations [B, 81]."""
         x = normalizer.normalize(stats, critic_obs)
         return jnp.stack(
             [self.critic.apply(params.critic_style, x), self.critic.apply(params.critic_task, x)]
         )
 
-    def _rollout(self, state: TrainState, env_params: EnvParams):
+    def rollout(self, state: TrainState, env_params: EnvParams):
+        """``steps_per_env`` steps of every env under the current policy (sampled actions):
+        ``(env_state, key, Transition [T, B, ...])``."""
+
         def one_step(carry, _):
             env_state, key = carry
             key, k_act = jax.random.split(key)
@@ -287,14 +291,14 @@ class Trainer:
         env_cfg = run.env
         progress = Progress.at(state.iteration, state.control_steps)
         env_params = state.env_params.replace(progress=progress, settings=run.env, tables=run.tables)
-        env_state, key, traj = self._rollout(state, env_params)
+        env_state, key, traj = self.rollout(state, env_params)
         amp_state, amp_metrics = state.amp, None
         if self.amp is not None:
             key, k_amp = jax.random.split(key)
             traj, amp_state, amp_metrics = self._amp_style(state.amp, traj, k_amp)
 
-        values = jax.vmap(lambda c: self._values(state.params, state.critic_stats, c))(traj.critic_obs)
-        next_values = jax.vmap(lambda c: self._values(state.params, state.critic_stats, c))(
+        values = jax.vmap(lambda c: self.values(state.params, state.critic_stats, c))(traj.critic_obs)
+        next_values = jax.vmap(lambda c: self.values(state.params, state.critic_stats, c))(
             traj.next_critic_obs
         )
         advantages, returns = [], []
@@ -324,7 +328,7 @@ class Trainer:
             returns=jnp.stack([r.reshape(n) for r in returns]),
         )
         key, k_update = jax.random.split(key)
-        params, opt_state, lr, loss_parts, kl = self._update(
+        params, opt_state, lr, loss_parts, kl = self.update(
             state.params, state.opt_state, state.learning_rate, flat, state.params.log_std, k_update, cfg
         )
 
@@ -340,8 +344,7 @@ class Trainer:
             learning_rate=lr,
             amp=amp_state,
         )
-        g = env_cfg.guidance
-        pr = env_cfg.physics_reward
+        sched = schedules.at(env_cfg, progress)
         metrics = IterationMetrics(
             iteration=state.iteration + 1,
             env_steps=jnp.asarray(n, dtype=jnp.float32),
@@ -360,12 +363,10 @@ class Trainer:
             kl=kl,
             learning_rate=lr,
             action_std=jnp.exp(params.log_std).mean(),
-            curriculum_p=schedules.linear_progress(progress.iteration, env_cfg.command.curriculum_iterations),
-            # The prior's applied scale: zero where guidance is off (AMP, evaluation).
-            d_t=schedules.exponential_decay(progress.control_steps, g.decay_base, g.decay_per)
-            * settings.factor(g.enabled),
-            alpha=schedules.half_cosine_decay(progress.iteration, 0.0, g.alpha_stop),
-            rho=schedules.half_cosine_ramp(progress.iteration, pr.rho_start, pr.rho_stop),
+            curriculum_p=sched.curriculum_p,
+            d_t=sched.d_t,  # the prior's applied scale: zero where guidance is off (AMP, evaluation)
+            alpha=sched.alpha,
+            rho=sched.rho,
             gate=traj.gate.mean(),
             amp=amp_metrics,
         )
@@ -377,7 +378,7 @@ class Trainer:
         (as many as the PPO update). Returns (traj with the style reward replaced, state, metrics)."""
         cfg = self.config.ppo
         s, s_next = traj.motion_transition[..., 0, :], traj.motion_transition[..., 1, :]
-        code = traj.obs[..., ACTOR_OBS_SIZE - networks.NUM_GAITS : ACTOR_OBS_SIZE]  # the gait one-hot
+        code = traj.obs[..., GAIT_CODE]  # the gait one-hot
         finite = 1.0 - traj.nonfinite
         score = amp.style_reward(self.amp.scores(amp_state, s, s_next, code))
         style = self.amp.config.reward_scale * self.env.config.control_dt * score * finite
@@ -402,7 +403,7 @@ class Trainer:
         )
         return traj, amp_state, metrics
 
-    def _update(self, params: Params, opt_state, lr, data: ppo.Minibatch, old_log_std, key, cfg=None):
+    def update(self, params: Params, opt_state, lr, data: ppo.Minibatch, old_log_std, key, cfg=None):
         """``epochs`` passes over ``minibatches`` shuffled minibatches; the learning rate adapts to the KL
         of the current policy from the rollout policy, checked before every minibatch step. ``cfg``: the
         run's (traced) PPO settings, default the trainer's own."""

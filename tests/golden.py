@@ -1,0 +1,63 @@
+"""The golden runs of the architecture refactor (#47): a fixed-seed 3-iteration CPU run (4 envs) of the
+full method, the APEX baseline and a tracking config, reduced to numbers a refactor must reproduce.
+
+``python tests/golden.py BANK_DIR OUT.json`` writes them with the code it imports (it was run at commit
+6215463, before the library took over assembly and the env step became stages); ``test_golden.py``
+compares the current code's numbers with ``tests/data/golden_runs.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+
+import jax
+import numpy as np
+
+GOLDEN_EXPERIMENTS = ("trot_pace_canter_pronk", "apex_baseline", "tracking_trot")
+ITERATIONS = 3
+METRICS = (
+    "style_reward",
+    "task_reward",
+    "lin_vel_error",
+    "yaw_rate_error",
+    "kl",
+    "learning_rate",
+    "value_loss",
+)
+
+
+def _build_trainer(cfg):
+    try:
+        from omnimimic_jax.learn.run import build_trainer
+    except ImportError:  # the code before the refactor: assembly lived in the script
+        from experiments.train import build_trainer
+    return build_trainer(cfg)
+
+
+def golden_run(name: str, bank_dir: str) -> dict:
+    """Metrics of every iteration and per-leaf sums of the final parameters of ``name`` (4 envs)."""
+    from experiments import configs
+
+    cfg = dataclasses.replace(configs.get(name), num_envs=4, bank_dir=bank_dir, seed=0)
+    trainer = _build_trainer(cfg)
+    state = trainer.init(jax.random.PRNGKey(0))
+    metrics = []
+    for _ in range(ITERATIONS):
+        state, m = trainer.train_iteration(state)
+        metrics.append({k: float(getattr(m, k)) for k in METRICS})
+    leaves = jax.tree_util.tree_flatten_with_path(jax.device_get(state.params))[0]
+    params = {jax.tree_util.keystr(p): float(np.asarray(x, np.float64).sum()) for p, x in leaves}
+    return {"metrics": metrics, "param_sums": params}
+
+
+def main(argv: list[str]) -> None:
+    bank_dir, out = argv
+    runs = {name: golden_run(name, bank_dir) for name in GOLDEN_EXPERIMENTS}
+    with open(out, "w") as fh:
+        json.dump({"iterations": ITERATIONS, "num_envs": 4, "runs": runs}, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
