@@ -136,13 +136,22 @@ def measure_sweep(cfgs: list, iterations: int) -> dict:
 
 
 def measure(
-    num_envs: int, iterations: int, bank: str | None, overrides=(), experiment: str = "trot_pace_canter_pronk"
+    num_envs: int,
+    iterations: int,
+    bank: str | None,
+    overrides=(),
+    experiment: str = "trot_pace_canter_pronk",
+    phases: bool = True,
 ) -> dict:
+    """One run's end-to-end iteration time; with ``phases``, also its rollout, advantage and update
+    jitted and timed alone (three more compiles)."""
     cfg = configs.requested(experiment, overrides, num_envs=num_envs, bank_dir=bank)
     trainer = build_trainer(cfg)
     state = trainer.init(jax.random.PRNGKey(0))
     state, compile_s, per_iter = _time_iterations(trainer, state, iterations)
     steps = num_envs * cfg.learner.ppo.steps_per_env
+    if not phases:
+        return timing_row(num_envs, steps, per_iter, compile_s, cfg.iterations)
 
     env_params = state.env_params.replace(progress=Progress.at(state.iteration, state.control_steps))
     rollout = jax.jit(lambda s: trainer.rollout(s, env_params)[2])
@@ -217,6 +226,11 @@ def main(argv=None):
         metavar="K",
         help="after the single run, time K variants of --experiment as one program (--envs each)",
     )
+    parser.add_argument(
+        "--no-phases",
+        action="store_true",
+        help="skip timing rollout, advantage and update alone (3 compiles)",
+    )
     parser.add_argument("--bank", default=None, help="label-bank directory (default: the config's)")
     parser.add_argument(
         "--brax-iterations", type=int, default=30, help="Brax PPO iterations on the same env (0: skip Brax)"
@@ -248,12 +262,12 @@ def main(argv=None):
                 f"(all policies) | iteration {r['iteration_s']:.3f} s"
             )
         else:
-            r = measure(n, args.iterations, args.bank, args.set, args.experiment)
-            head = (
-                f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
-                f"iteration {r['iteration_s']:.3f} s (rollout {r['rollout_s']:.3f}, "
-                f"advantage {r['advantage_s']:.4f}, update {r['update_s']:.3f})"
-            )
+            r = measure(n, args.iterations, args.bank, args.set, args.experiment, phases=not args.no_phases)
+            head = f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
+            head += f"iteration {r['iteration_s']:.3f} s"
+            if "rollout_s" in r:
+                head += f" (rollout {r['rollout_s']:.3f}, advantage {r['advantage_s']:.4f}, "
+                head += f"update {r['update_s']:.3f})"
         print(
             f"{head} | {r['budget_iterations']} iterations: {r['budget_min']:.1f} min | "
             f"compile {r['compile_s']:.0f} s",
