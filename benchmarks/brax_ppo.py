@@ -48,7 +48,7 @@ def install_device_put_replicated_shim() -> bool:
 def make_brax_env(go2_env):
     from brax.envs.base import Env, State
 
-    from omnimimic_jax import robot
+    from omnimimic_jax.core import robot
     from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE
     from omnimimic_jax.env.randomize import nominal_domain
     from omnimimic_jax.env.state import EnvParams, Progress

@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 from mujoco import mjx
 
-from omnimimic_jax import provenance, robot
+from omnimimic_jax.core import provenance, robot
 from omnimimic_jax.env import batch, config, go2, reference
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.labels import io

@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from omnimimic_jax import provenance
+from omnimimic_jax.core import provenance
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -46,8 +46,8 @@ import numpy as np
 
 from benchmarks.train_throughput import timing_row
 from experiments import configs
-from omnimimic_jax import provenance
-from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.core import provenance
+from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.learn.run import build_env
 from omnimimic_jax.learn.trainer import Trainer
 

@@ -20,7 +20,7 @@ import numpy as np
 from mujoco import mjx
 from mujoco.mjx._src import support
 
-from omnimimic_jax import robot
+from omnimimic_jax.core import robot
 from omnimimic_jax.labels import io
 from omnimimic_jax.motion import load_motion_set
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from benchmarks import brax_ppo, compile_guard
 from experiments import configs
-from omnimimic_jax import provenance
+from omnimimic_jax.core import provenance
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.learn import ppo
 from omnimimic_jax.learn.run import build_trainer

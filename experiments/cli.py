@@ -8,13 +8,13 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core.errors import InputError
 
 DEBUG_VARIABLE = "OMNIMIMIC_DEBUG"
 
 
 def run(main: Callable[[], object]) -> None:
-    """Call ``main()`` and exit: an :class:`~omnimimic_jax.errors.InputError` prints ``error: <message>``
+    """Call ``main()`` and exit: an :class:`~omnimimic_jax.core.errors.InputError` prints ``error: <message>``
     on stderr and exits 1 (with ``OMNIMIMIC_DEBUG=1`` it is raised, traceback and all), as does a
     ``SystemExit`` with a message (the scripts' refusals); argparse's exits pass through; otherwise the
     exit status is what ``main`` returned if that is an int, 1 for False, else 0."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.experiment import (  # noqa: F401 - the config type and its tools, re-exported
     ExperimentConfig,
     apply_overrides,
@@ -76,11 +76,11 @@ VARIANT_CHANGES = {
 }
 
 
-# Tracking policies for tracked forward labels (omnimimic_jax/tracking.py), one per source clip: the
-# forward clip only, commands = the reference's, the reference frame in the observation, the dense actor,
-# APEX's faster prior decay (the policy is recorded without it), no labels used (physical residual and
-# physics reward off), nominal dynamics (no randomization, pushes or observation noise): the recorded
-# forces and torques are the nominal robot's.
+# Tracking policies for tracked forward labels (omnimimic_jax/tracking/tracked_seeds.py), one per
+# source clip: the forward clip only, commands = the reference's, the reference frame in the
+# observation, the dense actor, APEX's faster prior decay (the policy is recorded without it), no labels
+# used (physical residual and physics reward off), nominal dynamics (no randomization, pushes or
+# observation noise): the recorded forces and torques are the nominal robot's.
 def _tracking(gait: str) -> dict:
     return {
         "env.gaits": (gait,),

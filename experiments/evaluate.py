@@ -11,7 +11,7 @@ RUN_DIR_OR_EXPORT: a run directory of ``experiments.train`` (its ``policy/`` exp
 directory; the experiment config is read beside the export or one level up. Protocols:
 
 * ``reference``: reference-aligned forward and backward tracking (q, h, x_ee, Cmd) and physical
-  agreement (Force, Load, TD), see :mod:`omnimimic_jax.evaluation.reference_tracking`;
+  agreement (Force, Load, TD), see :mod:`omnimimic_jax.evaluation.reference_protocol`;
 * ``grid9``: Grid-9^3, 729 commands x every gait, 1,602 control steps from standing each;
 * ``fine``: the 41 x 41 x 31 grid (52,111 commands per gait), per-axis agreement per gait and over all
   gaits, ``radar.png`` (Fig. 6) and ``marginals.png`` (Fig. 5: agreement over each axis's values beside
@@ -40,15 +40,16 @@ import jax
 import numpy as np
 
 from experiments import cli
-from omnimimic_jax import export, provenance
-from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.core import provenance
+from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import filmstrip, grid, metrics, paper, plots
 from omnimimic_jax.evaluation.qualitative import command_tracking
-from omnimimic_jax.evaluation.reference_tracking import evaluate_reference_tracking, reference_tracking_config
+from omnimimic_jax.evaluation.reference_protocol import evaluate_reference_tracking, reference_tracking_config
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 from omnimimic_jax.experiment import common_reference_labels, find_config
 from omnimimic_jax.learn.run import build_env
+from omnimimic_jax.policy import export_format
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
 FINE_VALUES = (41, 41, 31)
@@ -209,8 +210,8 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     if args.protocols is None:
         args.protocols = default_protocols(jax.default_backend())
-    policy_dir = export.export_dir(args.source)
-    description, arrays = export.read_export(policy_dir)
+    policy_dir = export_format.export_dir(args.source)
+    description, arrays = export_format.read_export(policy_dir)
     cfg = common_reference_labels(find_config(policy_dir), args.bank)
     actor = export_actor(description, arrays)
     out = args.out or (args.source / "evaluation")

@@ -1,4 +1,4 @@
-"""Export a run's actor: ``policy.npz`` + ``policy.json`` (see :mod:`omnimimic_jax.export`).
+"""Export a run's actor: ``policy.npz`` + ``policy.json`` (see :mod:`omnimimic_jax.policy.export_format`).
 
     python -m experiments.export RUN_DIR OUT_DIR [--step N]
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments import cli
-from omnimimic_jax import robot
+from omnimimic_jax.core import robot
 from omnimimic_jax.motion import augment, csv_format, load_set
 from omnimimic_jax.motion import clip as clip_lib
 

@@ -31,12 +31,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from experiments import cli, configs
-from omnimimic_jax import export
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.qualitative import command_tracking
 from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
 from omnimimic_jax.learn.run import build_env, final_training_summary, read_metrics
+from omnimimic_jax.policy import export_format
 
 FEET = ("FL", "FR", "RL", "RR")
 FOOT_PAIRS = {"diagonal FL-RR": (0, 3), "lateral FL-FR": (0, 1), "fore-aft FL-RL": (0, 2)}
@@ -169,7 +169,7 @@ def main(argv: list[str] | None = None) -> dict:
         cfg = dataclasses.replace(cfg, bank_dir=args.bank)
     rows = read_metrics(args.run_dir)
     plot_curves(rows, out / "curves.png")
-    description, arrays = export.read_export(args.policy or args.run_dir / "policy")
+    description, arrays = export_format.read_export(args.policy or args.run_dir / "policy")
     actor = export_actor(description, arrays)
 
     ref_env = build_env(cfg, evaluation_config(cfg.env))

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments import cli
-from omnimimic_jax.dynamics import Go2Dynamics
+from omnimimic_jax.core.dynamics import Go2Dynamics
 from omnimimic_jax.labels import bank as label_bank
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.motion import load_set

@@ -16,11 +16,11 @@ import json
 from pathlib import Path
 
 from experiments import cli, configs
-from omnimimic_jax import export
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.evaluation import paper
 from omnimimic_jax.evaluation.paper import COLUMNS, FINE_AGREEMENT, PER_GAIT
 from omnimimic_jax.motion.sources import REPO_ROOT
+from omnimimic_jax.policy import export_format
 
 AXES = ("vx", "vy", "wz")
 
@@ -166,7 +166,7 @@ def _evaluation(results: dict) -> list[str]:
 
 def model_card(policy_dir: Path, artifacts: Path) -> str:
     """The card's Markdown for the export in ``policy_dir`` and the results files in ``artifacts``."""
-    description, _ = export.read_export(policy_dir)
+    description, _ = export_format.read_export(policy_dir)
     cfg = configs.find_config(policy_dir)
     results_path = artifacts / "evaluation" / "results.json"
     results = _read_json(results_path)
@@ -207,7 +207,7 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument("--artifacts", type=Path, help="results directory (default: artifacts/<experiment>/)")
     parser.add_argument("--out", type=Path, help="card to write (default: POLICY_DIR/README.md)")
     args = parser.parse_args(argv)
-    description, _ = export.read_export(args.policy_dir)
+    description, _ = export_format.read_export(args.policy_dir)
     artifacts = args.artifacts or REPO_ROOT / "artifacts" / description["experiment"]
     text = model_card(args.policy_dir, artifacts)
     out = args.out or args.policy_dir / "README.md"

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 from experiments import cli
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core.errors import InputError
 
 FPS = 25  # video frames per second (every second control step)
 KEY_UP, KEY_DOWN, KEY_LEFT, KEY_RIGHT = 265, 264, 263, 262
@@ -183,9 +183,9 @@ def main(argv: list[str] | None = None) -> dict | None:
     headless = args.headless or args.video is not None or not os.environ.get("DISPLAY")
     if args.video is not None:
         os.environ.setdefault("MUJOCO_GL", "egl")
-    from omnimimic_jax.deploy import NumpyPolicy
-    from omnimimic_jax.export import export_dir
-    from omnimimic_jax.native import NativeSim
+    from omnimimic_jax.policy.deploy import NumpyPolicy
+    from omnimimic_jax.policy.export_format import export_dir
+    from omnimimic_jax.policy.native import NativeSim
 
     policy = NumpyPolicy.load(export_dir(args.policy_dir))  # a run directory's policy/, or the export
     check_arguments(args, policy)

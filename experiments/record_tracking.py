@@ -4,8 +4,8 @@
                                           [--starts 8] [--settle 25]
 
 Each policy is rolled out deterministically in its own env with guidance, randomization and noise off
-and foot forces averaged over each step's substeps (``omnimimic_jax.tracking.record_tracking``); the
-seeds are written to ``OUT/<gait>.npz``. Then
+and foot forces averaged over each step's substeps
+(``omnimimic_jax.tracking.tracked_seeds.record_tracking``); the seeds are written to ``OUT/<gait>.npz``. Then
 ``make labels SEEDS=tracked SEED_DIR=OUT OUT=motion_bank/labels_tracked`` builds the bank from them.
 """
 
@@ -19,16 +19,18 @@ import jax
 import numpy as np
 
 from experiments import cli
-from omnimimic_jax import export, provenance, tracking
+from omnimimic_jax.core import provenance
 from omnimimic_jax.evaluation.rollout import export_actor
 from omnimimic_jax.experiment import find_config
 from omnimimic_jax.learn.run import build_env
 from omnimimic_jax.motion.sources import REPO_ROOT
+from omnimimic_jax.policy import export_format
+from omnimimic_jax.tracking import tracked_seeds
 
 
 def record_one(source: Path, out: Path, starts: int, settle: int) -> dict:
-    policy_dir = export.export_dir(source)
-    description, arrays = export.read_export(policy_dir)
+    policy_dir = export_format.export_dir(source)
+    description, arrays = export_format.read_export(policy_dir)
     cfg = find_config(policy_dir)
     if not cfg.env.reference_observation or len(cfg.env.gaits) != 1:
         raise SystemExit(
@@ -37,8 +39,8 @@ def record_one(source: Path, out: Path, starts: int, settle: int) -> dict:
         )
     gait = cfg.env.gaits[0]
     t0 = time.perf_counter()
-    env = build_env(cfg, tracking.recording_config(cfg.env))
-    seeds = tracking.record_tracking(env, export_actor(description, arrays), gait, starts, settle)
+    env = build_env(cfg, tracked_seeds.recording_config(cfg.env))
+    seeds = tracked_seeds.record_tracking(env, export_actor(description, arrays), gait, starts, settle)
     meta = {
         "policy": policy_dir,
         "policy_commit": description["commit"],
@@ -47,7 +49,7 @@ def record_one(source: Path, out: Path, starts: int, settle: int) -> dict:
         "commit": provenance.commit(),
         "device": jax.devices()[0].device_kind,
     }
-    path = tracking.write_seeds(out, gait, seeds, meta)
+    path = tracked_seeds.write_seeds(out, gait, seeds, meta)
     rmse = seeds["tracking_rmse"]
     total_fz = seeds["force"][..., 2].sum(-1)
     print(

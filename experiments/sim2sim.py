@@ -7,7 +7,7 @@ indices ``--subset`` of each axis (default 2,4,6: vx, vy in {-1, 0, 1} m/s, wz i
 27 commands per gait; ``--subset 0,1,2,3,4,5,6,7,8`` is the whole grid). Each command: one rollout from
 standing, the first 50 steps not scored, the terminal velocity held after a fall; the score is the
 three-component RMSE. MJX runs our evaluation environment (its 2-iteration solver), native MuJoCo the
-same MJCF with a converged solver (:mod:`omnimimic_jax.native`). The experiment config is read from
+same MJCF with a converged solver (:mod:`omnimimic_jax.policy.native`). The experiment config is read from
 ``POLICY_DIR/config.json`` or the directory above it.
 """
 
@@ -21,13 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from experiments import cli, configs
-from omnimimic_jax import export
-from omnimimic_jax.deploy import NumpyPolicy
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import grid
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 from omnimimic_jax.learn.run import build_env
-from omnimimic_jax.native import NativeSim
+from omnimimic_jax.policy import export_format
+from omnimimic_jax.policy.deploy import NumpyPolicy
+from omnimimic_jax.policy.native import NativeSim
 
 
 def subset_commands(indices: list[int]) -> np.ndarray:
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--out", type=Path, help="output directory (default: beside the export)")
     args = parser.parse_args(argv)
     cfg = configs.find_config(args.policy_dir)
-    description, arrays = export.read_export(args.policy_dir)
+    description, arrays = export_format.read_export(args.policy_dir)
     policy = NumpyPolicy(description, arrays, str(args.policy_dir))
     env = build_env(cfg, evaluation_config(cfg.env, start="standing"))
     actor = export_actor(description, arrays)

@@ -11,7 +11,7 @@ takes every key's i-th value; they must give equally many) or, with ``--product`
 N`` repeats every variant with seeds S, S+1, ..., S+N-1. The variants may differ in any numeric setting
 of ``env`` and ``learner`` (reward scales and kernel widths, guidance, DOCE, PPO, randomization ranges,
 on/off switches) and in ``bank_dir`` / ``label_variant`` / ``motion_set`` (their tables); a structural
-setting (sizes, kinds, gaits, actor, steps per env; :mod:`omnimimic_jax.settings`) shapes the program
+setting (sizes, kinds, gaits, actor, steps per env; :mod:`omnimimic_jax.core.settings`) shapes the program
 and is refused, named.
 
 A sweep writes ``RUNS_DIR/sweeps/NAME/<YYYY-mm-dd_HH-MM-SS>/``: one run directory per variant (its own
@@ -37,8 +37,8 @@ import sys
 from pathlib import Path
 
 from experiments import cli, configs
-from omnimimic_jax import settings
-from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.core import settings
+from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.learn import run as runs_lib
 from omnimimic_jax.learn.checkpoint import saved_iteration
 

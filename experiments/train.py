@@ -7,7 +7,8 @@
 A new run writes ``runs/NAME/<YYYY-mm-dd_HH-MM-SS>/``: ``config.json``, ``metrics.jsonl`` (one line per
 iteration), TensorBoard events under ``tb/`` and Orbax checkpoints under ``checkpoints/`` (every
 ``checkpoint_every`` iterations, on SIGTERM/SIGINT, at ``--time-limit`` and at the end), the latest
-checkpoint's actor as a self-describing export under ``policy/`` (see :mod:`omnimimic_jax.export`), and
+checkpoint's actor as a self-describing export under ``policy/`` (see
+:mod:`omnimimic_jax.policy.export_format`), and
 ``sessions.jsonl`` (commit, device and iterations of every invocation). ``--resume RUN_DIR`` restores
 the latest checkpoint of that run (parameters, optimizer, normalizers, RNG, env states, schedule
 counters) and continues it exactly; ``--iterations`` then sets the new total. ``--time-limit SECONDS``

@@ -18,8 +18,8 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.config import EnvConfig
-from omnimimic_jax.errors import InputError
 from omnimimic_jax.labels.io import COMPLETED_VARIANT
 from omnimimic_jax.learn.trainer import LearnerConfig
 

@@ -50,7 +50,7 @@ if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
 
 import pytest
 
-from omnimimic_jax.dynamics import Go2Dynamics
+from omnimimic_jax.core.dynamics import Go2Dynamics
 from omnimimic_jax.motion import load_set
 from omnimimic_jax.motion.sources import MotionDataNotFound
 

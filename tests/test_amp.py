@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from experiments import configs
+from omnimimic_jax.core.observation import MOTION_FEATURE_SIZE, motion_features
 from omnimimic_jax.learn import amp
 from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
-from omnimimic_jax.observation import MOTION_FEATURE_SIZE, motion_features
 
 
 def test_lsgan_loss_by_hand():

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from omnimimic_jax import reflection
+from omnimimic_jax.core import reflection
 from omnimimic_jax.motion import augment
 from omnimimic_jax.motion import clip as clip_lib
 

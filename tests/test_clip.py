@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from omnimimic_jax import frames, robot
+from omnimimic_jax.core import frames, robot
 from omnimimic_jax.motion import clip as clip_lib
 from omnimimic_jax.motion import csv_format
 

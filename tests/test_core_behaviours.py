@@ -12,12 +12,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from omnimimic_jax import frames, settings
+from omnimimic_jax.core import frames, settings
+from omnimimic_jax.core.observation import ACTOR_OBS_TERMS
 from omnimimic_jax.env import batch, config, go2
 from omnimimic_jax.env.state import DomainParams, EnvParams
 from omnimimic_jax.learn import ppo
 from omnimimic_jax.learn.trainer import _shuffle
-from omnimimic_jax.observation import ACTOR_OBS_TERMS
 
 EPISODE = config.EpisodeConfig()  # base 0.005 m, hips 0.05 m, tilt cos -0.5
 

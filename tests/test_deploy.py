@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from experiments import configs
-from omnimimic_jax import export, robot
-from omnimimic_jax.deploy import NumpyPolicy
+from omnimimic_jax.core import robot
+from omnimimic_jax.core.observation import ACTOR_OBS_SIZE
 from omnimimic_jax.learn import networks, normalizer
-from omnimimic_jax.observation import ACTOR_OBS_SIZE
+from omnimimic_jax.policy import export_format
+from omnimimic_jax.policy.deploy import NumpyPolicy
 
 
 @pytest.mark.parametrize("kind", ["smp", "dense"])
@@ -28,8 +29,8 @@ def test_numpy_actor_matches_the_jax_actor(tmp_path, kind):
         count=jnp.asarray(10.0),
     )
     cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), [f"learner.actor={kind}"])
-    desc = export.policy_description(configs.to_dict(cfg), iteration=1, commit="test")
-    export.write_export(tmp_path, params, stats.mean, stats.var, jnp.zeros(12), desc)
+    desc = export_format.policy_description(configs.to_dict(cfg), iteration=1, commit="test")
+    export_format.write_export(tmp_path, params, stats.mean, stats.var, jnp.zeros(12), desc)
     policy = NumpyPolicy.load(tmp_path)
     obs = 2.0 * np.random.default_rng(0).normal(size=(64, ACTOR_OBS_SIZE))
     obs[:, -4:] = np.eye(4)[np.arange(64) % 4]
@@ -41,8 +42,8 @@ def test_numpy_actor_matches_the_jax_actor(tmp_path, kind):
 def test_observation_targets_and_torque(tmp_path):
     actor = networks.make_actor("smp")
     params = actor.init(jax.random.PRNGKey(0), jnp.zeros((1, ACTOR_OBS_SIZE)))
-    desc = export.policy_description(configs.to_dict(configs.get("trot_pace_canter_pronk")), 1, "test")
-    export.write_export(tmp_path, params, np.zeros(49), np.ones(49), np.zeros(12), desc)
+    desc = export_format.policy_description(configs.to_dict(configs.get("trot_pace_canter_pronk")), 1, "test")
+    export_format.write_export(tmp_path, params, np.zeros(49), np.ones(49), np.zeros(12), desc)
     policy = NumpyPolicy.load(tmp_path)
     q = robot.DEFAULT_JOINT_POS + 0.1
     obs = policy.observation(
@@ -65,7 +66,7 @@ def test_observation_targets_and_torque(tmp_path):
 
 def test_deployment_path_imports_no_jax(tmp_path):
     code = (
-        "import sys; import omnimimic_jax.deploy, omnimimic_jax.export; "
+        "import sys; import omnimimic_jax.policy.deploy, omnimimic_jax.policy.export_format; "
         "assert 'jax' not in sys.modules, sorted(m for m in sys.modules if m.startswith('jax'))"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from omnimimic_jax import reflection, robot
+from omnimimic_jax.core import reflection, robot
 
 NUM_STATES = 24
 REL_TOL = 1e-8

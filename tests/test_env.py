@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from omnimimic_jax import reflection, robot
+from omnimimic_jax.core import reflection, robot
 from omnimimic_jax.env import go2
 
 
@@ -58,7 +58,7 @@ def test_motion_transitions_chain_and_match_the_reference_at_a_reset(trot_env):
     """AMP's (s, s') of consecutive steps chain (s' of step t is s of step t+1 within an episode), and
     the first step's s of a reference start is the reference frame's features (the bank's foot points
     and the MJX feet agree; the joint noise is the only difference)."""
-    from omnimimic_jax.observation import motion_features
+    from omnimimic_jax.core.observation import motion_features
 
     state, history = _rollout(trot_env, 30, key=3)
     for prev, nxt in itertools.pairwise(history):

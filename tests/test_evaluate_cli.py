@@ -4,7 +4,8 @@ import dataclasses
 import json
 
 from experiments import configs, evaluate
-from omnimimic_jax import experiment, robot
+from omnimimic_jax import experiment
+from omnimimic_jax.core import robot
 
 SHIPPED = robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk"
 

@@ -7,11 +7,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from omnimimic_jax import frames
+from omnimimic_jax.core import frames
 from omnimimic_jax.env import batch, go2
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation import metrics
-from omnimimic_jax.evaluation.reference_tracking import (
+from omnimimic_jax.evaluation.reference_protocol import (
     TrackingRecord,
     evaluate_reference_tracking,
     reference_tracking_config,

@@ -11,8 +11,8 @@ import pytest
 
 from experiments import configs
 from omnimimic_jax import experiment
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env import batch, config, go2
-from omnimimic_jax.errors import InputError
 from omnimimic_jax.learn import run as run_lib
 
 

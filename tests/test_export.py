@@ -7,26 +7,27 @@ import numpy as np
 import pytest
 
 from experiments import configs
-from omnimimic_jax import export, frames, observation, robot
+from omnimimic_jax.core import frames, observation, robot
+from omnimimic_jax.policy import export_format
 
 
 def _write(tmp_path, actor="smp"):
     base = configs.get("trot_pace_canter_pronk")
     cfg = configs.to_dict(configs.apply_overrides(base, [f"learner.actor={actor}"]))
     params = {"params": {"gate": {"kernel": np.eye(4), "bias": np.zeros(4)}, "Dense_0": {"bias": np.ones(3)}}}
-    desc = export.policy_description(cfg, iteration=7, commit="abc1234")
-    export.write_export(tmp_path, params, np.arange(49.0), np.ones(49), np.zeros(12), desc)
+    desc = export_format.policy_description(cfg, iteration=7, commit="abc1234")
+    export_format.write_export(tmp_path, params, np.arange(49.0), np.ones(49), np.zeros(12), desc)
     return params
 
 
 def test_round_trip(tmp_path):
     params = _write(tmp_path)
-    desc, arrays = export.read_export(tmp_path)
-    assert desc["iteration"] == 7 and desc["commit"] == "abc1234" and desc["format"] == export.FORMAT
+    desc, arrays = export_format.read_export(tmp_path)
+    assert desc["iteration"] == 7 and desc["commit"] == "abc1234" and desc["format"] == export_format.FORMAT
     assert desc["joints"] == list(robot.JOINT_NAMES) and desc["gaits"] == ["trot", "pace", "canter", "pronk"]
     assert desc["network"]["kind"] == "smp" and desc["network"]["gamma_r"] == 0.2
     assert desc["kp"] == robot.KP and desc["control_dt"] == pytest.approx(0.02)
-    back = export.actor_params(arrays)
+    back = export_format.actor_params(arrays)
     np.testing.assert_array_equal(back["params"]["gate"]["kernel"], params["params"]["gate"]["kernel"])
     np.testing.assert_array_equal(arrays["obs_mean"], np.arange(49.0, dtype=np.float32))
     assert not list(tmp_path.glob("*.tmp"))  # atomic writes leave no temporaries
@@ -34,7 +35,7 @@ def test_round_trip(tmp_path):
 
 def test_dense_network_is_described(tmp_path):
     _write(tmp_path, actor="dense")
-    assert export.read_export(tmp_path)[0]["network"] == {
+    assert export_format.read_export(tmp_path)[0]["network"] == {
         "kind": "dense",
         "widths": [512, 256, 128],
         "param_prefix": "params/MLP_0",
@@ -55,25 +56,25 @@ def test_dense_network_is_described(tmp_path):
 )
 def test_corrupt_description_is_refused(tmp_path, corrupt, message):
     _write(tmp_path)
-    desc = json.loads((tmp_path / export.POLICY_JSON).read_text())
+    desc = json.loads((tmp_path / export_format.POLICY_JSON).read_text())
     corrupt(desc)
-    (tmp_path / export.POLICY_JSON).write_text(json.dumps(desc))
-    with pytest.raises(export.ExportError, match=message):
-        export.read_export(tmp_path)
+    (tmp_path / export_format.POLICY_JSON).write_text(json.dumps(desc))
+    with pytest.raises(export_format.ExportError, match=message):
+        export_format.read_export(tmp_path)
 
 
 def test_bad_arrays_and_missing_files_are_refused(tmp_path):
-    with pytest.raises(export.ExportError, match=r"policy\.json: missing"):
-        export.read_export(tmp_path)
+    with pytest.raises(export_format.ExportError, match=r"policy\.json: missing"):
+        export_format.read_export(tmp_path)
     _write(tmp_path)
-    with np.load(tmp_path / export.POLICY_NPZ) as f:
+    with np.load(tmp_path / export_format.POLICY_NPZ) as f:
         arrays = dict(f)
-    np.savez(tmp_path / export.POLICY_NPZ, **{**arrays, "obs_var": np.ones(48)})
-    with pytest.raises(export.ExportError, match=r"'obs_var' has shape \(48,\), expected \(49,\)"):
-        export.read_export(tmp_path)
-    (tmp_path / export.POLICY_NPZ).write_bytes(b"PK\x03\x04truncated")
-    with pytest.raises(export.ExportError, match=r"policy\.npz: cannot be read"):
-        export.read_export(tmp_path)
+    np.savez(tmp_path / export_format.POLICY_NPZ, **{**arrays, "obs_var": np.ones(48)})
+    with pytest.raises(export_format.ExportError, match=r"'obs_var' has shape \(48,\), expected \(49,\)"):
+        export_format.read_export(tmp_path)
+    (tmp_path / export_format.POLICY_NPZ).write_bytes(b"PK\x03\x04truncated")
+    with pytest.raises(export_format.ExportError, match=r"policy\.npz: cannot be read"):
+        export_format.read_export(tmp_path)
 
 
 def test_observation_layout_matches_the_env(trot_env):

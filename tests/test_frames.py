@@ -2,7 +2,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from omnimimic_jax import frames, robot
+from omnimimic_jax.core import frames, robot
 
 
 def _random_quat(rng):

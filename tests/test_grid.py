@@ -79,7 +79,7 @@ def test_qualitative_success_by_hand():
 def test_filmstrip_panel_draws_the_last_pose_opaque_and_ghosts_earlier_ones():
     import mujoco
 
-    from omnimimic_jax import robot
+    from omnimimic_jax.core import robot
     from omnimimic_jax.evaluation import filmstrip
 
     # Skip only where the headless backend's library is not installed; any other failure is a failure.

@@ -18,12 +18,13 @@ import numpy as np
 import pytest
 
 from experiments import configs, inspect_labels, make_labels, play, train
-from omnimimic_jax import export, robot
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core import robot
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn import checkpoint
 from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.motion import csv_format, sources
+from omnimimic_jax.policy import export_format
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "assets" / "policies" / "trot_pace_canter_pronk"
@@ -198,10 +199,10 @@ def export_copy(tmp_path) -> Path:
     ids=[f"{i}-{f}" for i, (f, _, _) in enumerate(BAD_DESCRIPTIONS)],
 )
 def test_malformed_policy_json_fields_are_refused_by_name(export_copy, field, value, message):
-    path = export_copy / export.POLICY_JSON
+    path = export_copy / export_format.POLICY_JSON
     path.write_text(json.dumps(_edit(json.loads(path.read_text()), field, value)))
-    with pytest.raises(export.ExportError, match=message) as err:
-        export.read_export(export_copy)
+    with pytest.raises(export_format.ExportError, match=message) as err:
+        export_format.read_export(export_copy)
     assert str(path) in str(err.value)
 
 
@@ -210,16 +211,18 @@ def test_malformed_policy_json_fields_are_refused_by_name(export_copy, field, va
     [("{", "not valid JSON"), ("[1, 2]", "expected a JSON object"), ("", "not valid JSON")],
 )
 def test_a_policy_json_that_is_no_object_is_refused(export_copy, content, message):
-    (export_copy / export.POLICY_JSON).write_text(content)
-    with pytest.raises(export.ExportError, match=message):
-        export.read_export(export_copy)
+    (export_copy / export_format.POLICY_JSON).write_text(content)
+    with pytest.raises(export_format.ExportError, match=message):
+        export_format.read_export(export_copy)
 
 
 @pytest.mark.parametrize("how", ["truncate", "random"])
 def test_a_damaged_policy_npz_is_refused(export_copy, how):
-    _damage(export_copy / export.POLICY_NPZ, how)
-    with pytest.raises(export.ExportError, match=r"policy\.npz: cannot be read .*export the run again"):
-        export.read_export(export_copy)
+    _damage(export_copy / export_format.POLICY_NPZ, how)
+    with pytest.raises(
+        export_format.ExportError, match=r"policy\.npz: cannot be read .*export the run again"
+    ):
+        export_format.read_export(export_copy)
 
 
 @pytest.mark.parametrize(
@@ -239,7 +242,7 @@ def test_a_damaged_policy_npz_is_refused(export_copy, how):
     ],
 )
 def test_play_refuses_bad_options_before_anything_runs(options, message, monkeypatch):
-    import omnimimic_jax.native as native
+    import omnimimic_jax.policy.native as native
 
     monkeypatch.setattr(native, "NativeSim", None)  # nothing may be simulated or rendered
     with pytest.raises(InputError, match=message):
@@ -247,7 +250,7 @@ def test_play_refuses_bad_options_before_anything_runs(options, message, monkeyp
 
 
 def test_play_mp4_without_ffmpeg_is_refused_up_front(tmp_path, monkeypatch):
-    import omnimimic_jax.native as native
+    import omnimimic_jax.policy.native as native
 
     monkeypatch.setattr(native, "NativeSim", None)
     monkeypatch.setattr(play.shutil, "which", lambda name: None)
@@ -304,9 +307,9 @@ def test_entry_points_print_one_error_line_and_exit_1(tmp_path):
 def test_a_policy_of_fewer_gaits_keeps_the_gait_code_of_all_four(export_copy):
     """Three of the four gaits listed (the probe that used to end in a broadcast error): the export
     loads, and the NumPy actor builds the env's 4-entry one-hot code for each listed gait."""
-    from omnimimic_jax.deploy import NumpyPolicy
+    from omnimimic_jax.policy.deploy import NumpyPolicy
 
-    path = export_copy / export.POLICY_JSON
+    path = export_copy / export_format.POLICY_JSON
     path.write_text(json.dumps(_edit(json.loads(path.read_text()), "gaits", ["trot", "pace", "canter"])))
     policy = NumpyPolicy.load(export_copy)
     np.testing.assert_array_equal(policy.gait_one_hot("pace"), [0.0, 1.0, 0.0, 0.0])
@@ -319,7 +322,7 @@ def test_a_policy_of_fewer_gaits_keeps_the_gait_code_of_all_four(export_copy):
 
 
 def test_a_headless_play_that_falls_exits_with_an_error(monkeypatch):
-    import omnimimic_jax.native as native
+    import omnimimic_jax.policy.native as native
 
     monkeypatch.setattr(native.NativeSim, "fallen", lambda self: True)
     with pytest.raises(SystemExit, match=r"the robot fell at 0\.00 s \(trot"):

@@ -4,7 +4,7 @@ import jax
 import numpy as np
 import pytest
 
-from omnimimic_jax import reflection, robot
+from omnimimic_jax.core import reflection, robot
 from omnimimic_jax.labels import bank, io, qp
 from omnimimic_jax.motion import augment
 from omnimimic_jax.motion import clip as clip_lib
@@ -147,7 +147,7 @@ def test_files_round_trip_and_refuse_other_inputs(tmp_path, default_bank, defaul
 def test_label_differences_pool_the_components_on_backward_stance_feet():
     """R2-vs-R3 label differences by hand: 2 frames, yaw 0 (heading = world), stance on feet 0 and 1,
     one touchdown valid in both banks; the forward conditions (0, 2) differ wildly and must not count."""
-    from omnimimic_jax.labels.compare import label_differences
+    from omnimimic_jax.labels.bank_agreement import label_differences
 
     c, n = 4, 2
     qpos = np.zeros((c, n, 19))

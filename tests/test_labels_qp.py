@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from omnimimic_jax import robot
+from omnimimic_jax.core import robot
 from omnimimic_jax.labels import bank, qp
 
 

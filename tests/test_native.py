@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from experiments import play
-from omnimimic_jax import robot
-from omnimimic_jax.deploy import NumpyPolicy
-from omnimimic_jax.native import NativeSim
+from omnimimic_jax.core import robot
+from omnimimic_jax.policy.deploy import NumpyPolicy
+from omnimimic_jax.policy.native import NativeSim
 
 SHIPPED = robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk"
 

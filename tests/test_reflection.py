@@ -1,6 +1,6 @@
 import numpy as np
 
-from omnimimic_jax import reflection
+from omnimimic_jax.core import reflection
 
 
 def test_joint_map_values():

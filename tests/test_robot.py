@@ -1,10 +1,10 @@
-"""The constants of omnimimic_jax.robot match the MJCF, and the MJCF is what the issue asks for."""
+"""The constants of omnimimic_jax.core.robot match the MJCF, and the MJCF is what the issue asks for."""
 
 import mujoco
 import numpy as np
 import pytest
 
-from omnimimic_jax import reflection, robot
+from omnimimic_jax.core import reflection, robot
 
 
 @pytest.fixture(scope="module")

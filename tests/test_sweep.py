@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from experiments import configs, sweep, train
-from omnimimic_jax import export, settings
+from omnimimic_jax.core import settings
 from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.learn.checkpoint import latest_run
+from omnimimic_jax.policy import export_format
 
 NAME = "trot_pace_canter_pronk"
 
@@ -35,7 +36,7 @@ def _common(bank_dir, runs_dir, iterations=2):
 
 
 def _policy(run_dir) -> dict[str, np.ndarray]:
-    return export.read_export(run_dir / "policy")[1]
+    return export_format.read_export(run_dir / "policy")[1]
 
 
 def _close(a: dict, b: dict, atol=1e-4) -> bool:

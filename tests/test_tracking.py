@@ -12,14 +12,17 @@ import numpy as np
 import pytest
 
 from experiments import configs, make_labels, record_tracking, tracking_report, train
-from omnimimic_jax import frames, robot, tracking
+from omnimimic_jax.core import frames, robot
 from omnimimic_jax.env import go2
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.rollout import rollout
+from omnimimic_jax.experiment import ConfigError
 from omnimimic_jax.labels import bank as label_bank
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn import run as run_lib
+from omnimimic_jax.tracking import report as tracking_report_lib
+from omnimimic_jax.tracking import tracked_seeds
 
 
 def test_select_frames_takes_the_latest_settled_live_start():
@@ -31,7 +34,7 @@ def test_select_frames_takes_the_latest_settled_live_start():
     # reset state, so frame 7 is not measured from it.
     done[3, 1] = 1.0
     records = {"frame": frame, "done": done, "value": frame * 10 + np.arange(k)[None, :]}
-    out, used = tracking.select_frames(records, starts, n, settle=2)
+    out, used = tracked_seeds.select_frames(records, starts, n, settle=2)
     # Frames 0-5: only start 0 is settled (start 4 needs frame >= 6); frame 6: start 4; frames 7-9:
     # start 4 has ended, start 8 is unsettled -> start 0; frames 10-11: start 8.
     np.testing.assert_array_equal(used, [0, 0, 0, 0, 0, 0, 4, 0, 0, 0, 8, 8])
@@ -39,7 +42,7 @@ def test_select_frames_takes_the_latest_settled_live_start():
     done[:, 0] = 0
     done[2, 0] = 1.0  # start 0 ends at frame 2: frames 2, 3 and 7 have no live rollout
     with pytest.raises(RuntimeError, match=r"fell before frames \[2, 3, 7\] \(3 of 12\)"):
-        tracking.select_frames(records, starts, n, settle=2)
+        tracked_seeds.select_frames(records, starts, n, settle=2)
 
 
 def _recording_env(trot_env, start=None):
@@ -61,7 +64,7 @@ def test_recorder_shapes_units_and_a_standing_robot_carries_its_weight(trot_env)
         refs,
         jnp.zeros((n, 3)),
         75,
-        record=tracking.tracking_record,
+        record=tracked_seeds.tracking_record,
     )
     rec = jax.device_get(rec)
     shapes = {
@@ -96,7 +99,7 @@ def test_recorder_shapes_units_and_a_standing_robot_carries_its_weight(trot_env)
             refs,
             jnp.zeros((n, 3)),
             1,
-            record=tracking.tracking_record,
+            record=tracked_seeds.tracking_record,
         )
 
 
@@ -110,7 +113,7 @@ def test_recorded_forces_are_the_steps_impulse(trot_env):
     env = _recording_env(trot_env)
 
     def record(env, state, nxt):
-        out = tracking.tracking_record(env, state, nxt)
+        out = tracked_seeds.tracking_record(env, state, nxt)
         return {
             **out,
             "force_end": nxt.foot_force,
@@ -235,7 +238,9 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
             label_io.bank_path(tmp_path / name, "trot"), arrays, meta | {"seed_source": source}
         )
     seed_dir = tmp_path / "seeds"
-    tracking.write_seeds(seed_dir, "trot", {"tracking_rmse": np.linspace(0.0, 0.2, 400)}, {"policy": "x"})
+    tracked_seeds.write_seeds(
+        seed_dir, "trot", {"tracking_rmse": np.linspace(0.0, 0.2, 400)}, {"policy": "x"}
+    )
     # A tracking run of 20 iterations: rewards i / 100, 2 failures in 96 env steps from iteration 11 on.
     run = tmp_path / "run"
     run.mkdir()
@@ -279,9 +284,11 @@ def test_report_arithmetic_on_hand_made_banks(tmp_path, default_bank, default_se
     assert (t["iterations"], t["last"], t["run"]) == (20, 2, str(run))
     assert t["style_reward"] == pytest.approx(0.195) and t["style/joint_imitation"] == pytest.approx(0.0975)
     assert "| trot | 20 | 0.1950 | 0.0975 | -0.1950 |" in text
-    curves = tracking_report.training_curves(rows)
+    curves = tracking_report_lib.training_curves(rows)
     np.testing.assert_allclose(curves["failures_per_100_steps"][[9, 10]], [0.0, 200 / 96])
     assert (seed_dir / "tracking_curves.png").stat().st_size > 10_000
-    with pytest.raises(SystemExit, match=r"env\.gaits = \['trot', 'pace', 'canter', 'pronk'\]; expected one"):
-        (run / "config.json").write_text(json.dumps(configs.to_dict(configs.get("trot_pace_canter_pronk"))))
-        tracking_report.run_gait(run)
+    (run / "config.json").write_text(json.dumps(configs.to_dict(configs.get("trot_pace_canter_pronk"))))
+    with pytest.raises(
+        ConfigError, match=r"env\.gaits = \['trot', 'pace', 'canter', 'pronk'\]; expected one"
+    ):
+        tracking_report_lib.run_gait(run)

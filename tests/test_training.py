@@ -13,8 +13,8 @@ import pytest
 from experiments import configs, train
 from experiments import export as export_cli
 from experiments import runs as runs_cli
-from omnimimic_jax import export, provenance
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core import provenance
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.learn.checkpoint import (
     RunCheckpoints,
@@ -23,6 +23,7 @@ from omnimimic_jax.learn.checkpoint import (
     read_portable,
     saved_iteration,
 )
+from omnimimic_jax.policy import export_format
 
 
 def _final_state(run_dir):
@@ -73,15 +74,15 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     np.testing.assert_array_equal(np.asarray(a.actor_stats.mean), np.asarray(b.actor_stats.mean))
     np.testing.assert_array_equal(np.asarray(a.env_state.data.qpos), np.asarray(b.env_state.data.qpos))
     # The latest checkpoint's actor is kept as an export; every invocation is logged with its commit.
-    desc, arrays = export.read_export(run_b / "policy")
+    desc, arrays = export_format.read_export(run_b / "policy")
     assert desc["iteration"] == 4 and desc["network"]["kind"] == "smp"
-    exported = export.actor_params(arrays)
+    exported = export_format.actor_params(arrays)
     for x, y in zip(jax_leaves(exported), jax_leaves(b.params.actor), strict=True):
         np.testing.assert_array_equal(x, y)
     np.testing.assert_array_equal(arrays["obs_mean"], np.asarray(b.actor_stats.mean, dtype=np.float32))
     # experiments.export re-exports a kept checkpoint: the same arrays.
     export_cli.main([str(run_b), str(tmp_path / "exported"), "--step", "4"])
-    desc2, arrays2 = export.read_export(tmp_path / "exported")
+    desc2, arrays2 = export_format.read_export(tmp_path / "exported")
     assert desc2["iteration"] == 4 and sorted(arrays2) == sorted(arrays)
     for k in arrays:
         np.testing.assert_array_equal(arrays2[k], arrays[k])
@@ -115,7 +116,7 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     assert not finished(tmp_path, "trot_pace_canter_pronk")  # 1 of 2
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 1
-    description = export.read_export(run / "policy")[0]
+    description = export_format.read_export(run / "policy")[0]
     session = json.loads((run / "sessions.jsonl").read_text().splitlines()[0])
     assert description["iteration"] == 1 and description["commit"] == session["commit"]  # the trainer's
     # The same command line again continues that run (no second run directory) and ends it.
@@ -317,7 +318,7 @@ def test_a_diverged_run_stops_and_saves_nothing(tmp_path, bank_dir, monkeypatch)
         train.main(["trot_pace_canter_pronk", *common, "--iterations", "6", "--set", "checkpoint_every=2"])
     (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
     assert RunCheckpoints(run / "checkpoints").latest_step() == 2
-    assert export.read_export(run / "policy")[0]["iteration"] == 2
+    assert export_format.read_export(run / "policy")[0]["iteration"] == 2
     assert len((run / "metrics.jsonl").read_text().splitlines()) == 3  # the diverged iteration is logged
     # The checkpoint manager refuses such a state on its own, too.
     state = _final_state(run)
@@ -334,11 +335,11 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
     float rounding), and policy 1's observations read pace's clip, not trot's."""
     import jax
 
+    from omnimimic_jax.core.observation import ACTOR_OBS_SIZE, motion_features
     from omnimimic_jax.env.go2 import frame_of
     from omnimimic_jax.env.reference import stack_tables
     from omnimimic_jax.learn.stacked import StackedTrainer
     from omnimimic_jax.learn.trainer import Trainer
-    from omnimimic_jax.observation import ACTOR_OBS_SIZE, motion_features
 
     names = ["tracking_trot", "tracking_pace"]
     common = ["--num-envs", "4", "--bank", str(bank_dir), "--runs-dir", str(tmp_path), "--continue"]
@@ -356,7 +357,10 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
     for name, run in runs.items():
         assert json.loads((run / "config.json").read_text())["name"] == name
         assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
-        assert export.read_export(run / "policy")[0]["iteration"] == 2 and (run / "portable.npz").is_file()
+        assert (
+            export_format.read_export(run / "policy")[0]["iteration"] == 2
+            and (run / "portable.npz").is_file()
+        )
         assert [s["start_iteration"] for s in map(json.loads, (run / "sessions.jsonl").open())] == [0, 1]
 
     def restored(name):

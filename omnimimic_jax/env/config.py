@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from omnimimic_jax import robot
-from omnimimic_jax.settings import sweepable
+from omnimimic_jax.core import robot
+from omnimimic_jax.core.settings import sweepable
 
 
 @sweepable("iterations", "ls_iterations", "substep_unroll")

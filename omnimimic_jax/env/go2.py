@@ -24,7 +24,14 @@ from flax import struct
 from mujoco import mjx
 from mujoco.mjx._src import support as mjx_support
 
-from omnimimic_jax import frames, robot, settings
+from omnimimic_jax.core import frames, robot, settings
+from omnimimic_jax.core.observation import (
+    ACTOR_OBS_TERMS,
+    MOTION_FEATURE_SIZE,
+    actor_obs_terms,
+    actor_terms,
+    motion_features,
+)
 from omnimimic_jax.env import doce, guidance, rewards, schedules
 from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.env.reference import ReferenceTables
@@ -38,13 +45,6 @@ from omnimimic_jax.env.state import (
     TaskTerms,
 )
 from omnimimic_jax.motion.sources import GAITS
-from omnimimic_jax.observation import (
-    ACTOR_OBS_TERMS,
-    MOTION_FEATURE_SIZE,
-    actor_obs_terms,
-    actor_terms,
-    motion_features,
-)
 
 CRITIC_OBS_SIZE = 81
 LIN_VEL_OBS_SCALE = 2.0

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from omnimimic_jax import robot
+from omnimimic_jax.core import robot
 from omnimimic_jax.env.config import GuidanceConfig
 
 

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from omnimimic_jax import frames, robot
+from omnimimic_jax.core import frames, robot
 from omnimimic_jax.labels.io import LabelBank, pad_frames
 from omnimimic_jax.motion.sources import GAITS
 
@@ -51,6 +51,21 @@ class ReferenceTables:
     gaits: tuple[str, ...] = struct.field(pytree_node=False, default=())
 
 
+# The bank's per-frame fields the tables derive from as float64 arrays.
+_FLOAT_FRAME_FIELDS = (
+    "qpos",
+    "qvel",
+    "foot_force",
+    "foot_point",
+    "load_share",
+    "touchdown_impulse",
+    "tau",
+    "confidence",
+    "command",
+    "phase",
+)
+
+
 def build_reference_tables(
     bank: LabelBank,
     phase_bins: int = 8,
@@ -60,28 +75,13 @@ def build_reference_tables(
 ) -> ReferenceTables:
     """Derive every table from a device :class:`LabelBank` (see the module docstring)."""
     fr = bank.frames
-    a = {
-        k: np.asarray(getattr(fr, k), dtype=np.float64)
-        for k in (
-            "qpos",
-            "qvel",
-            "foot_force",
-            "foot_point",
-            "load_share",
-            "touchdown_impulse",
-            "tau",
-            "confidence",
-            "command",
-            "phase",
-        )
-    }
+    a = {k: np.asarray(getattr(fr, k), dtype=np.float64) for k in _FLOAT_FRAME_FIELDS}
     contact = np.asarray(fr.contact).astype(bool)
     change = np.asarray(fr.contact_change).astype(np.float64)
     valid = np.asarray(fr.valid).astype(bool)
     td_valid = np.asarray(fr.touchdown_valid).astype(bool)
     source = np.asarray(fr.source_frame).astype(np.int64)
     n_frames = np.asarray(bank.num_frames)
-    g_count = valid.shape[0]
 
     quat = a["qpos"][..., 3:7]
     yaw = frames.quat_yaw(quat)
@@ -92,52 +92,11 @@ def build_reference_tables(
     impulse_heading = frames.world_to_heading(a["touchdown_impulse"], yaw[..., None])
     total_fz = a["foot_force"][..., 2].sum(-1)
 
-    any_change = np.any(change != 0, axis=-1)
-    transition = any_change.copy()
-    transition[..., :-1] |= any_change[..., 1:]
     loaded = total_fz > 0.05 * total_mass * robot.GRAVITY
-    stable = (contact.sum(-1) >= 2) & loaded & ~transition & valid
-    touch = np.any(change > 0, axis=-1)
-    near = np.zeros_like(touch)
-    for s in range(-touchdown_frames, touchdown_frames + 1):
-        near |= np.roll(touch, s, axis=-1)
-
-    # The forward seed torque of each frame's source frame, in that condition's reflection.
-    tau_seed = np.empty_like(a["tau"])
-    for c in range(4):
-        base = 2 if c in (2, 3) else 0
-        tau_seed[:, c] = np.take_along_axis(a["tau"][:, base], source[:, c][..., None], axis=1)
-
-    force_norm = np.zeros(g_count)
-    impulse_norm = np.zeros(g_count)
-    for g in range(g_count):
-        meds_f, meds_i = [], []
-        for conds in ((0, 2), (1, 3)):  # forward and backward banks
-            fz = total_fz[g, list(conds)][loaded[g, list(conds)]]
-            meds_f.append(np.median(fz))
-            imp = np.linalg.norm(a["touchdown_impulse"][g, list(conds)], axis=-1)[td_valid[g, list(conds)]]
-            meds_i.append(np.median(imp) if imp.size else 1.0)
-        force_norm[g] = np.mean(meds_f)
-        impulse_norm[g] = np.mean(meds_i)
-
-    # Cycle-progress bins: frames of each (gait, condition, bin); episodes need >= 1 frame left.
-    bins = np.minimum((a["phase"] * phase_bins).astype(np.int64), phase_bins - 1)
-    k_max = 1
-    lists = {}
-    for g in range(g_count):
-        for c in range(4):
-            usable = np.arange(n_frames[g] - 1)
-            for b in range(phase_bins):
-                sel = usable[bins[g, c, usable] == b]
-                lists[g, c, b] = sel
-                k_max = max(k_max, sel.size)
-    reset_frames = np.zeros((g_count, 4, phase_bins, k_max), dtype=np.int32)
-    reset_counts = np.zeros((g_count, 4, phase_bins), dtype=np.int32)
-    for (g, c, b), sel in lists.items():
-        reset_frames[g, c, b, : sel.size] = sel
-        reset_counts[g, c, b] = sel.size
-    if np.any(reset_counts == 0):
-        raise ValueError("a cycle-progress bin holds no frame; use fewer phase_bins")
+    transition, stable, near = _support_flags(contact, change, valid, loaded, touchdown_frames)
+    tau_seed = _seed_torques(a["tau"], source)
+    force_norm, impulse_norm = _force_normalisers(total_fz, loaded, a["touchdown_impulse"], td_valid)
+    reset_frames, reset_counts = _reset_bins(a["phase"], n_frames, phase_bins)
 
     f32 = lambda x: jnp.asarray(np.asarray(x, dtype=np.float32))  # noqa: E731
     return ReferenceTables(
@@ -171,6 +130,70 @@ def build_reference_tables(
         reset_counts=jnp.asarray(reset_counts),
         gaits=tuple(bank.gaits),
     )
+
+
+def _support_flags(contact, change, valid, loaded, touchdown_frames: int):
+    """Per-frame flags ``[G, 4, N]``: a contact change at this or the next frame (transition), stable
+    support (>= 2 feet, loaded, valid, no transition) and within ``touchdown_frames`` of a touchdown."""
+    any_change = np.any(change != 0, axis=-1)
+    transition = any_change.copy()
+    transition[..., :-1] |= any_change[..., 1:]
+    stable = (contact.sum(-1) >= 2) & loaded & ~transition & valid
+    touch = np.any(change > 0, axis=-1)
+    near = np.zeros_like(touch)
+    for s in range(-touchdown_frames, touchdown_frames + 1):
+        near |= np.roll(touch, s, axis=-1)
+    return transition, stable, near
+
+
+def _seed_torques(tau, source):
+    """The forward seed torque ``[G, 4, N, 12]`` of each frame's source frame, in that condition's
+    reflection (conditions 0, 1 read the forward bank, 2, 3 the reflected one)."""
+    tau_seed = np.empty_like(tau)
+    for c in range(4):
+        base = 2 if c in (2, 3) else 0
+        tau_seed[:, c] = np.take_along_axis(tau[:, base], source[:, c][..., None], axis=1)
+    return tau_seed
+
+
+def _force_normalisers(total_fz, loaded, impulse, touchdown_valid):
+    """Per gait ``[G]``: the median loaded vertical force (N) and the median touchdown impulse (N s),
+    each the mean of the forward and the backward banks' medians."""
+    g_count = total_fz.shape[0]
+    force_norm = np.zeros(g_count)
+    impulse_norm = np.zeros(g_count)
+    for g in range(g_count):
+        meds_f, meds_i = [], []
+        for conds in ((0, 2), (1, 3)):  # forward and backward banks
+            fz = total_fz[g, list(conds)][loaded[g, list(conds)]]
+            meds_f.append(np.median(fz))
+            imp = np.linalg.norm(impulse[g, list(conds)], axis=-1)[touchdown_valid[g, list(conds)]]
+            meds_i.append(np.median(imp) if imp.size else 1.0)
+        force_norm[g] = np.mean(meds_f)
+        impulse_norm[g] = np.mean(meds_i)
+    return force_norm, impulse_norm
+
+
+def _reset_bins(phase, n_frames, phase_bins: int):
+    """Frames of each (gait, condition, cycle-progress bin), padded: ``[G, 4, B, K]`` and counts
+    ``[G, 4, B]``. Episodes need >= 1 frame left, so the last frame of a clip is never a start."""
+    bins = np.minimum((phase * phase_bins).astype(np.int64), phase_bins - 1)
+    g_count = phase.shape[0]
+    lists = {}
+    for g in range(g_count):
+        usable = np.arange(n_frames[g] - 1)
+        for c in range(4):
+            for b in range(phase_bins):
+                lists[g, c, b] = usable[bins[g, c, usable] == b]
+    k_max = max(1, max(sel.size for sel in lists.values()))
+    reset_frames = np.zeros((g_count, 4, phase_bins, k_max), dtype=np.int32)
+    reset_counts = np.zeros((g_count, 4, phase_bins), dtype=np.int32)
+    for (g, c, b), sel in lists.items():
+        reset_frames[g, c, b, : sel.size] = sel
+        reset_counts[g, c, b] = sel.size
+    if np.any(reset_counts == 0):
+        raise ValueError("a cycle-progress bin holds no frame; use fewer phase_bins")
+    return reset_frames, reset_counts
 
 
 # The fields indexed [G, 4, N, ...]; the rest are per gait or per cycle-progress bin.

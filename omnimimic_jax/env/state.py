@@ -39,7 +39,7 @@ class Progress:
 class EnvParams:
     """What ``reset`` and ``step`` read besides the state. ``settings`` (an
     :class:`~omnimimic_jax.env.config.EnvConfig` whose numeric fields are traced, see
-    :mod:`omnimimic_jax.settings`) and ``tables`` (:class:`~omnimimic_jax.env.reference.ReferenceTables`)
+    :mod:`omnimimic_jax.core.settings`) and ``tables`` (:class:`~omnimimic_jax.env.reference.ReferenceTables`)
     replace the env's own config values and tables where given: one run of a sweep passes its own. None:
     the env's own, as compile-time constants."""
 

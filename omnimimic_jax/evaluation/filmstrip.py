@@ -11,7 +11,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from omnimimic_jax import robot
+from omnimimic_jax.core import robot
 
 PANEL_SIZE = (360, 480)  # height, width (pixels)
 POSE_TIMES_S = (0.4, 0.8, 1.2, 1.6, 2.0, 2.4, 2.8)  # the last one opaque (the paper's 2.8 s pose)

@@ -14,12 +14,12 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from omnimimic_jax import export
 from omnimimic_jax.env import batch
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.randomize import nominal_domain
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, Reference
 from omnimimic_jax.learn import networks, normalizer
+from omnimimic_jax.policy import export_format
 
 
 @struct.dataclass
@@ -39,7 +39,7 @@ def export_actor(description: dict, arrays) -> Callable:
     """``obs [B, 49] -> action [B, 12]``: the exported actor's deterministic (mean) action, in JAX."""
     net = description["network"]
     actor = networks.make_actor(net["kind"], net.get("gamma_r", 0.2))
-    params = jax.tree.map(jnp.asarray, export.actor_params(arrays))
+    params = jax.tree.map(jnp.asarray, export_format.actor_params(arrays))
     stats = normalizer.RunningStats(
         mean=jnp.asarray(arrays["obs_mean"]), var=jnp.asarray(arrays["obs_var"]), count=jnp.asarray(1.0)
     )

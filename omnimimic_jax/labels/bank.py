@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from omnimimic_jax import reflection, robot
-from omnimimic_jax.dynamics import Go2Dynamics
+from omnimimic_jax.core import reflection, robot
+from omnimimic_jax.core.dynamics import Go2Dynamics
 from omnimimic_jax.labels import events
 from omnimimic_jax.labels import qp as label_qp
 from omnimimic_jax.labels.io import COMPLETED_VARIANT, VARIANTS
@@ -206,56 +206,13 @@ def build_gait_bank(
     if seeds is None:
         seeds = inverse_dynamics_seeds(dyn, clip, name)
     seeds.check(clip.num_frames, name)
-    fwd, rev, refl, rev_refl = augment.four_conditions(clip)
-    forward = {
-        "qacc": seeds.qacc,
-        "force": seeds.force,
-        "tau": seeds.tau,
-        "solve_time_s": seeds.solve_time_s,
-        "iterations": seeds.iterations,
-    }
-    if variant == "R2":
-        src = rev.source_frame
-        backward = {
-            "qacc": rev.qacc.copy(),  # kinematic target: no completion
-            "force": seeds.force[src],
-            "tau": seeds.tau[src],
-            "solve_time_s": np.zeros(clip.num_frames),
-            "iterations": np.zeros(clip.num_frames, dtype=np.int32),
-        }
-    else:
-        backward = complete_reversed(dyn, rev, seeds, name)
-    labels = [forward, backward, _reflect_labels(forward), _reflect_labels(backward)]
-    clips = [fwd, rev, refl, rev_refl]
+    clips = augment.four_conditions(clip)
+    labels = _condition_labels(dyn, clips[1], seeds, variant, name)
     checks = [
         _check(dyn, c, lab["qacc"], lab["force"], lab["tau"]) for c, lab in zip(clips, labels, strict=True)
     ]
-
-    finite = [
-        np.isfinite(lab["force"]).all(axis=(1, 2)) & np.isfinite(lab["tau"]).all(axis=1) for lab in labels
-    ]
-    verified = [
-        f & (ch["residual"] <= label_qp.DYNAMICS_TOL) & (ch["violation"] <= label_qp.VIOLATION_TOL)
-        for f, ch in zip(finite, checks, strict=True)
-    ]
-    if seeds.source == "tracked":
-        # Tracked forward labels are measurements on the robot's own (tracking) states, not a solution of
-        # Eq. 1 at the reference states: their validity is finiteness (the paper's forward check); the
-        # residuals against the reference dynamics are kept as a diagnostic, and the confidence follows
-        # the tracking RMSE.
-        verified[0], verified[2] = finite[0], finite[2]
-    valid = np.stack(verified)
-    if variant == "R2":
-        # Naively reversed labels are accepted as they are (that is the ablation): validity of the
-        # source frame, not of the reversed dynamics; their residuals are stored all the same.
-        src = rev.source_frame
-        valid[1] = verified[0][src] & finite[1]
-        valid[3] = verified[2][src] & finite[3]
-    elif variant == "R1":
-        valid[1] = valid[3] = False
-
-    mg_args = (dyn.total_mass, robot.GRAVITY)
-    load = np.stack([events.load_shares(lab["force"], *mg_args) for lab in labels])
+    valid = _validity(labels, checks, seeds.source, variant, clips[1].source_frame)
+    load = np.stack([events.load_shares(lab["force"], dyn.total_mass, robot.GRAVITY) for lab in labels])
     impulses, impulse_ok = zip(
         *[
             events.touchdown_impulses(lab["force"], c.contact, v, clip.fps)
@@ -263,25 +220,8 @@ def build_gait_bank(
         ],
         strict=True,
     )
-    impulse = np.stack(impulses)
-    impulse_ok = np.stack(impulse_ok)
-    envelope = np.linalg.norm(impulse[0], axis=-1).max(axis=0)  # forward, per foot
-    envelope_refl = reflection.reflect_feet_scalars(envelope)
-
-    conf_fwd = events.forward_confidence(seeds.tracking_rmse, fwd.contact)
-    correction = labels[1]["qacc"] - rev.qacc
-    conf_bwd = events.completed_confidence(
-        correction, rev.contact, impulse[1], impulse_ok[1], envelope, clip.fps
-    )
-    conf_bwd_refl = events.completed_confidence(
-        reflection.reflect_qvel(correction),
-        rev_refl.contact,
-        impulse[3],
-        impulse_ok[3],
-        envelope_refl,
-        clip.fps,
-    )
-    confidence = np.stack([conf_fwd, conf_bwd, conf_fwd.copy(), conf_bwd_refl])
+    impulse, impulse_ok = np.stack(impulses), np.stack(impulse_ok)
+    confidence = _confidence(clips, labels, seeds, impulse, impulse_ok, clip.fps)
     confidence = np.where(valid, confidence, 0.0)
 
     return {
@@ -310,3 +250,74 @@ def build_gait_bank(
         "seed_tracking_rmse": seeds.tracking_rmse,
         "build_time_s": np.array(time.perf_counter() - start),
     }
+
+
+def _condition_labels(dyn: Go2Dynamics, rev: Clip, seeds: ForwardSeeds, variant: str, name: str) -> list:
+    """The labels (qacc, force, tau, solve time, iterations) of the four conditions: the forward seeds,
+    the completed reversal (R3, R1) or the reordered seeds (R2), and their reflections."""
+    forward = {
+        "qacc": seeds.qacc,
+        "force": seeds.force,
+        "tau": seeds.tau,
+        "solve_time_s": seeds.solve_time_s,
+        "iterations": seeds.iterations,
+    }
+    if variant == "R2":
+        src = rev.source_frame
+        backward = {
+            "qacc": rev.qacc.copy(),  # kinematic target: no completion
+            "force": seeds.force[src],
+            "tau": seeds.tau[src],
+            "solve_time_s": np.zeros(rev.num_frames),
+            "iterations": np.zeros(rev.num_frames, dtype=np.int32),
+        }
+    else:
+        backward = complete_reversed(dyn, rev, seeds, name)
+    return [forward, backward, _reflect_labels(forward), _reflect_labels(backward)]
+
+
+def _validity(labels: list, checks: list, seed_source: str, variant: str, source_frame) -> np.ndarray:
+    """Per condition and frame ``[4, N]``: finite labels that satisfy Eq. 1 within the QP's tolerances,
+    with the exceptions of tracked seeds and of the R1 and R2 ablations."""
+    finite = [
+        np.isfinite(lab["force"]).all(axis=(1, 2)) & np.isfinite(lab["tau"]).all(axis=1) for lab in labels
+    ]
+    verified = [
+        f & (ch["residual"] <= label_qp.DYNAMICS_TOL) & (ch["violation"] <= label_qp.VIOLATION_TOL)
+        for f, ch in zip(finite, checks, strict=True)
+    ]
+    if seed_source == "tracked":
+        # Tracked forward labels are measurements on the robot's own (tracking) states, not a solution of
+        # Eq. 1 at the reference states: their validity is finiteness (the paper's forward check); the
+        # residuals against the reference dynamics are kept as a diagnostic, and the confidence follows
+        # the tracking RMSE.
+        verified[0], verified[2] = finite[0], finite[2]
+    valid = np.stack(verified)
+    if variant == "R2":
+        # Naively reversed labels are accepted as they are (that is the ablation): validity of the
+        # source frame, not of the reversed dynamics; their residuals are stored all the same.
+        valid[1] = verified[0][source_frame] & finite[1]
+        valid[3] = verified[2][source_frame] & finite[3]
+    elif variant == "R1":
+        valid[1] = valid[3] = False
+    return valid
+
+
+def _confidence(clips, labels, seeds: ForwardSeeds, impulse, impulse_ok, fps: float) -> np.ndarray:
+    """Per condition and frame ``[4, N]``: the forward confidence of the seeds' tracking RMSE, and the
+    completed confidence of the reversed conditions (their correction and touchdown impulses against the
+    forward impulse envelope, reflected for the reversed-reflected condition)."""
+    fwd, rev, _, rev_refl = clips
+    envelope = np.linalg.norm(impulse[0], axis=-1).max(axis=0)  # forward, per foot
+    conf_fwd = events.forward_confidence(seeds.tracking_rmse, fwd.contact)
+    correction = labels[1]["qacc"] - rev.qacc
+    conf_bwd = events.completed_confidence(correction, rev.contact, impulse[1], impulse_ok[1], envelope, fps)
+    conf_bwd_refl = events.completed_confidence(
+        reflection.reflect_qvel(correction),
+        rev_refl.contact,
+        impulse[3],
+        impulse_ok[3],
+        reflection.reflect_feet_scalars(envelope),
+        fps,
+    )
+    return np.stack([conf_fwd, conf_bwd, conf_fwd.copy(), conf_bwd_refl])

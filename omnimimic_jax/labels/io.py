@@ -15,8 +15,8 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from omnimimic_jax.atomic import write_atomic
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core.atomic import write_atomic
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.motion.clip import CONDITIONS
 from omnimimic_jax.motion.sources import REPO_ROOT
 

@@ -26,7 +26,7 @@ import dataclasses
 import numpy as np
 import proxsuite
 
-from omnimimic_jax import robot
+from omnimimic_jax.core import robot
 
 NUM_VARS = 42
 ACC_SCALE = np.concatenate([[10.0] * 3, [30.0] * 3, [80.0] * 12])  # m/s^2, rad/s^2, rad/s^2

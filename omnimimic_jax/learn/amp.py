@@ -23,7 +23,7 @@ statistics of the reference transitions; the gait one-hot z is an input (one dis
 gaits, conditioned on the gait, since one policy plays all four); reward scale 2 (per second, times the
 control dt).
 
-The motion features of one state are :func:`omnimimic_jax.observation.motion_features`; the functions
+The motion features of one state are :func:`omnimimic_jax.core.observation.motion_features`; the functions
 here take one sample or a batch as documented.
 """
 
@@ -39,7 +39,7 @@ import numpy as np
 import optax
 from flax import struct
 
-from omnimimic_jax.observation import MOTION_FEATURE_SIZE, motion_features
+from omnimimic_jax.core.observation import MOTION_FEATURE_SIZE, motion_features
 
 
 @dataclasses.dataclass(frozen=True)

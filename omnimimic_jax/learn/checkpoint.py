@@ -18,8 +18,8 @@ import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 
-from omnimimic_jax.atomic import write_atomic
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core.atomic import write_atomic
+from omnimimic_jax.core.errors import InputError
 
 # What Orbax leaves in a finished step directory of ours (a step without them is damaged or foreign).
 STEP_FILES = ("_CHECKPOINT_METADATA", "state/_METADATA", "config/metadata")

@@ -20,7 +20,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-from omnimimic_jax.observation import GAITS
+from omnimimic_jax.core.observation import GAITS
 
 NUM_GAITS = len(GAITS)  # the gait code closes the observation (observation.GAIT_CODE)
 ACTION_SIZE = 12

@@ -10,12 +10,12 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
+from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.learn import networks
-from omnimimic_jax.settings import sweepable
 
 
 # Static: the batch layout and the optimizer (built once); every other field may differ across the variants
-# of a sweep (omnimimic_jax.settings).
+# of a sweep (omnimimic_jax.core.settings).
 @sweepable("steps_per_env", "epochs", "minibatches", "max_grad_norm")
 @dataclasses.dataclass(frozen=True)
 class PPOConfig:

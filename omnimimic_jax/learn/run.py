@@ -24,11 +24,11 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from omnimimic_jax import export, provenance, robot
-from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.core import provenance, robot
+from omnimimic_jax.core.atomic import write_atomic
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
-from omnimimic_jax.errors import InputError
 from omnimimic_jax.experiment import ExperimentConfig, flat_dict, from_dict, to_dict
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn.checkpoint import (
@@ -41,6 +41,7 @@ from omnimimic_jax.learn.checkpoint import (
 from omnimimic_jax.learn.stacked import StackedTrainer
 from omnimimic_jax.learn.trainer import Trainer
 from omnimimic_jax.motion.sources import REPO_ROOT, load_motion_set
+from omnimimic_jax.policy import export_format
 
 
 class RunError(InputError):
@@ -204,8 +205,10 @@ def export_policy(state, cfg: ExperimentConfig, out_dir: Path, commit: str | Non
     """Write the actor of ``state`` (with its observation normalizer) as an export into ``out_dir``;
     ``commit`` is the code that trained it (default: the working tree's now)."""
     params, stats = jax.device_get((state.params, state.actor_stats))
-    description = export.policy_description(to_dict(cfg), int(state.iteration), commit)
-    return export.write_export(out_dir, params.actor, stats.mean, stats.var, params.log_std, description)
+    description = export_format.policy_description(to_dict(cfg), int(state.iteration), commit)
+    return export_format.write_export(
+        out_dir, params.actor, stats.mean, stats.var, params.log_std, description
+    )
 
 
 def session_commit(run_dir: Path, iteration: int) -> str | None:
@@ -337,15 +340,7 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
     ready = time.perf_counter()
     start = _lockstep_start(runs, states)
     total = cfgs[0].iterations
-    if len(runs) == 1:
-        program, state = trainers[0], states[0]
-        split = lambda tree: [tree]  # noqa: E731
-    else:
-        try:
-            program = stacked_trainer(trainers)
-        except ValueError as err:
-            raise RunError(f"{', '.join(c.name for c in cfgs)}: cannot train together: {err}") from None
-        state, split = program.stack(states), program.unstack
+    program, state, split = _one_program(trainers, states, cfgs)
     del states  # the stacked state holds its own copy
     count, kind = len(program.devices), jax.devices()[0].device_kind
     device = f"{count} x {kind}"
@@ -385,14 +380,8 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
                 run.record(it + 1, row)
             if not learner_is_finite(state):
                 # Stop at once: iterating on NaN parameters only wastes the machine, and nothing is saved.
-                bad = [r for r, s in zip(runs, split(state), strict=True) if not learner_is_finite(s)]
-                raise RunError(
-                    f"iteration {it + 1}: the learner's parameters, optimizer state or normalizers are "
-                    f"not finite (the run diverged): {', '.join(str(r.dir) for r in bad)}. Nothing was "
-                    "saved; the latest checkpoint is step "
-                    f"{bad[0].checkpoints.latest_step()} in {bad[0].dir / 'checkpoints'}. Start again "
-                    "with other settings (e.g. --set learner.ppo.learning_rate=...), since a resume "
-                    "repeats the run."
+                raise _diverged(
+                    it + 1, [r for r, s in zip(runs, split(state), strict=True) if not learner_is_finite(s)]
                 )
             finished = it + 1 == total
             out_of_time = time_limit is not None and (
@@ -407,6 +396,30 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
             if stop.stop or out_of_time:
                 break
     return last
+
+
+def _one_program(trainers: list, states: list, cfgs: list):
+    """``(program, state, split)``: the one trainer and its state, or the runs stacked as one program
+    (``split`` turns the program's state or metrics back into one per run)."""
+    if len(trainers) == 1:
+        return trainers[0], states[0], lambda tree: [tree]
+    try:
+        program = stacked_trainer(trainers)
+    except ValueError as err:
+        raise RunError(f"{', '.join(c.name for c in cfgs)}: cannot train together: {err}") from None
+    return program, program.stack(states), program.unstack
+
+
+def _diverged(iteration: int, bad: list[_Run]) -> RunError:
+    """The error of runs whose learner stopped being finite at ``iteration``."""
+    return RunError(
+        f"iteration {iteration}: the learner's parameters, optimizer state or normalizers are "
+        f"not finite (the run diverged): {', '.join(str(r.dir) for r in bad)}. Nothing was "
+        "saved; the latest checkpoint is step "
+        f"{bad[0].checkpoints.latest_step()} in {bad[0].dir / 'checkpoints'}. Start again "
+        "with other settings (e.g. --set learner.ppo.learning_rate=...), since a resume "
+        "repeats the run."
+    )
 
 
 def _lockstep_start(runs: list[_Run], states) -> int:

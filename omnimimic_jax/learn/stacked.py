@@ -1,6 +1,6 @@
 """Several policies trained as one program: a sweep.
 
-Trainers whose configs share every structural setting (:mod:`omnimimic_jax.settings`: sizes, kinds,
+Trainers whose configs share every structural setting (:mod:`omnimimic_jax.core.settings`: sizes, kinds,
 gait count, actor) may differ in any numeric setting (reward scales and kernel widths, guidance weights
 and decay, DOCE's range, PPO's entropy, clip and learning-rate bounds, ...) and in their reference tables
 (the four ``tracking_<gait>`` runs, one clip each; ``data_r1`` and ``data_r2``, one label bank each).
@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import jax
 import jax.numpy as jnp
 
-from omnimimic_jax import settings
+from omnimimic_jax.core import settings
 from omnimimic_jax.env.reference import stack_tables
 from omnimimic_jax.learn.trainer import RunParams, Trainer, TrainState
 

@@ -20,7 +20,9 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
-from omnimimic_jax import settings
+from omnimimic_jax.core import settings
+from omnimimic_jax.core.observation import GAIT_CODE
+from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.env import batch as env_batch
 from omnimimic_jax.env import schedules
 from omnimimic_jax.env.config import EnvConfig
@@ -28,8 +30,6 @@ from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE, Go2Env
 from omnimimic_jax.env.reference import ReferenceTables
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
 from omnimimic_jax.learn import amp, networks, normalizer, ppo
-from omnimimic_jax.observation import GAIT_CODE
-from omnimimic_jax.settings import sweepable
 
 STYLE_REWARDS = ("imitation", "amp")
 
@@ -48,7 +48,7 @@ class LearnerConfig:
 @struct.dataclass
 class RunParams:
     """What one run's jitted iteration reads besides its :class:`TrainState`: its numeric settings (the
-    env's and the learner's configs with traced leaves, :mod:`omnimimic_jax.settings`) and its reference
+    env's and the learner's configs with traced leaves, :mod:`omnimimic_jax.core.settings`) and its reference
     tables. A sweep stacks several runs' along a leading axis and ``vmap`` s the iteration over it."""
 
     env: EnvConfig
@@ -297,36 +297,7 @@ class Trainer:
             key, k_amp = jax.random.split(key)
             traj, amp_state, amp_metrics = self._amp_style(state.amp, traj, k_amp)
 
-        values = jax.vmap(lambda c: self.values(state.params, state.critic_stats, c))(traj.critic_obs)
-        next_values = jax.vmap(lambda c: self.values(state.params, state.critic_stats, c))(
-            traj.next_critic_obs
-        )
-        advantages, returns = [], []
-        for g in range(2):
-            adv, ret = ppo.gae(
-                traj.reward[..., g],
-                values[:, g],
-                next_values[:, g],
-                traj.done,
-                traj.truncated,
-                cfg.gamma,
-                cfg.lam,
-            )
-            advantages.append(adv)
-            returns.append(ret)
-        combined = ppo.combine_advantages(advantages, cfg.group_weights)
-
-        n = cfg.steps_per_env * self.num_envs
-        flat = ppo.Minibatch(
-            obs=normalizer.normalize(state.actor_stats, traj.obs).reshape(n, -1),
-            critic_obs=normalizer.normalize(state.critic_stats, traj.critic_obs).reshape(n, -1),
-            action=traj.action.reshape(n, -1),
-            log_prob=traj.log_prob.reshape(n),
-            mean=traj.mean.reshape(n, -1),
-            advantage=combined.reshape(n),
-            values=jnp.stack([values[:, g].reshape(n) for g in range(2)]),
-            returns=jnp.stack([r.reshape(n) for r in returns]),
-        )
+        flat = self._minibatch_source(state, traj, cfg)
         key, k_update = jax.random.split(key)
         params, opt_state, lr, loss_parts, kl = self.update(
             state.params, state.opt_state, state.learning_rate, flat, state.params.log_std, k_update, cfg
@@ -344,33 +315,41 @@ class Trainer:
             learning_rate=lr,
             amp=amp_state,
         )
-        sched = schedules.at(env_cfg, progress)
-        metrics = IterationMetrics(
-            iteration=state.iteration + 1,
-            env_steps=jnp.asarray(n, dtype=jnp.float32),
-            style_reward=traj.reward[..., 0].mean(),
-            task_reward=traj.reward[..., 1].mean(),
-            style=jax.tree.map(jnp.mean, traj.style),
-            task=jax.tree.map(jnp.mean, traj.task),
-            episode_ends=traj.done.sum(),
-            terminations=(traj.done * (1 - traj.truncated)).sum(),
-            nonfinite=traj.nonfinite.sum(),
-            lin_vel_error=traj.lin_vel_error.mean(),
-            yaw_rate_error=traj.yaw_rate_error.mean(),
-            surrogate=loss_parts.surrogate,
-            value_loss=loss_parts.value,
-            entropy=loss_parts.entropy,
-            kl=kl,
-            learning_rate=lr,
-            action_std=jnp.exp(params.log_std).mean(),
-            curriculum_p=sched.curriculum_p,
-            d_t=sched.d_t,  # the prior's applied scale: zero where guidance is off (AMP, evaluation)
-            alpha=sched.alpha,
-            rho=sched.rho,
-            gate=traj.gate.mean(),
-            amp=amp_metrics,
-        )
+        metrics = _iteration_metrics(state, traj, schedules.at(env_cfg, progress), params, lr, loss_parts, kl)
+        metrics = metrics.replace(amp=amp_metrics)
         return new_state, metrics
+
+    def _minibatch_source(self, state: TrainState, traj: Transition, cfg) -> ppo.Minibatch:
+        """The iteration's ``[steps * envs]`` samples for the update: normalized observations, actions,
+        the advantages of the two groups combined with their weights (Eq. 12), and per group values and
+        returns of GAE with the time-out bootstrap (``[2, steps * envs]``)."""
+        values_of = jax.vmap(lambda c: self.values(state.params, state.critic_stats, c))
+        values, next_values = values_of(traj.critic_obs), values_of(traj.next_critic_obs)
+        advantages, returns = [], []
+        for g in range(2):
+            adv, ret = ppo.gae(
+                traj.reward[..., g],
+                values[:, g],
+                next_values[:, g],
+                traj.done,
+                traj.truncated,
+                cfg.gamma,
+                cfg.lam,
+            )
+            advantages.append(adv)
+            returns.append(ret)
+        combined = ppo.combine_advantages(advantages, cfg.group_weights)
+        n = cfg.steps_per_env * self.num_envs
+        return ppo.Minibatch(
+            obs=normalizer.normalize(state.actor_stats, traj.obs).reshape(n, -1),
+            critic_obs=normalizer.normalize(state.critic_stats, traj.critic_obs).reshape(n, -1),
+            action=traj.action.reshape(n, -1),
+            log_prob=traj.log_prob.reshape(n),
+            mean=traj.mean.reshape(n, -1),
+            advantage=combined.reshape(n),
+            values=jnp.stack([values[:, g].reshape(n) for g in range(2)]),
+            returns=jnp.stack([r.reshape(n) for r in returns]),
+        )
 
     def _amp_style(self, amp_state: amp.AMPState, traj: Transition, key):
         """AMP's style group: the rollout's style reward from the current discriminator, then the
@@ -462,4 +441,35 @@ def _shuffle(data: ppo.Minibatch, perm, minibatches: int, size: int) -> ppo.Mini
         advantage=split_first(data.advantage),
         values=split_groups(data.values),
         returns=split_groups(data.returns),
+    )
+
+
+def _iteration_metrics(
+    state: TrainState, traj: Transition, sched, params, lr, loss_parts, kl
+) -> IterationMetrics:
+    """The iteration's means and counts over its ``[steps, envs]`` transitions (no AMP metrics)."""
+    return IterationMetrics(
+        iteration=state.iteration + 1,
+        env_steps=jnp.asarray(traj.done.size, dtype=jnp.float32),
+        style_reward=traj.reward[..., 0].mean(),
+        task_reward=traj.reward[..., 1].mean(),
+        style=jax.tree.map(jnp.mean, traj.style),
+        task=jax.tree.map(jnp.mean, traj.task),
+        episode_ends=traj.done.sum(),
+        terminations=(traj.done * (1 - traj.truncated)).sum(),
+        nonfinite=traj.nonfinite.sum(),
+        lin_vel_error=traj.lin_vel_error.mean(),
+        yaw_rate_error=traj.yaw_rate_error.mean(),
+        surrogate=loss_parts.surrogate,
+        value_loss=loss_parts.value,
+        entropy=loss_parts.entropy,
+        kl=kl,
+        learning_rate=lr,
+        action_std=jnp.exp(params.log_std).mean(),
+        curriculum_p=sched.curriculum_p,
+        d_t=sched.d_t,  # the prior's applied scale: zero where guidance is off (AMP, evaluation)
+        alpha=sched.alpha,
+        rho=sched.rho,
+        gate=traj.gate.mean(),
+        amp=None,
     )

@@ -44,7 +44,7 @@ class LoadedSet:
 
 def load_set(name: str, motion_dir: str | Path | None = None, dynamics=None) -> LoadedSet:
     """Find, verify and load every forward clip of motion set ``name`` (``dynamics``: a Go2Dynamics)."""
-    from omnimimic_jax.dynamics import Go2Dynamics  # Pinocchio: only where clips are derived
+    from omnimimic_jax.core.dynamics import Go2Dynamics  # Pinocchio: only where clips are derived
 
     motion_set = load_motion_set(name)
     root = resolve_motion_dir(motion_set, motion_dir)

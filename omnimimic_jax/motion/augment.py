@@ -4,7 +4,7 @@
   their sign (d^2/dt^2 is even in t); the root translation re-anchored so that the reversed clip starts
   at the forward clip's first (x, y); touchdowns become liftoffs (the stance mask is reversed in time);
   commands negated; cycle progress ``p -> (1 - p) mod 1``.
-* Reflection (s_r = -1): every quantity through :mod:`omnimimic_jax.reflection` (legs swapped, hip
+* Reflection (s_r = -1): every quantity through :mod:`omnimimic_jax.core.reflection` (legs swapped, hip
   angles, lateral positions and velocities, roll and yaw rates and the quaternion's x and z negated);
   cycle progress unchanged (it labels the motion stage of the source frame).
 
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from omnimimic_jax import reflection
+from omnimimic_jax.core import reflection
 from omnimimic_jax.motion.clip import CONDITIONS, Clip
 
 

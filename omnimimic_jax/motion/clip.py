@@ -32,12 +32,12 @@ import mujoco
 import numpy as np
 from flax import struct
 
-from omnimimic_jax import frames, robot
+from omnimimic_jax.core import frames, robot
 from omnimimic_jax.motion import csv_format
 from omnimimic_jax.motion.sources import ClipSpec
 
 if TYPE_CHECKING:  # Pinocchio is needed to derive clips, not to import this module (GPU machines)
-    from omnimimic_jax.dynamics import Go2Dynamics
+    from omnimimic_jax.core.dynamics import Go2Dynamics
 
 STANCE_HEIGHT = 0.010  # m, lowest point of the foot sphere above the floor
 STANCE_SPEED = 0.50  # m/s, horizontal foot speed (canter stance feet slide at 0.1-0.5 m/s)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from omnimimic_jax.errors import InputError
+from omnimimic_jax.core.errors import InputError
 
 NUM_BASE_COLUMNS = 40
 ALLOWED_WIDTHS = (40, 52)

@@ -22,8 +22,8 @@ import tomllib
 import warnings
 from pathlib import Path
 
-from omnimimic_jax.errors import InputError
-from omnimimic_jax.observation import GAITS
+from omnimimic_jax.core.errors import InputError
+from omnimimic_jax.core.observation import GAITS
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 MANIFEST_PATH = REPO_ROOT / "motion_bank" / "manifest.toml"

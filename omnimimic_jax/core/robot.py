@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-ASSET_DIR = Path(__file__).resolve().parent.parent / "assets" / "go2"
+ASSET_DIR = Path(__file__).resolve().parents[2] / "assets" / "go2"
 ROBOT_XML = ASSET_DIR / "go2.xml"  # robot only: Pinocchio reads this file
 SCENE_XML = ASSET_DIR / "scene.xml"  # robot + floor: MuJoCo / MJX read this file
 

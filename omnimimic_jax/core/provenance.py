@@ -6,7 +6,7 @@ import os
 import subprocess
 from pathlib import Path
 
-_REPO = Path(__file__).resolve().parent.parent
+_REPO = Path(__file__).resolve().parents[2]
 
 
 def commit() -> str:

@@ -1,7 +1,7 @@
 """Sim-to-sim: an exported policy in native MuJoCo (the C engine on the CPU, not MJX), NumPy only.
 
 The loop is the training environment's, without anything that exists only in training: the actor
-runs at 50 Hz on the observation of :mod:`omnimimic_jax.observation`; each control step applies the PD
+runs at 50 Hz on the observation of :mod:`omnimimic_jax.core.observation`; each control step applies the PD
 law ``tau = clip(Kp (q_default + 0.25 a - q) - Kd qdot, +-effort)`` for 4 physics steps of 5 ms. The
 physics is the same MJCF (``assets/go2/scene.xml``), but solved by MuJoCo C with converged settings
 (Newton, 100 iterations, 50 line-search iterations) instead of MJX's two iterations, which is the
@@ -15,8 +15,8 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from omnimimic_jax import frames, robot
-from omnimimic_jax.deploy import NumpyPolicy
+from omnimimic_jax.core import frames, robot
+from omnimimic_jax.policy.deploy import NumpyPolicy
 
 CONVERGED_ITERATIONS = 100
 CONVERGED_LS_ITERATIONS = 50

@@ -7,7 +7,7 @@
     tau = policy.pd_torque(q_target, joint_pos, joint_vel)
 
 ``joint_pos`` here is the absolute joint angle q (rad, joint order of the export); the observation
-subtracts the default pose. The observation is built by :func:`omnimimic_jax.observation.actor_terms`,
+subtracts the default pose. The observation is built by :func:`omnimimic_jax.core.observation.actor_terms`,
 the function the training environment uses.
 """
 
@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from omnimimic_jax import export, observation
-from omnimimic_jax.observation import GAITS
+from omnimimic_jax.core import observation
+from omnimimic_jax.core.observation import GAITS
+from omnimimic_jax.policy import export_format
 
 
 def _elu(x):
@@ -44,9 +45,9 @@ class NumpyPolicy:
     def __init__(self, description: dict, arrays: dict[str, np.ndarray], source: str = "<memory>"):
         self.description = description
         self.source = source
-        self.params = export.actor_params(arrays)["params"]
+        self.params = export_format.actor_params(arrays)["params"]
         self.obs_mean = arrays["obs_mean"].astype(np.float64)
-        self.obs_std = np.sqrt(arrays["obs_var"].astype(np.float64) + export.NORMALIZER_EPS)
+        self.obs_std = np.sqrt(arrays["obs_var"].astype(np.float64) + export_format.NORMALIZER_EPS)
         self.network = description["network"]
         self.gaits = list(description["gaits"])
         self.default_joint_pos = np.asarray(description["default_joint_pos"])
@@ -56,15 +57,19 @@ class NumpyPolicy:
         self.control_dt = float(description["control_dt"])
         kind = self.network["kind"]
         if kind not in ("smp", "dense"):
-            raise export.ExportError(f"{source}: field 'network.kind' is '{kind}', expected 'smp' or 'dense'")
+            raise export_format.ExportError(
+                f"{source}: field 'network.kind' is '{kind}', expected 'smp' or 'dense'"
+            )
         needed = ["shared", "gate"] + [f"residuals_{k}" for k in range(self.network.get("branches", 0))]
         missing = [n for n in (needed if kind == "smp" else ["MLP_0"]) if n not in self.params]
         if missing:
-            raise export.ExportError(f"{source}: actor parameters {missing} missing for a '{kind}' network")
+            raise export_format.ExportError(
+                f"{source}: actor parameters {missing} missing for a '{kind}' network"
+            )
 
     @classmethod
     def load(cls, directory: Path | str) -> NumpyPolicy:
-        description, arrays = export.read_export(directory)
+        description, arrays = export_format.read_export(directory)
         return cls(description, arrays, str(directory))
 
     def gait_one_hot(self, gait: str) -> np.ndarray:
@@ -87,7 +92,7 @@ class NumpyPolicy:
         return np.concatenate(terms)
 
     def normalize(self, obs):
-        clip = export.NORMALIZER_CLIP
+        clip = export_format.NORMALIZER_CLIP
         return np.clip((np.asarray(obs, np.float64) - self.obs_mean) / self.obs_std, -clip, clip)
 
     def act(self, obs: np.ndarray) -> np.ndarray:

@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from omnimimic_jax import frames
+from omnimimic_jax.core import frames
 from omnimimic_jax.env.config import EnvConfig, evaluation_config
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.state import EnvState, Reference

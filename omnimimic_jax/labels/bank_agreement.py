@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from omnimimic_jax import frames
+from omnimimic_jax.core import frames
 
 BACKWARD = (1, 3)
 

@@ -2,7 +2,7 @@
 
 Label generation needs ``M(q)``, ``C(q, v) v + g(q)``, the passive forces and the foot Jacobians.
 Pinocchio computes them from the same ``assets/go2/go2.xml`` that MuJoCo simulates; every quantity
-returned here is converted with :mod:`omnimimic_jax.frames` so that callers see MuJoCo's ``qpos``,
+returned here is converted with :mod:`omnimimic_jax.core.frames` so that callers see MuJoCo's ``qpos``,
 ``qvel``, ``qacc`` and generalized forces only. ``tests/test_dynamics.py`` checks each against MuJoCo.
 """
 
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from omnimimic_jax import frames, robot
+from omnimimic_jax.core import frames, robot
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,7 +112,7 @@ class Go2Dynamics:
         return -self.passive.damping * qvel
 
     def model_hash(self) -> str:
-        """SHA-256 of the MJCF text (see :func:`omnimimic_jax.robot.model_hash`)."""
+        """SHA-256 of the MJCF text (see :func:`omnimimic_jax.core.robot.model_hash`)."""
         return robot.model_hash(self.xml_path)
 
 

@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from omnimimic_jax import observation, provenance, robot
-from omnimimic_jax.atomic import write_atomic
-from omnimimic_jax.errors import InputError
-from omnimimic_jax.observation import GAITS
+from omnimimic_jax.core import observation, provenance, robot
+from omnimimic_jax.core.atomic import write_atomic
+from omnimimic_jax.core.errors import InputError
+from omnimimic_jax.core.observation import GAITS
 
 FORMAT = "omnimimic-policy"
 VERSION = 1
@@ -184,8 +184,8 @@ def _check_numbers(values, field: str, where: Path, length: int, positive: bool 
 def validate_description(desc: dict, where: Path) -> None:
     """Refuse a ``policy.json`` whose fields the loaders use are missing or out of range, naming the field:
     the PD law's gains, scale, limits and time step, the joint order (it must be
-    :data:`omnimimic_jax.robot.JOINT_NAMES`: the actor's inputs and outputs follow it), the gaits (as many
-    as the observation's one-hot code), the command bounds and the network kind."""
+    :data:`omnimimic_jax.core.robot.JOINT_NAMES`: the actor's inputs and outputs follow it), the gaits
+    (as many as the observation's one-hot code), the command bounds and the network kind."""
     for field in REQUIRED_FIELDS:
         if field not in desc:
             raise ExportError(f"{where}: field '{field}' is missing")

@@ -39,8 +39,8 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from omnimimic_jax import frames
-from omnimimic_jax.atomic import write_atomic
+from omnimimic_jax.core import frames
+from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.env.config import EnvConfig, evaluation_config
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.state import EnvState, Reference
@@ -73,7 +73,7 @@ def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> dict:
     if not env.config.step_mean_foot_force:
         raise ValueError(
             "tracking_record needs the step-mean foot forces: build the env with "
-            "omnimimic_jax.tracking.recording_config(config) (env.step_mean_foot_force = true)"
+            "omnimimic_jax.tracking.tracked_seeds.recording_config(config) (env.step_mean_foot_force = true)"
         )
     force_world = nxt.foot_force_step_mean
     force_heading = jax.vmap(frames.world_to_heading)(force_world, robot_yaw)

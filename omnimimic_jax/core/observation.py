@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from omnimimic_jax import frames
+from omnimimic_jax.core import frames
 
 GAITS = ("trot", "pace", "canter", "pronk")  # the order of the one-hot gait code
 COMMAND_OBS_SCALE = (2.0, 2.0, 0.25)  # APEX's command scaling
@@ -106,7 +106,8 @@ def motion_features(qpos, qvel, feet_heading):
 
 
 # Appended to the actor observation of reference-conditioned tracking policies (the label-collection
-# policies of ``omnimimic_jax.tracking``; never deployed): the target reference frame and its progress.
+# policies of ``omnimimic_jax.tracking.tracked_seeds``; never deployed): the target reference frame
+# and its progress.
 REFERENCE_OBS_TERMS = (
     ObsTerm("reference_features", MOTION_FEATURE_SIZE, 1.0, "motion features of the reference frame"),
     ObsTerm("clip_progress", 1, 1.0, "normalized reference frame index l / (N - 1)"),
