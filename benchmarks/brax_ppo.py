@@ -120,8 +120,8 @@ def measure(
 
     from benchmarks import compile_guard
     from experiments import configs
+    from omnimimic_jax.experiment.run import build_trainer
     from omnimimic_jax.learn import networks
-    from omnimimic_jax.learn.run import build_trainer
 
     shimmed = install_device_put_replicated_shim()
     cfg = configs.requested(experiment, overrides, num_envs=num_envs, bank_dir=bank)

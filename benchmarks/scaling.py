@@ -48,7 +48,7 @@ from benchmarks.train_throughput import timing_row
 from experiments import configs
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
-from omnimimic_jax.learn.run import build_env
+from omnimimic_jax.experiment.run import build_env
 from omnimimic_jax.learn.trainer import Trainer
 
 GROUPS = ("style_reward", "task_reward")

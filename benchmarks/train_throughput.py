@@ -36,8 +36,8 @@ from benchmarks import brax_ppo, compile_guard
 from experiments import configs
 from omnimimic_jax.core import provenance
 from omnimimic_jax.env.state import Progress
+from omnimimic_jax.experiment.run import build_trainer
 from omnimimic_jax.learn import ppo
-from omnimimic_jax.learn.run import build_trainer
 from omnimimic_jax.learn.stacked import StackedTrainer
 
 

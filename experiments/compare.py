@@ -24,7 +24,7 @@ from pathlib import Path
 from experiments import cli, configs
 from omnimimic_jax.evaluation import paper as published
 from omnimimic_jax.evaluation.reference_protocol import FORCE_SAMPLE, RMSE_POOLING
-from omnimimic_jax.experiment import COMMON_LABEL_VARIANT
+from omnimimic_jax.experiment.config import COMMON_LABEL_VARIANT
 
 FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
 RESULTS_FILE = "results_file"  # the key main() adds to each results.json it reads: the file's path

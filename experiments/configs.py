@@ -13,7 +13,7 @@ import dataclasses
 import json
 
 from omnimimic_jax.core.errors import InputError
-from omnimimic_jax.experiment import (  # noqa: F401 - the config type and its tools, re-exported
+from omnimimic_jax.experiment.config import (  # noqa: F401 - the config type and its tools, re-exported
     ExperimentConfig,
     apply_overrides,
     config_differences,

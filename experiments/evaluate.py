@@ -47,8 +47,8 @@ from omnimimic_jax.evaluation import filmstrip, grid, metrics, paper, plots
 from omnimimic_jax.evaluation.qualitative import command_tracking
 from omnimimic_jax.evaluation.reference_protocol import evaluate_reference_tracking, reference_tracking_config
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
-from omnimimic_jax.experiment import common_reference_labels, find_config
-from omnimimic_jax.learn.run import build_env
+from omnimimic_jax.experiment.config import common_reference_labels, find_config
+from omnimimic_jax.experiment.run import build_env
 from omnimimic_jax.policy import export_format
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")

@@ -17,8 +17,8 @@ from pathlib import Path
 import jax
 
 from experiments import cli, configs
+from omnimimic_jax.experiment.run import build_trainer, export_policy, session_commit
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
-from omnimimic_jax.learn.run import build_trainer, export_policy, session_commit
 
 
 def main(argv: list[str] | None = None) -> Path:

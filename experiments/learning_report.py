@@ -35,7 +35,7 @@ from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.qualitative import command_tracking
 from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
-from omnimimic_jax.learn.run import build_env, final_training_summary, read_metrics
+from omnimimic_jax.experiment.run import build_env, final_training_summary, read_metrics
 from omnimimic_jax.policy import export_format
 
 FEET = ("FL", "FR", "RL", "RR")

@@ -21,8 +21,8 @@ import numpy as np
 from experiments import cli
 from omnimimic_jax.core import provenance
 from omnimimic_jax.evaluation.rollout import export_actor
-from omnimimic_jax.experiment import find_config
-from omnimimic_jax.learn.run import build_env
+from omnimimic_jax.experiment.config import find_config
+from omnimimic_jax.experiment.run import build_env
 from omnimimic_jax.motion.sources import REPO_ROOT
 from omnimimic_jax.policy import export_format
 from omnimimic_jax.tracking import tracked_seeds

@@ -24,7 +24,7 @@ from experiments import cli, configs
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import grid
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
-from omnimimic_jax.learn.run import build_env
+from omnimimic_jax.experiment.run import build_env
 from omnimimic_jax.policy import export_format
 from omnimimic_jax.policy.deploy import NumpyPolicy
 from omnimimic_jax.policy.native import NativeSim

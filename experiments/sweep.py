@@ -39,7 +39,7 @@ from pathlib import Path
 from experiments import cli, configs
 from omnimimic_jax.core import settings
 from omnimimic_jax.core.atomic import write_atomic
-from omnimimic_jax.learn import run as runs_lib
+from omnimimic_jax.experiment import run as runs_lib
 from omnimimic_jax.learn.checkpoint import saved_iteration
 
 SWEEP_FILE = "sweep.json"

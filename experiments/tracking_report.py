@@ -22,8 +22,8 @@ import numpy as np
 
 from experiments import cli
 from omnimimic_jax.core.atomic import write_atomic
+from omnimimic_jax.experiment.run import final_training_summary, read_metrics
 from omnimimic_jax.labels import io as label_io
-from omnimimic_jax.learn.run import final_training_summary, read_metrics
 from omnimimic_jax.motion.sources import GAITS, REPO_ROOT
 from omnimimic_jax.tracking.report import (
     gait_report,

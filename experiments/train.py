@@ -39,8 +39,13 @@ import json
 from pathlib import Path
 
 from experiments import cli, configs
+from omnimimic_jax.experiment.run import (
+    RESUME_MAY_CHANGE,
+    check_continued_config,
+    new_run_dir,
+    train_together,
+)
 from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, latest_run, saved_iteration
-from omnimimic_jax.learn.run import RESUME_MAY_CHANGE, check_continued_config, new_run_dir, train_together
 
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:

@@ -30,7 +30,7 @@ METRICS = (
 
 def _build_trainer(cfg):
     try:
-        from omnimimic_jax.learn.run import build_trainer
+        from omnimimic_jax.experiment.run import build_trainer
     except ImportError:  # the code before the refactor: assembly lived in the script
         from experiments.train import build_trainer
     return build_trainer(cfg)

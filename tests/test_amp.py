@@ -10,8 +10,8 @@ import pytest
 
 from experiments import configs
 from omnimimic_jax.core.observation import MOTION_FEATURE_SIZE, motion_features
+from omnimimic_jax.experiment import run as run_lib
 from omnimimic_jax.learn import amp
-from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.learn.checkpoint import RunCheckpoints
 
 

@@ -4,8 +4,8 @@ import dataclasses
 import json
 
 from experiments import configs, evaluate
-from omnimimic_jax import experiment
 from omnimimic_jax.core import robot
+from omnimimic_jax.experiment.config import common_reference_labels
 
 SHIPPED = robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk"
 
@@ -13,13 +13,13 @@ SHIPPED = robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk"
 def test_every_variant_is_evaluated_against_the_common_r3_labels():
     # Table IV: R1 (masked) and R2 (naively reversed) are scored on the full method's R3 bank.
     for name in ("data_r1", "data_r2"):
-        cfg = experiment.common_reference_labels(configs.EXPERIMENTS[name]())
+        cfg = common_reference_labels(configs.EXPERIMENTS[name]())
         assert (cfg.bank_dir, cfg.label_variant) == ("motion_bank/labels", "R3")
         assert cfg.name == name  # nothing else changes
     # An R3 run keeps its own bank (e.g. the tracked one); a named bank is used as given.
     tracked = dataclasses.replace(configs.full_method(), bank_dir="motion_bank/labels_tracked")
-    assert experiment.common_reference_labels(tracked).bank_dir == "motion_bank/labels_tracked"
-    named = experiment.common_reference_labels(configs.EXPERIMENTS["data_r1"](), "/data/bank")
+    assert common_reference_labels(tracked).bank_dir == "motion_bank/labels_tracked"
+    named = common_reference_labels(configs.EXPERIMENTS["data_r1"](), "/data/bank")
     assert (named.bank_dir, named.label_variant) == ("/data/bank", "R3")
 
 

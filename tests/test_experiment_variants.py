@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from experiments import configs
-from omnimimic_jax import experiment
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env import batch, config, go2
-from omnimimic_jax.learn import run as run_lib
+from omnimimic_jax.experiment import run as run_lib
+from omnimimic_jax.experiment.config import common_reference_labels
 
 
 def _flat(tree, prefix=""):
@@ -87,7 +87,7 @@ def test_evaluation_refuses_a_bank_of_other_labels_than_r3(bank_dir, tmp_path):
             data = {k: npz[k] for k in npz.files}
         data["variant"] = np.asarray("R1")
         np.savez(r1_dir / path.name, **data)
-    cfg = experiment.common_reference_labels(configs.get("data_r1"), str(r1_dir))
+    cfg = common_reference_labels(configs.get("data_r1"), str(r1_dir))
     with pytest.raises(
         InputError, match=re.escape(f"{r1_dir}: holds label variant R1, but experiment 'data_r1' needs R3")
     ) as err:

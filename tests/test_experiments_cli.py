@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from experiments import inspect_labels, inspect_motions, make_labels
+from omnimimic_jax.experiment import run as run_lib
 from omnimimic_jax.labels import io as label_io
-from omnimimic_jax.learn import run as run_lib
 
 
 def test_inspect_motions(tmp_path, capsys, default_set):
@@ -86,7 +86,7 @@ def test_inspect_labels_r2_vs_r3(built_bank, tmp_path, capsys):
 
 
 def test_progress_line_says_when_imitation_terms_are_not_rewarded():
-    from omnimimic_jax.learn.run import progress_line
+    from omnimimic_jax.experiment.run import progress_line
 
     metrics = {
         "iteration": 7,

@@ -20,9 +20,9 @@ import pytest
 from experiments import configs, inspect_labels, make_labels, play, train
 from omnimimic_jax.core import robot
 from omnimimic_jax.core.errors import InputError
+from omnimimic_jax.experiment import run as run_lib
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn import checkpoint
-from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.motion import csv_format, sources
 from omnimimic_jax.policy import export_format
 

@@ -17,10 +17,10 @@ from omnimimic_jax.env import go2
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.rollout import rollout
-from omnimimic_jax.experiment import ConfigError
+from omnimimic_jax.experiment import run as run_lib
+from omnimimic_jax.experiment.config import ConfigError
 from omnimimic_jax.labels import bank as label_bank
 from omnimimic_jax.labels import io as label_io
-from omnimimic_jax.learn import run as run_lib
 from omnimimic_jax.tracking import report as tracking_report_lib
 from omnimimic_jax.tracking import tracked_seeds
 

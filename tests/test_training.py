@@ -15,7 +15,7 @@ from experiments import export as export_cli
 from experiments import runs as runs_cli
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.errors import InputError
-from omnimimic_jax.learn import run as run_lib
+from omnimimic_jax.experiment import run as run_lib
 from omnimimic_jax.learn.checkpoint import (
     RunCheckpoints,
     finished,
@@ -238,7 +238,7 @@ def test_two_devices_shard_the_envs_and_match_one_device(bank_dir, tmp_path):
     script = f"""
 import jax, numpy as np
 from experiments import configs
-from omnimimic_jax.learn import run as run_lib
+from omnimimic_jax.experiment import run as run_lib
 cfg = configs.get("trot_pace_canter_pronk")
 import dataclasses
 cfg = dataclasses.replace(cfg, num_envs=8, bank_dir={str(bank_dir)!r})

@@ -17,7 +17,7 @@ import numpy as np
 from omnimimic_jax.core import robot
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.evaluation import metrics
-from omnimimic_jax.experiment import ConfigError
+from omnimimic_jax.experiment.config import ConfigError
 from omnimimic_jax.labels import events
 
 FORWARD, REVERSED = 0, 1

@@ -29,7 +29,7 @@ from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
-from omnimimic_jax.experiment import ExperimentConfig, flat_dict, from_dict, to_dict
+from omnimimic_jax.experiment.config import ExperimentConfig, flat_dict, from_dict, to_dict
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn.checkpoint import (
     PORTABLE_FILE,
