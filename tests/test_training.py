@@ -230,11 +230,18 @@ def test_config_overrides_are_checked():
 
 def test_two_devices_shard_the_envs_and_match_one_device(bank_dir, tmp_path):
     """Envs sharded over 2 (forced) CPU devices give the same iteration as 1 device; the scaling
-    benchmark runs in the same process (1 and 2 devices at 4 envs each) and resumes from its JSON.
-    The one-device iteration runs here, in the test process: its trainer is the CLI smoke test's
-    (``run.build_trainer`` keeps one per setting), so it compiles nothing again."""
+    benchmark (1 and 2 devices at 4 envs each) resumes from its JSON. Programs compiled under the forced
+    device count hit no cache entry of the other tests (XLA's flags are part of the key), so the
+    subprocess compiles one: the 2-device trainer at 8 envs, which the benchmark's 2-device row reuses.
+    The one-device iteration and the benchmark's one-device row run here, in the test process: the first
+    is the CLI smoke test's trainer (``run.build_trainer`` keeps one per setting), the second the 4-env
+    program of the other tests, so they compile nothing again."""
     out_json, out_png = tmp_path / "scaling.json", tmp_path / "scaling.png"
     two_npz = tmp_path / "two.npz"
+    from benchmarks import scaling
+
+    argv = ["--envs-per-device", "4", "--iterations", "3", "--bank", str(bank_dir), "--out", str(out_json)]
+    scaling.main(["--devices", "1", *argv])  # the baseline row, in this process
     script = f"""
 import jax, numpy as np
 from experiments import configs
@@ -251,10 +258,9 @@ leaves = [np.asarray(x) for x in jax.tree.leaves(s2.params)]
 np.savez({str(two_npz)!r}, float(m2.style_reward), *leaves)
 print("OK", float(m2.style_reward))
 from benchmarks import scaling
-argv = ["--devices", "1", "2", "4", "--envs-per-device", "4", "--iterations", "3",
-        "--bank", {str(bank_dir)!r}, "--out", {str(out_json)!r}, "--plot", {str(out_png)!r}]
-scaling.main(argv)
-scaling.main([*argv, "--resume"])  # both sizes kept: nothing trained again
+argv = ["--devices", "1", "2", "4", *{argv!r}, "--plot", {str(out_png)!r}, "--resume"]
+scaling.main(argv)  # the 1-device row is kept from the test process's JSON
+scaling.main(argv)  # both sizes kept: nothing trained again
 """
     xla_flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=2"
     env = dict(os.environ, XLA_FLAGS=xla_flags, JAX_PLATFORMS="cpu")
@@ -280,7 +286,7 @@ scaling.main([*argv, "--resume"])  # both sizes kept: nothing trained again
     for a, b in zip(one_leaves, two_leaves, strict=True):
         np.testing.assert_allclose(np.asarray(a), b, rtol=0, atol=3e-4)
     assert "4 devices: skipped, this host has 2" in out.stdout
-    assert out.stdout.count("1 devices: kept from") == 1 and out.stdout.count("2 devices: kept from") == 1
+    assert out.stdout.count("1 devices: kept from") == 2 and out.stdout.count("2 devices: kept from") == 1
     result = json.loads(out_json.read_text())
     assert (result["local_devices"], result["envs_per_device"]) == (2, 4) and result["commit"]
     one, two = result["rows"]
