@@ -29,7 +29,6 @@ import json
 import time
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from benchmarks import brax_ppo, compile_guard
@@ -37,7 +36,6 @@ from experiments import configs
 from omnimimic_jax.core import provenance
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.experiment.run import build_trainer
-from omnimimic_jax.learn import ppo
 from omnimimic_jax.learn.stacked import StackedTrainer
 
 
@@ -157,30 +155,10 @@ def measure(
     rollout = jax.jit(lambda s: trainer.rollout(s, env_params)[2])
     t_rollout = time_call(rollout, state)
     traj = rollout(state)
-    p = cfg.learner.ppo
-
-    @jax.jit
-    def advantage(s, tr):
-        v = jax.vmap(lambda c: trainer.values(s.params, s.critic_stats, c))(tr.critic_obs)
-        nv = jax.vmap(lambda c: trainer.values(s.params, s.critic_stats, c))(tr.next_critic_obs)
-        advs = [
-            ppo.gae(tr.reward[..., g], v[:, g], nv[:, g], tr.done, tr.truncated, p.gamma, p.lam)[0]
-            for g in range(2)
-        ]
-        return ppo.combine_advantages(advs, p.group_weights)
-
+    # Between rollout and update: values, GAE of both groups, their combination, normalization.
+    advantage = jax.jit(lambda s, tr: trainer.minibatch_source(s, tr, cfg.learner.ppo))
     t_adv = time_call(advantage, state, traj)
-    n = steps
-    mb = ppo.Minibatch(
-        obs=traj.obs.reshape(n, -1),
-        critic_obs=traj.critic_obs.reshape(n, -1),
-        action=traj.action.reshape(n, -1),
-        log_prob=traj.log_prob.reshape(n),
-        mean=traj.mean.reshape(n, -1),
-        advantage=jnp.zeros(n),
-        values=jnp.zeros((2, n)),
-        returns=jnp.zeros((2, n)),
-    )
+    mb = advantage(state, traj)
     update = jax.jit(
         lambda s, b: trainer.update(
             s.params, s.opt_state, s.learning_rate, b, s.params.log_std, jax.random.PRNGKey(1)

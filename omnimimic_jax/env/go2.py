@@ -44,6 +44,7 @@ from omnimimic_jax.env.state import (
     StyleTerms,
     TaskTerms,
 )
+from omnimimic_jax.labels.events import LOADED_FRACTION
 from omnimimic_jax.motion.sources import GAITS
 
 CRITIC_OBS_SIZE = 81
@@ -101,8 +102,9 @@ class StepOutputs:
 
 def load_shares(fz, total_fz, total_mass: float):
     """Vertical load shares [4] of foot forces ``fz`` [4] (N): fz / sum(fz) while the feet carry more
-    than 5 % of the robot's weight (``total_mass`` kg), else zeros."""
-    loaded = total_fz > 0.05 * total_mass * robot.GRAVITY
+    than ``LOADED_FRACTION`` (5 %) of the robot's weight (``total_mass`` kg), else zeros; the env's twin
+    of :func:`omnimimic_jax.labels.events.load_shares`, which labels the bank in NumPy."""
+    loaded = total_fz > LOADED_FRACTION * total_mass * robot.GRAVITY
     return jnp.where(loaded, fz / jnp.where(loaded, total_fz, 1.0), 0.0)
 
 
@@ -196,12 +198,11 @@ class Go2Env:
         k = jnp.floor(jax.random.uniform(kf, ()) * count).astype(jnp.int32)
         return Reference(gait=gait, condition=cond, frame=t.reset_frames[gait, cond, b, k])
 
-    def _draw_command(self, cfg: EnvConfig, t: ReferenceTables, key, ref: Reference, progress):
+    def _draw_command(self, cfg: EnvConfig, t: ReferenceTables, key, ref: Reference, curriculum_p):
         cmd = cfg.command
         signs = jnp.asarray(CONDITION_SIGNS)[ref.condition]
-        p = schedules.at(cfg, progress).curriculum_p
         c = self.command_sampler(
-            key, frame_of(t, "command", ref), signs[0], signs[1], p, jnp.asarray(cmd.c_max)
+            key, frame_of(t, "command", ref), signs[0], signs[1], curriculum_p, jnp.asarray(cmd.c_max)
         )
         stand = jnp.linalg.norm(c[:2]) < cmd.stand_threshold
         return c.at[:2].set(jnp.where(stand, 0.0, c[:2]))
@@ -242,7 +243,8 @@ class Go2Env:
         if cfg.command.follow_reference:
             command = frame_of(t, "command", ref)
         elif command is None:
-            command = self._draw_command(cfg, t, k_cmd, ref, params.progress)
+            p = schedules.at(cfg, params.progress).curriculum_p
+            command = self._draw_command(cfg, t, k_cmd, ref, p)
         zeros4, zeros43 = jnp.zeros(4), jnp.zeros((4, 3))
         state = EnvState(
             data=data,
@@ -369,12 +371,12 @@ class Go2Env:
             cfg.kp,
         )
         m = self._measure(cfg, model, data, substep_forces, last_foot_pos)
-        style, physics_terms, impulse = self._style_terms(cfg, t, state, m, guide, params.progress)
+        style, physics_terms, impulse = self._style_terms(cfg, t, state, m, guide, sched)
         physics_terms = physics_terms.replace(guide_norm=jnp.linalg.norm(guides[-1]))
         task = self._task_terms(cfg, t, state, m, action, taus[-1])
         terminated, truncated, next_frame = self._episode_end(cfg, t, state, m)
         next_ref, command, resample_in = self._advance_command(
-            cfg, t, state, next_frame, k_cmd, params.progress
+            cfg, t, state, next_frame, k_cmd, sched.curriculum_p
         )
         pushed = self._push(cfg.domain, state.episode_step, m.data.qvel, k_push)
         next_state = self._next_state(state, m, pushed, next_ref, command, resample_in, action, impulse, key)
@@ -499,7 +501,7 @@ class Go2Env:
             hip_z=data.xpos[self.hip_bodies, 2],
         )
 
-    def _style_terms(self, cfg, t, state: EnvState, m: Measurement, guide: Guide, progress):
+    def _style_terms(self, cfg, t, state: EnvState, m: Measurement, guide: Guide, sched):
         """The style group (APEX's imitation terms and Eq. 4's physics reward), scaled by name; with the
         physics terms and the touchdown-impulse trackers."""
         ref, sig = state.ref, cfg.sigmas
@@ -509,7 +511,7 @@ class Go2Env:
         compatible = 1.0 - cfg.imitation_command_gate * (1.0 - guide.g_cmd)
         qpos = m.data.qpos
         physics, physics_terms, impulse = self._physics_reward(
-            cfg, t, state, ref, progress, guide.g_cmd, guide.gate, m.contact, m.load_share, m.total_fz,
+            cfg, t, state, ref, sched, guide.g_cmd, guide.gate, m.contact, m.load_share, m.total_fz,
             m.force_heading, guide.valid, guide.confidence,
         )  # fmt: skip
         raw = StyleTerms(
@@ -557,12 +559,12 @@ class Go2Env:
         truncated = timeout & ~terminated
         return terminated | ~m.finite, truncated, next_frame
 
-    def _advance_command(self, cfg, t, state: EnvState, next_frame, key, progress):
+    def _advance_command(self, cfg, t, state: EnvState, next_frame, key, curriculum_p):
         """``(next_ref, command, resample_in)``: the reference at its next frame, and the command, redrawn
         every ``resample_steps`` (the reference's own with ``follow_reference``)."""
         next_ref = state.ref.replace(frame=next_frame)
         resample = state.resample_in <= 1
-        command = jnp.where(resample, self._draw_command(cfg, t, key, next_ref, progress), state.command)
+        command = jnp.where(resample, self._draw_command(cfg, t, key, next_ref, curriculum_p), state.command)
         if cfg.command.follow_reference:
             command = frame_of(t, "command", next_ref)
         resample_in = jnp.where(resample, cfg.command.resample_steps, state.resample_in - 1)
@@ -657,7 +659,7 @@ class Go2Env:
         t,
         state,
         ref,
-        progress,
+        sched,
         g_cmd,
         gate,
         contact,
@@ -698,7 +700,6 @@ class Go2Env:
         stable = frame_of(t, "stable_support", ref)
         is_change = t.is_change_gait[ref.gait] * jnp.any(ref_change != 0)
         masks = jnp.stack([1.0, stable, stable, stable, jnp.any(ended).astype(jnp.float32), is_change])
-        sched = schedules.at(env_cfg, progress)
         beta = jnp.asarray(cfg.beta).at[5].multiply(sched.change_weight)  # beta_change(i), Table I
         rho = sched.rho
         value, r = rewards.physics_reward(

@@ -14,6 +14,7 @@ import numpy as np
 from flax import struct
 
 from omnimimic_jax.core import frames, robot
+from omnimimic_jax.labels.events import LOADED_FRACTION
 from omnimimic_jax.labels.io import LabelBank, pad_frames
 from omnimimic_jax.motion.sources import GAITS
 
@@ -92,7 +93,7 @@ def build_reference_tables(
     impulse_heading = frames.world_to_heading(a["touchdown_impulse"], yaw[..., None])
     total_fz = a["foot_force"][..., 2].sum(-1)
 
-    loaded = total_fz > 0.05 * total_mass * robot.GRAVITY
+    loaded = total_fz > LOADED_FRACTION * total_mass * robot.GRAVITY
     transition, stable, near = _support_flags(contact, change, valid, loaded, touchdown_frames)
     tau_seed = _seed_torques(a["tau"], source)
     force_norm, impulse_norm = _force_normalisers(total_fz, loaded, a["touchdown_impulse"], td_valid)

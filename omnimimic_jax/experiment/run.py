@@ -29,7 +29,7 @@ from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
-from omnimimic_jax.experiment.config import ExperimentConfig, flat_dict, from_dict, to_dict
+from omnimimic_jax.experiment.config import ExperimentConfig, config_differences, from_dict, to_dict
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn.checkpoint import (
     PORTABLE_FILE,
@@ -452,15 +452,10 @@ def check_continued_config(run_dir: Path, saved: dict, requested: ExperimentConf
     """``--continue`` with settings that differ from the run's own (``saved``, its ``config.json``) would
     silently train something else: refuse, naming the fields."""
     # The saved config as loaded (fields added since it was written take their defaults).
-    saved = flat_dict(to_dict(from_dict(saved)))
-    wanted = flat_dict(to_dict(requested))
-    differ = sorted(
-        k
-        for k in saved.keys() | wanted.keys()
-        if k not in RESUME_MAY_CHANGE and saved.get(k) != wanted.get(k)
-    )
+    differences = config_differences(from_dict(saved), requested)
+    differ = sorted((d for d in differences if d[0] not in RESUME_MAY_CHANGE), key=lambda d: d[0])
     if differ:
-        shown = ", ".join(f"{k} (run: {saved.get(k)!r}, asked: {wanted.get(k)!r})" for k in differ)
+        shown = ", ".join(f"{k} (run: {run!r}, asked: {asked!r})" for k, run, asked in differ)
         raise RunError(
             f"--continue: {run_dir / 'config.json'} differs from the settings asked for in {shown}. "
             "Drop --continue to start a new run, or ask for the run's settings."

@@ -297,7 +297,7 @@ class Trainer:
             key, k_amp = jax.random.split(key)
             traj, amp_state, amp_metrics = self._amp_style(state.amp, traj, k_amp)
 
-        flat = self._minibatch_source(state, traj, cfg)
+        flat = self.minibatch_source(state, traj, cfg)
         key, k_update = jax.random.split(key)
         params, opt_state, lr, loss_parts, kl = self.update(
             state.params, state.opt_state, state.learning_rate, flat, state.params.log_std, k_update, cfg
@@ -315,11 +315,10 @@ class Trainer:
             learning_rate=lr,
             amp=amp_state,
         )
-        metrics = _iteration_metrics(state, traj, schedules.at(env_cfg, progress), params, lr, loss_parts, kl)
-        metrics = metrics.replace(amp=amp_metrics)
-        return new_state, metrics
+        sched = schedules.at(env_cfg, progress)
+        return new_state, _iteration_metrics(state, traj, sched, params, lr, loss_parts, kl, amp_metrics)
 
-    def _minibatch_source(self, state: TrainState, traj: Transition, cfg) -> ppo.Minibatch:
+    def minibatch_source(self, state: TrainState, traj: Transition, cfg) -> ppo.Minibatch:
         """The iteration's ``[steps * envs]`` samples for the update: normalized observations, actions,
         the advantages of the two groups combined with their weights (Eq. 12), and per group values and
         returns of GAE with the time-out bootstrap (``[2, steps * envs]``)."""
@@ -445,9 +444,10 @@ def _shuffle(data: ppo.Minibatch, perm, minibatches: int, size: int) -> ppo.Mini
 
 
 def _iteration_metrics(
-    state: TrainState, traj: Transition, sched, params, lr, loss_parts, kl
+    state: TrainState, traj: Transition, sched, params, lr, loss_parts, kl, amp_metrics
 ) -> IterationMetrics:
-    """The iteration's means and counts over its ``[steps, envs]`` transitions (no AMP metrics)."""
+    """The iteration's means and counts over its ``[steps, envs]`` transitions, with AMP's metrics
+    (None without a discriminator)."""
     return IterationMetrics(
         iteration=state.iteration + 1,
         env_steps=jnp.asarray(traj.done.size, dtype=jnp.float32),
@@ -471,5 +471,5 @@ def _iteration_metrics(
         alpha=sched.alpha,
         rho=sched.rho,
         gate=traj.gate.mean(),
-        amp=None,
+        amp=amp_metrics,
     )
