@@ -166,6 +166,7 @@ def test_the_shuffle_keeps_each_samples_fields_together():
     i = jnp.arange(n, dtype=jnp.float32)
     data = ppo.Minibatch(
         obs=jnp.tile(i[:, None], (1, 49)),
+        mirrored_obs=jnp.tile(i[:, None] - 0.5, (1, 49)),
         critic_obs=jnp.tile(i[:, None] + 0.5, (1, 81)),
         action=jnp.tile(i[:, None] * 2, (1, 12)),
         log_prob=i * 3,
@@ -179,6 +180,7 @@ def test_the_shuffle_keeps_each_samples_fields_together():
     idx = np.asarray(mb.obs[..., 0])  # [M, size]: the original index of every sample
     assert sorted(idx.ravel().tolist()) == list(range(n))
     np.testing.assert_array_equal(np.asarray(mb.critic_obs[..., 3]), idx + 0.5)
+    np.testing.assert_array_equal(np.asarray(mb.mirrored_obs[..., 5]), idx - 0.5)
     np.testing.assert_array_equal(np.asarray(mb.action[..., 7]), idx * 2)
     np.testing.assert_array_equal(np.asarray(mb.log_prob), idx * 3)
     np.testing.assert_array_equal(np.asarray(mb.mean[..., 0]), idx * 4)
@@ -195,3 +197,51 @@ def test_projected_gravity_is_what_the_tilt_failure_reads():
     quat = jnp.asarray([np.cos(np.deg2rad(35)), np.sin(np.deg2rad(35)), 0.0, 0.0])  # w, x, y, z
     assert float(frames.projected_gravity(quat)[2]) == pytest.approx(-float(rot[2, 2]), abs=1e-6)
     assert isinstance(EnvParams(domain=None, progress=None).settings, type(None))
+
+
+def test_the_mirror_loss_alone_moves_the_actor_toward_symmetry(trot_env):
+    """A zero-advantage update leaves the actor untouched without the mirror loss (the surrogate has no
+    gradient) and, with it, lowers (mu(M_o o) - M_a mu(o))^2 on the batch."""
+    from omnimimic_jax.core.observation import reflect_observation
+    from omnimimic_jax.learn.trainer import LearnerConfig, Trainer
+
+    n = 96
+    key = jax.random.PRNGKey(3)
+    obs = jax.random.normal(key, (n, 49)).at[:, 45:].set(jax.nn.one_hot(jnp.arange(n) % 4, 4))
+    mirrored_obs = reflect_observation(obs)
+    results = {}
+    for coef in (0.0, 1.0):
+        # A fixed learning rate, so that the KL schedule does not decide how far the step goes.
+        cfg = ppo.PPOConfig(mirror_coef=coef, learning_rate=1e-4, lr_min=1e-4, lr_max=1e-4)
+        trainer = Trainer(trot_env["env"], LearnerConfig(ppo=cfg), num_envs=4)
+        params = trainer.init_params(*jax.random.split(jax.random.PRNGKey(0), 3))
+        mean = trainer.actor.apply(params.actor, obs)
+        data = ppo.Minibatch(
+            obs=obs,
+            mirrored_obs=mirrored_obs,
+            critic_obs=jnp.zeros((n, 81)),
+            action=mean,
+            log_prob=jnp.zeros(n),
+            mean=mean,
+            advantage=jnp.zeros(n),
+            values=jnp.zeros((2, n)),
+            returns=jnp.zeros((2, n)),
+        )
+        new, _, _, parts, _ = trainer.update(
+            params, trainer.optimizer.init(params), jnp.float32(1e-4), data, params.log_std, key
+        )
+
+        def loss(p):
+            return float(
+                ppo.mirror_loss(trainer.actor.apply(p.actor, mirrored_obs), trainer.actor.apply(p.actor, obs))
+            )
+
+        results[coef] = (params, new, loss(params), loss(new), float(parts.mirror))
+    params, new, before, after, reported = results[0.0]
+    for old_leaf, new_leaf in zip(jax.tree.leaves(params.actor), jax.tree.leaves(new.actor), strict=True):
+        np.testing.assert_array_equal(np.asarray(old_leaf), np.asarray(new_leaf))
+    assert reported == 0.0 and before > 1e-5  # a fresh actor is not symmetric (its outputs are small)
+    _, _, before_1, after_1, reported_1 = results[1.0]
+    assert before_1 == pytest.approx(before)
+    assert after_1 < 0.5 * before_1
+    assert after_1 < reported_1 < before_1 * 1.0001  # the mean over the update's steps, as it fell

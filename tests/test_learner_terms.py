@@ -43,6 +43,7 @@ def test_ppo_loss_on_a_hand_built_batch():
     old_lp = networks.gaussian_log_prob(old_mean, log_std, action)
     batch = ppo.Minibatch(
         obs=jnp.zeros((2, 49)),
+        mirrored_obs=jnp.zeros((2, 49)),
         critic_obs=jnp.zeros((2, 81)),
         action=action,
         log_prob=old_lp + jnp.log(1.5),
@@ -62,6 +63,21 @@ def test_ppo_loss_on_a_hand_built_batch():
     entropy = 12 * 0.5 * np.log(2 * np.pi * np.e)
     assert float(parts.entropy) == pytest.approx(entropy, rel=1e-6)
     assert float(total) == pytest.approx(float(parts.surrogate) + 0.455 - 0.01 * entropy, rel=1e-5)
+    assert float(parts.mirror) == 0.0  # no mirrored means given: no mirror term
+
+    # The mirror loss: sample 0's mean has FL hip +0.24, its mirror image FR hip -0.24; the mirrored
+    # observation's mean says FR hip 0 and FL thigh 0.12 (mirror target 0): (0.24^2 + 0.12^2) / (2 x 12).
+    mean = jnp.zeros((2, 12)).at[0, 0].set(0.24)
+    mirrored = jnp.zeros((2, 12)).at[0, 1].set(0.12)
+    expected = (0.24**2 + 0.12**2) / 24
+    assert float(ppo.mirror_loss(mirrored, mean)) == pytest.approx(expected, rel=1e-6)
+    mirrored_target = jnp.zeros((2, 12)).at[0, 3].set(-0.24)
+    assert float(ppo.mirror_loss(mirrored_target, mean)) == 0.0
+    cfg = ppo.PPOConfig(mirror_coef=0.1)
+    total_m, parts_m = ppo.ppo_loss(mean, log_std, new_values, batch, cfg, mirrored)
+    base, _ = ppo.ppo_loss(mean, log_std, new_values, batch, cfg)
+    assert float(parts_m.mirror) == pytest.approx(expected, rel=1e-6)
+    assert float(total_m - base) == pytest.approx(0.1 * expected, rel=1e-4)
 
 
 def test_adaptive_learning_rate_and_kl():

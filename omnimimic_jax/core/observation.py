@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from omnimimic_jax.core import frames
+from omnimimic_jax.core import frames, reflection
 
 GAITS = ("trot", "pace", "canter", "pronk")  # the order of the one-hot gait code
 COMMAND_OBS_SCALE = (2.0, 2.0, 0.25)  # APEX's command scaling
@@ -118,3 +118,52 @@ def actor_obs_terms(reference_observation: bool = False) -> tuple[ObsTerm, ...]:
     """The actor observation's terms: :data:`ACTOR_OBS_TERMS`, plus :data:`REFERENCE_OBS_TERMS` for a
     reference-conditioned tracking policy."""
     return ACTOR_OBS_TERMS + (REFERENCE_OBS_TERMS if reference_observation else ())
+
+
+def _reflect_motion_features(features):
+    """Reflect motion features [..., 46] of :data:`MOTION_FEATURE_TERMS` (the tracking policies'
+    reference observation)."""
+    return reflect_observation(features, MOTION_FEATURE_TERMS)
+
+
+def _reflect_feet(feet):
+    flat = reflection.reflect_feet_vectors(feet.reshape(*feet.shape[:-1], 4, 3))
+    return flat.reshape(feet.shape)
+
+
+def _same(x):
+    return x
+
+
+# How each observation term transforms under the sagittal reflection (omnimimic_jax.core.reflection).
+# Every scale is per component, so a term reflects the same scaled or raw; joint_pos is q - q_default and
+# reflects like q because the default pose is its own mirror image (tests/test_reflection.py).
+_TERM_REFLECTIONS = {
+    "base_ang_vel": reflection.reflect_angular,
+    "projected_gravity": reflection.reflect_linear,
+    "joint_pos": reflection.reflect_joints,
+    "joint_vel": reflection.reflect_joints,
+    "last_action": reflection.reflect_joints,
+    "command": reflection.reflect_command,
+    "gait_one_hot": _same,  # a gait's mirror image is the same gait (its other lead)
+    "base_lin_vel": reflection.reflect_linear,
+    "base_height": _same,
+    "feet": _reflect_feet,
+    "reference_features": _reflect_motion_features,
+    "clip_progress": _same,
+}
+
+
+def reflect_observation(obs, terms=ACTOR_OBS_TERMS):
+    """The observation [..., sum of sizes] laid out as ``terms`` of the robot's mirror image (the world
+    reflected in its sagittal plane): what :func:`actor_terms` gives for the reflected state, command and
+    last action. An involution; NumPy or JAX arrays. Used by PPO's mirror loss."""
+    parts, start = [], 0
+    for term in terms:
+        parts.append(_TERM_REFLECTIONS[term.name](obs[..., start : start + term.size]))
+        start += term.size
+    if start != obs.shape[-1]:
+        raise ValueError(
+            f"observation of size {obs.shape[-1]}, expected {start} for terms {[t.name for t in terms]}"
+        )
+    return reflection.concat_like(obs, parts)

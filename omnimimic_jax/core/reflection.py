@@ -43,7 +43,7 @@ def reflect_qpos(qpos):
     pos = qpos[..., 0:3] * LINEAR_SIGN
     quat = qpos[..., 3:7] * QUAT_SIGN
     joints = reflect_joints(qpos[..., 7:19])
-    return _concat(qpos, [pos, quat, joints])
+    return concat_like(qpos, [pos, quat, joints])
 
 
 def reflect_qvel(qvel):
@@ -89,7 +89,8 @@ def reflect_foot_jacobians(jac):
     return swapped[..., QVEL_PERMUTATION] * QVEL_SIGN
 
 
-def _concat(like, parts):
+def concat_like(like, parts):
+    """Concatenate ``parts`` on the last axis with NumPy or JAX, as ``like`` is."""
     if isinstance(like, np.ndarray):
         return np.concatenate(parts, axis=-1)
     import jax.numpy as jnp

@@ -136,7 +136,8 @@ class Go2Env:
     def __init__(self, config: EnvConfig, tables: ReferenceTables, mj_model: mujoco.MjModel | None = None):
         self.config = config
         self.tables = tables
-        self.actor_obs_size = sum(t.size for t in actor_obs_terms(config.reference_observation))
+        self.actor_obs_terms = actor_obs_terms(config.reference_observation)
+        self.actor_obs_size = sum(t.size for t in self.actor_obs_terms)
         m = mj_model if mj_model is not None else mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
         m.opt.iterations = config.solver.iterations
         m.opt.ls_iterations = config.solver.ls_iterations

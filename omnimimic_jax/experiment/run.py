@@ -126,7 +126,7 @@ TENSORBOARD_GROUPS = {
     "style": ("style_reward",),
     "task": ("task_reward", "lin_vel_error", "yaw_rate_error"),
     "episodes": ("episode_ends", "terminations", "nonfinite"),
-    "ppo": ("surrogate", "value_loss", "entropy", "kl", "learning_rate", "action_std"),
+    "ppo": ("surrogate", "value_loss", "entropy", "mirror_loss", "kl", "learning_rate", "action_std"),
     "schedules": ("curriculum_p", "d_t", "alpha", "rho", "gate"),
     "throughput": ("env_steps", "env_steps_per_s", "iteration_s"),
 }

@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
+from omnimimic_jax.core import reflection
 from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.learn import networks
 
@@ -35,6 +36,9 @@ class PPOConfig:
     lr_max: float = 1e-2
     group_weights: tuple[float, float] = (0.5, 0.5)  # (w_style, w_task)
     init_std: float = 1.0
+    # Weight of the mirror loss (rsl_rl's symmetry module; 0.1 is its common setting): the actor's mean
+    # for the mirrored observation should be the mirrored mean. 0 = the paper (no symmetry term).
+    mirror_coef: float = 0.0
 
 
 def gae(rewards, values, next_values, dones, truncated, gamma, lam):
@@ -102,6 +106,7 @@ class Minibatch:
     """One minibatch of N samples; values and returns per group (style, task)."""
 
     obs: jnp.ndarray  # [N, 49] normalized actor observations
+    mirrored_obs: jnp.ndarray  # [N, 49] the same of the mirror-image observation (for the mirror loss)
     critic_obs: jnp.ndarray  # [N, 81] normalized critic observations
     action: jnp.ndarray  # [N, 12]
     log_prob: jnp.ndarray  # [N] under the rollout policy
@@ -116,13 +121,25 @@ class LossParts:
     surrogate: jnp.ndarray
     value: jnp.ndarray
     entropy: jnp.ndarray
+    mirror: jnp.ndarray
 
 
-def ppo_loss(actor_out, log_std, values, batch: Minibatch, config: PPOConfig):
-    """Total loss and its parts: surrogate + value_coef x value - entropy_coef x entropy.
+def mirror_loss(mirrored_out, actor_out):
+    """Mean over samples and joints of (mu(M_o o) - M_a mu(o))^2, rsl_rl's symmetry loss: ``mirrored_out``
+    [N, 12] the actor's means for the mirrored observations M_o o, ``actor_out`` [N, 12] its means for o
+    (a fixed target: no gradient flows through it); M_a = :func:`reflection.reflect_joints`. Zero for a
+    mirror-symmetric policy."""
+    target = reflection.reflect_joints(jax.lax.stop_gradient(actor_out))
+    return jnp.mean((mirrored_out - target) ** 2)
+
+
+def ppo_loss(actor_out, log_std, values, batch: Minibatch, config: PPOConfig, mirrored_out=None):
+    """Total loss and its parts: surrogate + value_coef x value - entropy_coef x entropy
+    + mirror_coef x mirror.
 
     ``actor_out`` [N, 12] the new means and ``values`` [2, N] the new style and task values; the value
-    loss is averaged over the two heads.
+    loss is averaged over the two heads. ``mirrored_out`` [N, 12]: the new means for
+    ``batch.mirrored_obs`` (None: no mirror term, its part is 0).
     """
     log_prob = networks.gaussian_log_prob(actor_out, log_std, batch.action)
     surrogate = clipped_surrogate(log_prob, batch.log_prob, batch.advantage, config.clip)
@@ -135,5 +152,8 @@ def ppo_loss(actor_out, log_std, values, batch: Minibatch, config: PPOConfig):
         )
     )
     entropy = networks.gaussian_entropy(log_std)
-    total = surrogate + config.value_coef * value - config.entropy_coef * entropy
-    return total, LossParts(surrogate=surrogate, value=value, entropy=entropy)
+    mirror = jnp.zeros(()) if mirrored_out is None else mirror_loss(mirrored_out, actor_out)
+    total = (
+        surrogate + config.value_coef * value - config.entropy_coef * entropy + config.mirror_coef * mirror
+    )
+    return total, LossParts(surrogate=surrogate, value=value, entropy=entropy, mirror=mirror)

@@ -20,8 +20,8 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
-from omnimimic_jax.core import settings
-from omnimimic_jax.core.observation import GAIT_CODE
+from omnimimic_jax.core import reflection, settings
+from omnimimic_jax.core.observation import GAIT_CODE, reflect_observation
 from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.env import batch as env_batch
 from omnimimic_jax.env import schedules
@@ -126,6 +126,7 @@ class IterationMetrics:
     surrogate: jnp.ndarray
     value_loss: jnp.ndarray
     entropy: jnp.ndarray
+    mirror_loss: jnp.ndarray  # mean (mu(M_o o) - M_a mu(o))^2 of the update (0 without the mirror loss)
     kl: jnp.ndarray
     learning_rate: jnp.ndarray
     action_std: jnp.ndarray
@@ -196,14 +197,18 @@ class Trainer:
 
     # --- state ---------------------------------------------------------------------------------
 
-    def init(self, key) -> TrainState:
-        k_actor, k_style, k_task, k_dr, k_env, k_state, k_amp = jax.random.split(key, 7)
-        params = Params(
+    def init_params(self, k_actor, k_style, k_task) -> Params:
+        """Fresh actor, style and task critics (one key each) and action noise (``init_std``)."""
+        return Params(
             actor=self.actor.init(k_actor, jnp.zeros((1, self.env.actor_obs_size))),
             critic_style=self.critic.init(k_style, jnp.zeros((1, CRITIC_OBS_SIZE))),
             critic_task=self.critic.init(k_task, jnp.zeros((1, CRITIC_OBS_SIZE))),
             log_std=jnp.full(12, np.log(self.config.ppo.init_std), dtype=jnp.float32),
         )
+
+    def init(self, key) -> TrainState:
+        k_actor, k_style, k_task, k_dr, k_env, k_state, k_amp = jax.random.split(key, 7)
+        params = self.init_params(k_actor, k_style, k_task)
         progress = Progress.at()
         env_params = env_batch.make_params(k_dr, self.num_envs, self.env.config.domain, progress)
         env_state = jax.jit(self._reset)(env_params, jax.random.split(k_env, self.num_envs))
@@ -339,8 +344,12 @@ class Trainer:
             returns.append(ret)
         combined = ppo.combine_advantages(advantages, cfg.group_weights)
         n = cfg.steps_per_env * self.num_envs
+        actor_terms = self.env.actor_obs_terms
         return ppo.Minibatch(
             obs=normalizer.normalize(state.actor_stats, traj.obs).reshape(n, -1),
+            mirrored_obs=normalizer.normalize(
+                state.actor_stats, reflect_observation(traj.obs, actor_terms)
+            ).reshape(n, -1),
             critic_obs=normalizer.normalize(state.critic_stats, traj.critic_obs).reshape(n, -1),
             action=traj.action.reshape(n, -1),
             log_prob=traj.log_prob.reshape(n),
@@ -391,13 +400,20 @@ class Trainer:
 
         def loss_fn(p: Params, mb: ppo.Minibatch):
             mean = self.actor.apply(p.actor, mb.obs)
+            # The mirrored means cost a second actor pass: only where the mirror loss counts (a sweep's
+            # variants, vmapped, compute both branches).
+            mirrored = jax.lax.cond(
+                cfg.mirror_coef > 0,
+                lambda: self.actor.apply(p.actor, mb.mirrored_obs),
+                lambda: reflection.reflect_joints(jax.lax.stop_gradient(mean)),
+            )
             values = jnp.stack(
                 [
                     self.critic.apply(p.critic_style, mb.critic_obs),
                     self.critic.apply(p.critic_task, mb.critic_obs),
                 ]
             )
-            return ppo.ppo_loss(mean, p.log_std, values, mb, cfg)
+            return ppo.ppo_loss(mean, p.log_std, values, mb, cfg, mirrored)
 
         def minibatch_step(carry, mb: ppo.Minibatch):
             p, o, rate = carry
@@ -433,6 +449,7 @@ def _shuffle(data: ppo.Minibatch, perm, minibatches: int, size: int) -> ppo.Mini
 
     return data.replace(
         obs=split_first(data.obs),
+        mirrored_obs=split_first(data.mirrored_obs),
         critic_obs=split_first(data.critic_obs),
         action=split_first(data.action),
         log_prob=split_first(data.log_prob),
@@ -463,6 +480,7 @@ def _iteration_metrics(
         surrogate=loss_parts.surrogate,
         value_loss=loss_parts.value,
         entropy=loss_parts.entropy,
+        mirror_loss=loss_parts.mirror,
         kl=kl,
         learning_rate=lr,
         action_std=jnp.exp(params.log_std).mean(),
