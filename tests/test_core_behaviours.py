@@ -231,13 +231,11 @@ def test_the_mirror_loss_alone_moves_the_actor_toward_symmetry(trot_env):
             params, trainer.optimizer.init(params), jnp.float32(1e-4), data, params.log_std, key
         )
 
-        def loss(p):
-            return float(
-                ppo.mirror_loss(trainer.actor.apply(p.actor, mirrored_obs), trainer.actor.apply(p.actor, obs))
-            )
+        def loss(p, actor=trainer.actor):
+            return float(ppo.mirror_loss(actor.apply(p.actor, mirrored_obs), actor.apply(p.actor, obs)))
 
         results[coef] = (params, new, loss(params), loss(new), float(parts.mirror))
-    params, new, before, after, reported = results[0.0]
+    params, new, before, _, reported = results[0.0]
     for old_leaf, new_leaf in zip(jax.tree.leaves(params.actor), jax.tree.leaves(new.actor), strict=True):
         np.testing.assert_array_equal(np.asarray(old_leaf), np.asarray(new_leaf))
     assert reported == 0.0 and before > 1e-5  # a fresh actor is not symmetric (its outputs are small)
