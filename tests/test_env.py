@@ -220,3 +220,41 @@ def test_env_and_bank_loading_need_no_pinocchio():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "False False"
+
+
+def test_the_guidance_command_gate_scales_the_prior_by_command_compatibility(trot_env):
+    """GuidanceConfig.command_gate = 1: the guidance torque's scale is d_t x g_cmd (a lateral command far
+    from the reference's gets little guidance); 0 (the paper): d_t whatever the command."""
+    import dataclasses
+
+    from omnimimic_jax.env import guidance, schedules
+    from omnimimic_jax.env.state import Progress
+
+    env, tables = trot_env["env"], trot_env["tables"]
+    state = trot_env["reset"](trot_env["params"], jax.random.split(jax.random.PRNGKey(7), 4))
+    one = jax.tree.map(lambda x: x[0], state)
+    ref_command = tables.command[one.ref.gait, one.ref.condition, one.ref.frame]
+    progress = Progress.at(iteration=jnp.asarray(100), control_steps=jnp.asarray(2400.0))
+
+    @jax.jit
+    def scale(command, gate):
+        cfg = dataclasses.replace(
+            env.config, guidance=dataclasses.replace(env.config.guidance, command_gate=gate)
+        )
+        s = one.replace(command=command)
+        sched = schedules.at(cfg, progress)
+        guide = env._guidance(cfg, tables, env.model, s.data, s, 0.0, sched)
+        return guide.d_t, guide.g_cmd, sched.d_t
+
+    d_paper, _, d_t = scale(ref_command, 0.0)
+    assert float(d_t) == pytest.approx(0.998**24, rel=1e-6)
+    assert float(d_paper) == pytest.approx(float(d_t), rel=1e-6)
+    sideways = ref_command + jnp.array([0.0, 1.5, 0.0])
+    d_side_paper, _, _ = scale(sideways, 0.0)
+    d_side, g_cmd, _ = scale(sideways, 1.0)
+    assert float(d_side_paper) == pytest.approx(float(d_t), rel=1e-6)
+    assert float(g_cmd) == pytest.approx(np.exp(-(3.0**2) / 3.0), rel=1e-5)  # (1.5 / 0.5)^2 over 3 axes
+    assert float(d_side) == pytest.approx(float(d_t) * float(g_cmd), rel=1e-5)
+    d_matched, g_one, _ = scale(ref_command, 1.0)
+    assert float(g_one) == pytest.approx(1.0) and float(d_matched) == pytest.approx(float(d_t), rel=1e-6)
+    assert float(guidance.command_weight(g_cmd, 0.0)) == 1.0

@@ -112,6 +112,16 @@ def test_force_feedback_and_gate():
     assert guidance.guidance_gate(0.5, 1.0, 0.0, 1.0, 0.6) == pytest.approx(0.3)
 
 
+def test_command_weight():
+    # 1 - k (1 - g): k = 0 leaves a term as it is (the paper), k = 1 scales it by g, k = 0.5 halfway.
+    assert float(guidance.command_weight(0.2, 0.0)) == 1.0
+    assert float(guidance.command_weight(0.2, 1.0)) == pytest.approx(0.2)
+    assert float(guidance.command_weight(0.2, 0.5)) == pytest.approx(0.6)
+    # Sideways 1 m/s from a reference at (0.8, 0, 0), tolerances 0.5: g_cmd = exp(-(2^2) / 3) = 0.264.
+    g_cmd = guidance.command_compatibility(jnp.array([0.8, 1.0, 0]), jnp.array([0.8, 0, 0]), jnp.full(3, 0.5))
+    assert float(guidance.command_weight(g_cmd, 1.0)) == pytest.approx(np.exp(-4.0 / 3.0), rel=1e-6)
+
+
 def test_doce_at_p0_is_the_reference_command():
     ref = jnp.array([0.8, 0.13, -0.05])
     out = doce.doce_command(jax.random.PRNGKey(0), ref, 1, 1, 0.0)

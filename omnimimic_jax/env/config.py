@@ -68,6 +68,10 @@ class GuidanceConfig:
     gamma_tau: float = 0.05
     stable_weight: float = 1.0  # weight of the stable-support indicator in the gate
     touchdown_frames: int = 2  # "near touchdown": a reference touchdown within +-2 frames
+    # tau_guide x (1 - k (1 - g_cmd)) (guidance.command_weight): k = 0 is the paper, whose kinematic
+    # term Kp (q_ref - q) pulls toward the clip's joints whatever the command; k = 1 leaves a command
+    # the clip cannot serve (sideways from a forward trot) unguided.
+    command_gate: float = 0.0
 
 
 @sweepable("change_gait")

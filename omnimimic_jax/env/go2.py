@@ -63,7 +63,7 @@ class Guide:
     confidence: jnp.ndarray  # c_t
     q_ref: jnp.ndarray  # [12] reference joint angles (rad)
     residual: jnp.ndarray  # [12] alpha(i) g_t clip(dtau_phy) (N m)
-    d_t: jnp.ndarray  # the prior's applied decay (0 where guidance is off)
+    d_t: jnp.ndarray  # the prior's applied scale: d_t, x command_weight (0 where guidance is off)
 
 
 @struct.dataclass
@@ -466,7 +466,7 @@ class Go2Env:
             confidence=conf,
             q_ref=q_ref,
             residual=residual,
-            d_t=sched.d_t,
+            d_t=sched.d_t * guidance.command_weight(g_cmd, g.command_gate),
         )
 
     def _measure(self, cfg, model, data, substep_forces, last_foot_pos) -> Measurement:
@@ -509,7 +509,7 @@ class Go2Env:
         stand = jnp.linalg.norm(state.command[:2]) < cfg.command.stand_threshold
         q_imit = jnp.where(stand, self.default_pose, guide.q_ref)
         feet_imit = jnp.where(stand, self.default_feet_heading, frame_of(t, "feet_heading", ref))
-        compatible = 1.0 - cfg.imitation_command_gate * (1.0 - guide.g_cmd)
+        compatible = guidance.command_weight(guide.g_cmd, cfg.imitation_command_gate)
         qpos = m.data.qpos
         physics, physics_terms, impulse = self._physics_reward(
             cfg, t, state, ref, sched, guide.g_cmd, guide.gate, m.contact, m.load_share, m.total_fz,

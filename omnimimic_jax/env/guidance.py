@@ -23,6 +23,14 @@ def command_compatibility(command, reference_command, tolerance):
     return jnp.exp(-jnp.mean(((command - reference_command) / tolerance) ** 2))
 
 
+def command_weight(g_cmd, strength):
+    """1 - k (1 - g_cmd): a term weighted by command compatibility with strength k in [0, 1] (k = 0: not
+    weighted, the paper; k = 1: scaled by g_cmd itself). A departure from the paper, for the lateral
+    diagnostics: the imitation terms (``EnvConfig.imitation_command_gate``) and the whole guidance torque
+    (``GuidanceConfig.command_gate``) may be weighted so."""
+    return 1.0 - strength * (1.0 - g_cmd)
+
+
 def guidance_gate(g_cmd, stable_support, near_touchdown, ref_in_contact, stable_weight):
     """g_t = g_cmd * max(w_stable * stable, touchdown * any-reference-contact): zero in reference flight."""
     touchdown = near_touchdown * ref_in_contact
