@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Issue #43's screening sweep: nine variants of trot_pace_canter_pronk as one vmapped program, at one
+# equal, reduced budget (2,048 envs each, 800 iterations, DOCE's expansion over the first 700), each
+# changing one thing from the paper's setting:
+#   0 paper            the paper's setting at the screening budget
+#   1 task_only        no style group, no guidance, no physics reward, full command box from the start
+#   2 decay_0.99       APEX's prior decay 0.99^(n_t/100) instead of 0.998
+#   3 decay_0.995
+#   4 imitation_x4     joint and feet imitation kernels 4x wider (sigma 0.04)
+#   5 imitation_gate   the imitation terms weighted by command compatibility (env.imitation_command_gate)
+#   6 task_kernel_x4   lin-vel tracking kernel 4x wider (sigma 1.0): large errors keep a gradient
+#   7 mirror_loss      rsl_rl's symmetry loss, weight 0.1 (learner.ppo.mirror_coef)
+#   8 guidance_gate    the guidance torque weighted by command compatibility (env.guidance.command_gate)
+# One GPU call's worth (LIMIT_S), continued by the next from the packs in STATE_DIR (see sweep.sh).
+#
+#   experiments/jobs/lateral_screening.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
+set -u
+limit=${1:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
+runs=${2:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
+shift 2
+exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 2048 --iterations 800 \
+  --vary 'learner.ppo.group_weights=(0.5,0.5),(0,1),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5)' \
+  --vary 'env.guidance.enabled=true,false,true,true,true,true,true,true,true' \
+  --vary 'env.physics_reward.enabled=true,false,true,true,true,true,true,true,true' \
+  --vary 'env.command.curriculum_iterations=700,1,700,700,700,700,700,700,700' \
+  --vary 'env.guidance.decay_base=0.998,0.998,0.99,0.995,0.998,0.998,0.998,0.998,0.998' \
+  --vary 'env.sigmas.joint_imitation=0.01,0.01,0.01,0.01,0.04,0.01,0.01,0.01,0.01' \
+  --vary 'env.sigmas.feet_imitation=0.01,0.01,0.01,0.01,0.04,0.01,0.01,0.01,0.01' \
+  --vary 'env.imitation_command_gate=0,0,0,0,0,1,0,0,0' \
+  --vary 'env.sigmas.lin_vel_tracking=0.25,0.25,0.25,0.25,0.25,0.25,1.0,0.25,0.25' \
+  --vary 'learner.ppo.mirror_coef=0,0,0,0,0,0,0,0.1,0' \
+  --vary 'env.guidance.command_gate=0,0,0,0,0,0,0,0,1' \
+  "$@"
