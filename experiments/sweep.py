@@ -193,20 +193,38 @@ def final_metrics(run_dir: Path, last: int = LAST_ITERATIONS) -> dict:
     return out | {"iteration": int(rows[-1]["iteration"]), "over_iterations": len(rows)}
 
 
+REFERENCE_ERRORS = ("q", "h", "x_ee")  # the reference protocol's motion-fidelity errors in the summary
+
+
 def evaluation_scores(run_dir: Path) -> dict:
-    """Grid-9^3 (mean, per gait, per-axis agreement over all gaits) of ``RUN/evaluation/results.json``."""
+    """The scores of ``RUN/evaluation/results.json`` that the summary shows, for the protocols it holds:
+    Grid-9^3 (mean, per gait, per-axis agreement over all gaits); the qualitative protocol's successes
+    (of its 8 sign combinations) and lateral response (mean of sign(vy*) x mean vy over them: 1 follows
+    the +-1 m/s lateral commands, 0 ignores them); the reference protocol's q, h, x_ee (means over
+    gaits and both directions)."""
     path = run_dir / "evaluation" / "results.json"
     if not path.is_file():
         return {}
     results = json.loads(path.read_text())
+    out = {}
     grid9 = results.get("grid9")
-    if not grid9:
-        return {}
-    return {
-        "grid9": grid9["mean"],
-        "grid9_per_gait": grid9["per_gait"],
-        "agreement": grid9.get("all_gaits_agreement"),  # (vx, vy, wz) %, over all gaits
-    }
+    if grid9:
+        out |= {
+            "grid9": grid9["mean"],
+            "grid9_per_gait": grid9["per_gait"],
+            "agreement": grid9.get("all_gaits_agreement"),  # (vx, vy, wz) %, over all gaits
+        }
+    qualitative = results.get("qualitative")
+    if qualitative:
+        out["qualitative_successes"] = sum(bool(r["success"]) for r in qualitative)
+        out["lateral_response"] = sum(
+            (1.0 if r["command"][1] > 0 else -1.0) * r["mean_velocity"][1] for r in qualitative
+        ) / len(qualitative)
+    reference = results.get("reference")
+    if reference:
+        cells = [d for per_gait in reference["per_gait"].values() for d in per_gait.values()]
+        out["reference"] = {k: sum(c[k] for c in cells) / len(cells) for k in REFERENCE_ERRORS}
+    return out
 
 
 def summarize(sweep_dir: Path, name: str, spec: dict, variants_: list[Variant]) -> dict:
@@ -246,12 +264,18 @@ def sweep_markdown(summary: dict) -> str:
         "vx %",
         "vy %",
         "wz %",
+        "qualitative",
+        "lateral",
+        *REFERENCE_ERRORS,
     ]
     lines = [
         f"# Sweep of `{summary['experiment']}`",
         "",
         f"Training metrics: means over the last {LAST_ITERATIONS} iterations of each run's `metrics.jsonl`; "
-        "Grid-9^3 and its per-axis agreement over all gaits from `RUN/evaluation/results.json`.",
+        "from `RUN/evaluation/results.json`: Grid-9^3 and its per-axis agreement over all gaits; the "
+        "qualitative protocol's successes of 8 and its lateral response (mean of sign(vy*) x mean vy: 1 "
+        "follows the +-1 m/s lateral commands, 0 ignores them); the reference protocol's q (rad), h (m), "
+        "x_ee (m), means over gaits and directions.",
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
@@ -266,6 +290,9 @@ def sweep_markdown(summary: dict) -> str:
             *(_fmt(t.get(k), 4 if k.endswith("reward") else 3) for k, _ in SUMMARY_METRICS),
             _fmt(e.get("grid9"), 4),
             *(_fmt(a, 1) for a in agreement),
+            "" if "qualitative_successes" not in e else f"{e['qualitative_successes']}/8",
+            _fmt(e.get("lateral_response"), 2),
+            *(_fmt(e.get("reference", {}).get(k), 3) for k in REFERENCE_ERRORS),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -175,3 +175,31 @@ def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, 
     assert "0.5000 | 90.0 | 60.0 | 85.0 |" in table
     sweep.main([*args, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
     assert len(evaluated) == 2  # finished and evaluated: nothing runs again
+
+
+def test_the_summary_reads_every_protocol_it_finds(tmp_path):
+    run = tmp_path / "v0_base"
+    (run / "evaluation").mkdir(parents=True)
+    qualitative = [
+        {"command": [1.0, 1.0, 1.0], "mean_velocity": [0.9, 0.6, 0.9], "success": True},
+        {"command": [1.0, -1.0, 1.0], "mean_velocity": [0.9, 0.2, 0.9], "success": False},
+    ]
+    reference = {
+        "per_gait": {
+            "trot": {
+                "forward": {"q": 0.2, "h": 0.02, "x_ee": 0.06},
+                "backward": {"q": 0.4, "h": 0.04, "x_ee": 0.1},
+            }
+        }
+    }
+    results = {"qualitative": qualitative, "reference": reference}
+    (run / "evaluation" / "results.json").write_text(json.dumps(results))
+    scores = sweep.evaluation_scores(run)
+    # One success; lateral response (+0.6 - 0.2) / 2 = 0.2 (the second goes the wrong way); q, h, x_ee
+    # means of the two directions.
+    assert scores["qualitative_successes"] == 1 and scores["lateral_response"] == pytest.approx(0.2)
+    assert scores["reference"] == pytest.approx({"q": 0.3, "h": 0.03, "x_ee": 0.08})
+    assert "grid9" not in scores
+    row = {"label": "v0_base", "values": {}, "iterations": 2, "done": 2, "training": {}, "evaluation": scores}
+    table = sweep.sweep_markdown({"experiment": NAME, "variants": [row]})
+    assert "| 1/8 | 0.20 | 0.300 | 0.030 | 0.080 |" in table
