@@ -13,7 +13,8 @@
 #   8 guidance_gate    the guidance torque weighted by command compatibility (env.guidance.command_gate)
 # One GPU call's worth (LIMIT_S), continued by the next from the packs in STATE_DIR (see sweep.sh).
 #
-#   experiments/jobs/lateral_screening.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
+#   experiments/jobs/lateral_screening.sh LIMIT_S RUNS_DIR [more experiments.sweep options: a later
+#   --num-envs or --iterations overrides the default budget, for all variants alike]
 set -u
 limit=${1:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
