@@ -13,13 +13,16 @@ from omnimimic_jax.evaluation.rollout import evaluation_params, first_done, roll
 from omnimimic_jax.learn import networks
 
 
-def test_rollout_from_given_references_keeps_commands_fixed(trot_env):
+def test_rollout_from_given_references_keeps_commands_fixed_and_loops_the_clip(trot_env):
+    """Commands stay as given; the reference frame advances by one per step and, in evaluation, wraps
+    to the clip's start instead of timing out (env 2 starts two frames before the end)."""
     ev = config.evaluation_config(trot_env["config"])
     assert ev.command.resample_steps >= 10**6 and ev.episode.joint_noise == 0.0 and not ev.domain.enabled
     env = go2.Go2Env(ev, trot_env["tables"])
-    frames = jnp.array([0, 10, 50, 100], jnp.int32)
-    refs = Reference(gait=jnp.zeros(4, jnp.int32), condition=jnp.array([0, 1, 2, 3]), frame=frames)
-    commands = jnp.array([[0.5, 0.0, 0.0], [-0.5, 0.2, 0.3], [0.0, -1.0, 0.0], [1.0, 1.0, -1.0]])
+    num_frames = int(trot_env["tables"].num_frames[0])
+    frames = jnp.array([0, 10, num_frames - 3, 100], jnp.int32)
+    refs = Reference(gait=jnp.zeros(4, jnp.int32), condition=jnp.array([0, 1, 0, 3]), frame=frames)
+    commands = jnp.array([[0.5, 0.0, 0.0], [-0.5, 0.2, 0.3], [0.0, 0.0, 0.0], [1.0, 1.0, -1.0]])
     actor = networks.make_actor("smp")
     params = actor.init(jax.random.PRNGKey(0), jnp.zeros((1, 49)))
     rec = rollout(env, lambda obs: actor.apply(params, obs), refs, commands, steps=12)
@@ -30,9 +33,16 @@ def test_rollout_from_given_references_keeps_commands_fixed(trot_env):
         assert n >= 1
         expected = np.tile(np.asarray(commands[b]), (n, 1))
         np.testing.assert_array_equal(np.asarray(rec.command[:n, b]), expected)
-        np.testing.assert_array_equal(np.asarray(rec.frame[:n, b]), int(frames[b]) + np.arange(n))
+        np.testing.assert_array_equal(
+            np.asarray(rec.frame[:n, b]), (int(frames[b]) + np.arange(n)) % num_frames
+        )
+    last = num_frames - 1
+    np.testing.assert_array_equal(np.asarray(rec.frame[:6, 2]), [last - 2, last - 1, last, 0, 1, 2])
+    assert float(np.asarray(rec.done[:, 2]).sum()) == 0.0  # the wrap is no time-out
     table = np.asarray(trot_env["tables"].contact)
-    np.testing.assert_array_equal(np.asarray(rec.ref_contact[0]), table[0, [0, 1, 2, 3], np.asarray(frames)])
+    np.testing.assert_array_equal(
+        np.asarray(rec.ref_contact[0]), table[0, np.asarray(refs.condition), np.asarray(frames)]
+    )
     # A fixed start: the reference state exactly (no joint noise), the same for every seed.
     reset_to = batch.batched_reset_to(env)
     p = evaluation_params(4)
@@ -40,7 +50,9 @@ def test_rollout_from_given_references_keeps_commands_fixed(trot_env):
     b = reset_to(p, jax.random.split(jax.random.PRNGKey(2), 4), refs, commands)
     np.testing.assert_array_equal(np.asarray(a.data.qpos), np.asarray(b.data.qpos))
     qpos_table = np.asarray(trot_env["tables"].qpos)
-    np.testing.assert_allclose(np.asarray(a.data.qpos), qpos_table[0, [0, 1, 2, 3], np.asarray(frames)])
+    np.testing.assert_allclose(
+        np.asarray(a.data.qpos), qpos_table[0, np.asarray(refs.condition), np.asarray(frames)]
+    )
 
 
 def test_first_done():
@@ -61,25 +73,13 @@ def test_standing_start_without_noise_is_the_default_pose(trot_env):
     np.testing.assert_allclose(np.asarray(s.command), [1.0, 0.0, 0.0])
 
 
-def test_evaluation_loops_the_clip_instead_of_timing_out(trot_env):
-    env = go2.Go2Env(config.evaluation_config(trot_env["config"]), trot_env["tables"])
-    last = int(trot_env["tables"].num_frames[0]) - 1
-    zeros = jnp.zeros(2, jnp.int32)
-    refs = Reference(gait=zeros, condition=zeros, frame=zeros + last - 2)
-    actor = networks.make_actor("dense")
-    params = actor.init(jax.random.PRNGKey(0), jnp.zeros((1, 49)))
-    rec = rollout(env, lambda obs: actor.apply(params, obs), refs, jnp.zeros((2, 3)), steps=6)
-    np.testing.assert_array_equal(np.asarray(rec.frame[:, 0]), [last - 2, last - 1, last, 0, 1, 2])
-    assert float(np.asarray(rec.done).sum()) == 0.0
-
-
 def test_training_times_out_at_the_clip_end(trot_env):
-    env, params = trot_env["env"], trot_env["params"]
+    params = trot_env["params"]
     last = int(trot_env["tables"].num_frames[0]) - 1
-    zeros = jnp.zeros(4, jnp.int32)
-    refs = Reference(gait=zeros, condition=zeros, frame=zeros + last - 1)
-    reset_to = jax.jit(batch.batched_reset_to(env))
-    state = reset_to(params, jax.random.split(jax.random.PRNGKey(0), 4), refs, jnp.zeros((4, 3)))
+    # The session's compiled reset and step (no program of its own): a reset state moved to the clip's
+    # second-to-last frame; only the frame counter decides a time-out.
+    state = trot_env["reset"](params, jax.random.split(jax.random.PRNGKey(0), 4))
+    state = state.replace(ref=state.ref.replace(frame=jnp.full(4, last - 1, jnp.int32)))
     state = trot_env["step"](params, state, jnp.zeros((4, 12)))  # to the last frame
     assert float(state.truncated.sum()) == 0.0 and np.all(np.asarray(state.ref.frame) == last)
     state = trot_env["step"](params, state, jnp.zeros((4, 12)))  # past it: time-out, not failure
