@@ -13,17 +13,19 @@
 #   8 guidance_gate    the guidance torque weighted by command compatibility (env.guidance.command_gate)
 # One GPU call's worth (LIMIT_S), continued by the next from the packs in STATE_DIR (see sweep.sh).
 #
-#   experiments/jobs/lateral_screening.sh LIMIT_S RUNS_DIR [more experiments.sweep options: a later
-#   --num-envs or --iterations overrides the default budget, for all variants alike]
+#   [CURRICULUM=I_c] experiments/jobs/lateral_screening.sh LIMIT_S RUNS_DIR [more experiments.sweep
+#   options: a later --num-envs or --iterations overrides the default budget, for all variants alike;
+#   CURRICULUM, default 700, is DOCE's I_c of every variant but the task-only one]
 set -u
 limit=${1:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
 shift 2
+c=${CURRICULUM:-700}
 exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 2048 --iterations 800 \
   --vary 'learner.ppo.group_weights=(0.5,0.5),(0,1),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5)' \
   --vary 'env.guidance.enabled=true,false,true,true,true,true,true,true,true' \
   --vary 'env.physics_reward.enabled=true,false,true,true,true,true,true,true,true' \
-  --vary 'env.command.curriculum_iterations=700,1,700,700,700,700,700,700,700' \
+  --vary "env.command.curriculum_iterations=$c,1,$c,$c,$c,$c,$c,$c,$c" \
   --vary 'env.guidance.decay_base=0.998,0.998,0.99,0.995,0.998,0.998,0.998,0.998,0.998' \
   --vary 'env.sigmas.joint_imitation=0.01,0.01,0.01,0.01,0.04,0.01,0.01,0.01,0.01' \
   --vary 'env.sigmas.feet_imitation=0.01,0.01,0.01,0.01,0.04,0.01,0.01,0.01,0.01' \
