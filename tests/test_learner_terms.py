@@ -63,7 +63,7 @@ def test_ppo_loss_on_a_hand_built_batch():
     entropy = 12 * 0.5 * np.log(2 * np.pi * np.e)
     assert float(parts.entropy) == pytest.approx(entropy, rel=1e-6)
     assert float(total) == pytest.approx(float(parts.surrogate) + 0.455 - 0.01 * entropy, rel=1e-5)
-    assert float(parts.mirror) == 0.0  # no mirrored means given: no mirror term
+    assert float(parts.mirror) == 0.0  # no mirror loss given: no mirror term
 
     # The mirror loss: sample 0's mean has FL hip +0.24, its mirror image FR hip -0.24; the mirrored
     # observation's mean says FR hip 0 and FL thigh 0.12 (mirror target 0): (0.24^2 + 0.12^2) / (2 x 12).
@@ -74,7 +74,7 @@ def test_ppo_loss_on_a_hand_built_batch():
     mirrored_target = jnp.zeros((2, 12)).at[0, 3].set(-0.24)
     assert float(ppo.mirror_loss(mirrored_target, mean)) == 0.0
     cfg = ppo.PPOConfig(mirror_coef=0.1)
-    total_m, parts_m = ppo.ppo_loss(mean, log_std, new_values, batch, cfg, mirrored)
+    total_m, parts_m = ppo.ppo_loss(mean, log_std, new_values, batch, cfg, ppo.mirror_loss(mirrored, mean))
     base, _ = ppo.ppo_loss(mean, log_std, new_values, batch, cfg)
     assert float(parts_m.mirror) == pytest.approx(expected, rel=1e-6)
     assert float(total_m - base) == pytest.approx(0.1 * expected, rel=1e-4)

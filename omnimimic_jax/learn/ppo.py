@@ -133,13 +133,13 @@ def mirror_loss(mirrored_out, actor_out):
     return jnp.mean((mirrored_out - target) ** 2)
 
 
-def ppo_loss(actor_out, log_std, values, batch: Minibatch, config: PPOConfig, mirrored_out=None):
+def ppo_loss(actor_out, log_std, values, batch: Minibatch, config: PPOConfig, mirror=0.0):
     """Total loss and its parts: surrogate + value_coef x value - entropy_coef x entropy
     + mirror_coef x mirror.
 
     ``actor_out`` [N, 12] the new means and ``values`` [2, N] the new style and task values; the value
-    loss is averaged over the two heads. ``mirrored_out`` [N, 12]: the new means for
-    ``batch.mirrored_obs`` (None: no mirror term, its part is 0).
+    loss is averaged over the two heads. ``mirror``: the :func:`mirror_loss` of the new means (0 where
+    it is not computed).
     """
     log_prob = networks.gaussian_log_prob(actor_out, log_std, batch.action)
     surrogate = clipped_surrogate(log_prob, batch.log_prob, batch.advantage, config.clip)
@@ -152,7 +152,7 @@ def ppo_loss(actor_out, log_std, values, batch: Minibatch, config: PPOConfig, mi
         )
     )
     entropy = networks.gaussian_entropy(log_std)
-    mirror = jnp.zeros(()) if mirrored_out is None else mirror_loss(mirrored_out, actor_out)
+    mirror = jnp.asarray(mirror, jnp.float32)
     total = (
         surrogate + config.value_coef * value - config.entropy_coef * entropy + config.mirror_coef * mirror
     )

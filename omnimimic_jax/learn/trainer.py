@@ -20,7 +20,7 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
-from omnimimic_jax.core import reflection, settings
+from omnimimic_jax.core import settings
 from omnimimic_jax.core.observation import GAIT_CODE, reflect_observation
 from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.env import batch as env_batch
@@ -344,12 +344,10 @@ class Trainer:
             returns.append(ret)
         combined = ppo.combine_advantages(advantages, cfg.group_weights)
         n = cfg.steps_per_env * self.num_envs
-        actor_terms = self.env.actor_obs_terms
+        mirrored = reflect_observation(traj.obs, self.env.actor_obs_terms)
         return ppo.Minibatch(
             obs=normalizer.normalize(state.actor_stats, traj.obs).reshape(n, -1),
-            mirrored_obs=normalizer.normalize(
-                state.actor_stats, reflect_observation(traj.obs, actor_terms)
-            ).reshape(n, -1),
+            mirrored_obs=normalizer.normalize(state.actor_stats, mirrored).reshape(n, -1),
             critic_obs=normalizer.normalize(state.critic_stats, traj.critic_obs).reshape(n, -1),
             action=traj.action.reshape(n, -1),
             log_prob=traj.log_prob.reshape(n),
@@ -400,12 +398,12 @@ class Trainer:
 
         def loss_fn(p: Params, mb: ppo.Minibatch):
             mean = self.actor.apply(p.actor, mb.obs)
-            # The mirrored means cost a second actor pass: only where the mirror loss counts (a sweep's
-            # variants, vmapped, compute both branches).
-            mirrored = jax.lax.cond(
+            # The mirror loss costs a second actor pass: only where it counts (a sweep's variants,
+            # vmapped, compute both branches).
+            mirror = jax.lax.cond(
                 cfg.mirror_coef > 0,
-                lambda: self.actor.apply(p.actor, mb.mirrored_obs),
-                lambda: reflection.reflect_joints(jax.lax.stop_gradient(mean)),
+                lambda: ppo.mirror_loss(self.actor.apply(p.actor, mb.mirrored_obs), mean),
+                lambda: jnp.zeros((), mean.dtype),
             )
             values = jnp.stack(
                 [
@@ -413,7 +411,7 @@ class Trainer:
                     self.critic.apply(p.critic_task, mb.critic_obs),
                 ]
             )
-            return ppo.ppo_loss(mean, p.log_std, values, mb, cfg, mirrored)
+            return ppo.ppo_loss(mean, p.log_std, values, mb, cfg, mirror)
 
         def minibatch_step(carry, mb: ppo.Minibatch):
             p, o, rate = carry
