@@ -1,0 +1,83 @@
+"""python artifacts/diagnostics/lateral/imitation_probe.py OUT.json (CPU, about 3 min).
+
+The shipped full-method policy in the evaluation env (nominal dynamics, no guidance), every gait, from
+its forward and its time-reversed clip: at the clip's own mean command, and with +-1 m/s added
+laterally. Per case: the mean body velocity, and the raw joint and feet imitation kernels
+exp(-e / sigma) (1 = on the clip). Question: the policy steps sideways only when moving backward;
+does it imitate the reversed clips less well, so that leaving them costs less style reward?"""
+
+import dataclasses
+import json
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from experiments import configs
+from omnimimic_jax.core import settings
+from omnimimic_jax.env import batch
+from omnimimic_jax.env.config import evaluation_config
+from omnimimic_jax.env.randomize import nominal_domain
+from omnimimic_jax.env.state import EnvParams, Progress, Reference
+from omnimimic_jax.evaluation.rollout import export_actor
+from omnimimic_jax.experiment.run import build_env
+from omnimimic_jax.policy import export_format
+
+src = "assets/policies/trot_pace_canter_pronk"
+description, arrays = export_format.read_export(src)
+cfg = configs.get("trot_pace_canter_pronk")
+ev = evaluation_config(cfg.env)
+env = build_env(dataclasses.replace(cfg, env=ev))
+actor = export_actor(description, arrays)
+
+starts = np.array([0, 20, 40, 60])
+offsets = (("clip", 0.0), ("+1 lateral", 1.0), ("-1 lateral", -1.0))
+cases = []  # (gait index, condition, offset label, command [3])
+for g, _ in enumerate(ev.gaits):
+    for condition in (0, 1):
+        clip_command = np.asarray(env.tables.command[g, condition]).mean(axis=0)
+        for label, vy in offsets:
+            cases.append((g, condition, label, clip_command + np.array([0.0, vy, 0.0])))
+n = len(cases) * len(starts)
+cmds = jnp.asarray(np.repeat([c[3] for c in cases], len(starts), axis=0), jnp.float32)
+refs = Reference(
+    gait=jnp.asarray(np.repeat([c[0] for c in cases], len(starts)), jnp.int32),
+    condition=jnp.asarray(np.repeat([c[1] for c in cases], len(starts)), jnp.int32),
+    frame=jnp.asarray(np.tile(starts, len(cases)), jnp.int32),
+)
+domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (n, *x.shape)), nominal_domain())
+steps, settle = 250, 50
+reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
+scale = {k: getattr(ev.rewards, k) * ev.control_dt for k in ("joint_imitation", "feet_imitation")}
+
+
+@jax.jit
+def run(env_settings):
+    params = EnvParams(domain=domain, progress=Progress.at(2400.0, 2400.0 * 24), settings=env_settings)
+    s0 = reset_to(params, jax.random.split(jax.random.PRNGKey(0), n), refs, cmds)
+
+    def one(s, _):
+        nxt = step(params, s, actor(s.obs))
+        return nxt, (nxt.base_velocity, nxt.style.joint_imitation, nxt.style.feet_imitation, nxt.done)
+
+    return jax.lax.scan(one, s0, None, length=steps)[1]
+
+
+vel, joint, feet, done = jax.device_get(run(settings.as_arrays(ev)))
+rows = []
+for k, (g, condition, label, command) in enumerate(cases):
+    sl = slice(len(starts) * k, len(starts) * (k + 1))
+    row = {
+        "gait": ev.gaits[g],
+        "clip": ("forward", "reversed")[condition],
+        "case": label,
+        "command": np.round(command, 2).tolist(),
+        "mean_velocity": np.round(vel[settle:, sl].mean(axis=(0, 1)), 2).tolist(),
+        "joint_imitation": round(float(joint[settle:, sl].mean() / scale["joint_imitation"]), 3),
+        "feet_imitation": round(float(feet[settle:, sl].mean() / scale["feet_imitation"]), 3),
+        "episode_ends": int(done[:, sl].sum()),
+    }
+    rows.append(row)
+    print(row, flush=True)
+json.dump({"policy": src, "steps": steps, "settle": settle, "rows": rows}, open(sys.argv[1], "w"), indent=1)
