@@ -166,3 +166,80 @@ def test_queue_with_no_protocols_trains_only_and_keeps_no_evaluation_time(queue,
     trains = [c for c in calls if c.startswith("experiments.train ablation_b")]
     assert len(trains) == 2 and int(trains[0].split("--time-limit ")[1].split()[0]) > 1000 - 170
     assert not list((tmp_path / "m/ablation_b/run0").glob("evaluation"))
+
+
+# Stands in for python3 in sweep.sh: -m experiments.sweep NAME --runs-dir RUNS ... continues the sweep it
+# finds under RUNS/sweeps/NAME (saying so) or writes one of FAKE_VARIANTS variants, each with
+# FAKE_STATE_MB of incompressible portable state, an Orbax checkpoint and a TensorBoard file.
+FAKE_SWEEP_PYTHON = f"""#!{sys.executable}
+import os, sys
+from pathlib import Path
+
+args = sys.argv[1:]
+name, rest = args[2], args[3:]
+root = Path(rest[rest.index("--runs-dir") + 1]) / "sweeps" / name
+found = sorted(root.glob("*/sweep.json"))
+if found:
+    print(f"continued {{found[-1].parent}}")
+    sys.exit(0)
+sweep = root / "2026-12-21_00-00-00"
+for k in range(int(os.environ["FAKE_VARIANTS"])):
+    run = sweep / f"v{{k}}"
+    for sub in ("checkpoints/2", "tb", "policy"):
+        (run / sub).mkdir(parents=True)
+    (run / "checkpoints/2/state").write_text("not packed")
+    (run / "tb/events").write_text("not packed")
+    (run / "config.json").write_text("{{}}")
+    (run / "policy/policy.json").write_text("{{}}")
+    (run / "portable.npz").write_bytes(os.urandom(int(float(os.environ["FAKE_STATE_MB"]) * 1e6)))
+(sweep / "sweep.json").write_text("{{}}")
+(sweep / "sweep.md").write_text("table")
+print("trained")
+"""
+
+
+def _sweep_call(tmp_path, runs, out, variants, state_mb, state_dir=None):
+    fake = tmp_path / "python"
+    fake.write_text(FAKE_SWEEP_PYTHON)
+    fake.chmod(0o755)
+    env = dict(os.environ, PYTHON=str(fake), OUT=str(out), FAKE_VARIANTS=str(variants))
+    env |= {"FAKE_STATE_MB": str(state_mb)}
+    env.pop("STATE_DIR", None)
+    if state_dir is not None:
+        env["STATE_DIR"] = str(state_dir)
+    done = subprocess.run(
+        ["bash", str(JOBS / "sweep.sh"), "60", str(runs), "trot_pace_canter_pronk", "--vary", "k=1,2"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout
+
+
+def test_sweep_packs_in_parts_that_come_back_and_restore_on_another_machine(tmp_path):
+    """Three variants of 6 MB state: one archive in two parts of at most 15 MiB (a device call brings
+    back files of 16 MiB at most) without checkpoints or TensorBoard files, which a fresh machine given
+    them as STATE_DIR unpacks byte for byte and continues; nine variants of 7 MB are refused loudly."""
+    out = _sweep_call(tmp_path, tmp_path / "m1", tmp_path / "packs", variants=3, state_mb=6)
+    parts = sorted((tmp_path / "packs").glob("sweep_trot_pace_canter_pronk.tgz.part*"))
+    assert [p.name[-6:] for p in parts] == ["part00", "part01"]
+    assert all(p.stat().st_size <= 15 * 1048576 for p in parts) and "over what a device call" not in out
+    assert (tmp_path / "packs" / "sweep_trot_pace_canter_pronk.log").is_file()
+    whole = tmp_path / "whole.tgz"
+    whole.write_bytes(b"".join(p.read_bytes() for p in parts))
+    names = packed_names(whole)
+    stamp = "sweeps/trot_pace_canter_pronk/2026-12-21_00-00-00"
+    assert {f"{stamp}/sweep.md", f"{stamp}/v2/portable.npz", f"{stamp}/v0/policy/policy.json"} <= names
+    assert not any("/checkpoints" in n or "/tb" in n for n in names)
+
+    out = _sweep_call(tmp_path, tmp_path / "m2", tmp_path / "packs2", 3, 6, state_dir=tmp_path / "packs")
+    assert "restored 2 part(s) of sweep_trot_pace_canter_pronk.tgz" in out
+    assert "continued" in (tmp_path / "packs2" / "sweep_trot_pace_canter_pronk.log").read_text()
+    for k in range(3):
+        a, b = (tmp_path / m / stamp / f"v{k}" / "portable.npz" for m in ("m1", "m2"))
+        assert a.read_bytes() == b.read_bytes()
+
+    out = _sweep_call(tmp_path, tmp_path / "m3", tmp_path / "packs3", variants=9, state_mb=7.4)
+    assert "over what a device call brings back" in out

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue #43's screening sweep: nine variants of trot_pace_canter_pronk as one vmapped program, at one
+# Issue #43's screening sweep: eight variants of trot_pace_canter_pronk as one vmapped program, at one
 # equal, reduced budget (2,048 envs each, 800 iterations, DOCE's expansion over the first 700), each
 # changing one thing from the paper's setting:
 #   0 paper            the paper's setting at the screening budget
@@ -10,8 +10,11 @@
 #   5 imitation_gate   the imitation terms weighted by command compatibility (env.imitation_command_gate)
 #   6 task_kernel_x4   lin-vel tracking kernel 4x wider (sigma 1.0): large errors keep a gradient
 #   7 mirror_loss      rsl_rl's symmetry loss, weight 0.1 (learner.ppo.mirror_coef)
-#   8 guidance_gate    the guidance torque weighted by command compatibility (env.guidance.command_gate)
-# One GPU call's worth (LIMIT_S), continued by the next from the packs in STATE_DIR (see sweep.sh).
+# Eight, not more: a device call brings back about 8 variants' packs (sweep.sh). The guidance torque
+# weighted by command compatibility (env.guidance.command_gate = 1) waits for a second sweep: the prior
+# left late in training is ~5 % of the joint torque (artifacts/diagnostics/lateral/guidance_probe.json).
+# Size LIMIT_S for the sweep to finish in one call (sweep.sh: a fresh machine cannot be handed eight
+# variants' states), or continue it on the same warm machine.
 #
 #   [CURRICULUM=I_c] experiments/jobs/lateral_screening.sh LIMIT_S RUNS_DIR [more experiments.sweep
 #   options: a later --num-envs or --iterations overrides the default budget, for all variants alike;
@@ -22,15 +25,14 @@ runs=${2:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
 shift 2
 c=${CURRICULUM:-700}
 exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 2048 --iterations 800 \
-  --vary 'learner.ppo.group_weights=(0.5,0.5),(0,1),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5)' \
-  --vary 'env.guidance.enabled=true,false,true,true,true,true,true,true,true' \
-  --vary 'env.physics_reward.enabled=true,false,true,true,true,true,true,true,true' \
-  --vary "env.command.curriculum_iterations=$c,1,$c,$c,$c,$c,$c,$c,$c" \
-  --vary 'env.guidance.decay_base=0.998,0.998,0.99,0.995,0.998,0.998,0.998,0.998,0.998' \
-  --vary 'env.sigmas.joint_imitation=0.01,0.01,0.01,0.01,0.04,0.01,0.01,0.01,0.01' \
-  --vary 'env.sigmas.feet_imitation=0.01,0.01,0.01,0.01,0.04,0.01,0.01,0.01,0.01' \
-  --vary 'env.imitation_command_gate=0,0,0,0,0,1,0,0,0' \
-  --vary 'env.sigmas.lin_vel_tracking=0.25,0.25,0.25,0.25,0.25,0.25,1.0,0.25,0.25' \
-  --vary 'learner.ppo.mirror_coef=0,0,0,0,0,0,0,0.1,0' \
-  --vary 'env.guidance.command_gate=0,0,0,0,0,0,0,0,1' \
+  --vary 'learner.ppo.group_weights=(0.5,0.5),(0,1),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5)' \
+  --vary 'env.guidance.enabled=true,false,true,true,true,true,true,true' \
+  --vary 'env.physics_reward.enabled=true,false,true,true,true,true,true,true' \
+  --vary "env.command.curriculum_iterations=$c,1,$c,$c,$c,$c,$c,$c" \
+  --vary 'env.guidance.decay_base=0.998,0.998,0.99,0.995,0.998,0.998,0.998,0.998' \
+  --vary 'env.sigmas.joint_imitation=0.01,0.01,0.01,0.01,0.04,0.01,0.01,0.01' \
+  --vary 'env.sigmas.feet_imitation=0.01,0.01,0.01,0.01,0.04,0.01,0.01,0.01' \
+  --vary 'env.imitation_command_gate=0,0,0,0,0,1,0,0' \
+  --vary 'env.sigmas.lin_vel_tracking=0.25,0.25,0.25,0.25,0.25,0.25,1.0,0.25' \
+  --vary 'learner.ppo.mirror_coef=0,0,0,0,0,0,0,0.1' \
   "$@"

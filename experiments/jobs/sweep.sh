@@ -1,9 +1,16 @@
 #!/usr/bin/env bash
 # One time-limited GPU call's worth of a sweep (experiments.sweep): continue the latest sweep of NAME
-# asked with the same options under RUNS_DIR (or start one) within LIMIT_S seconds, then pack every
-# variant as OUT/<variant>.tgz (its run directory without Orbax checkpoints and TensorBoard files, plus
-# the sweep's summary), and the log as OUT/sweep_NAME.log. Packs found in STATE_DIR are unpacked first,
-# so a fresh machine continues the sweep from the portable states of the last call.
+# asked with the same options under RUNS_DIR (or start one) within LIMIT_S seconds, then pack the whole
+# sweep (every variant's run directory without Orbax checkpoints and TensorBoard files: config, metrics,
+# policy export and portable.npz, plus the sweep's summary) as one archive in 15 MiB parts,
+# OUT/sweep_NAME.tgz.part00, part01, ..., and the log as OUT/sweep_NAME.log. A device call brings back
+# at most 8 files of 16 MiB, 64 MiB in all: each variant's pack is about 7.4 MB (its portable state,
+# about 6.7 MB, is the SMP actor's and two critics' parameters with Adam's two moments), so at most 8
+# variants come back whole; past that the script says so. Parts found in STATE_DIR (or per-variant
+# *.tgz packs of an older call) are unpacked first, so a machine continues the sweep from what came back;
+# but the working tree that travels is 64 MiB with the wheels, the label bank and the clips (about 45
+# MB), so a fresh machine can be handed only two or three variants' states: size a call of a larger
+# sweep to finish, or continue it on the same warm machine (its RUNS_DIR stays between calls).
 #
 #   experiments/jobs/sweep.sh LIMIT_S RUNS_DIR NAME [experiments.sweep options: --vary ... --num-envs ...]
 #   (OUT=RUNS_DIR/packed, STATE_DIR unset, PYTHON=python3)
@@ -20,6 +27,10 @@ mkdir -p "$runs" "$out"
 for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
   [ -f "$pack" ] && tar xzf "$pack" -C "$runs" && echo "restored $pack"
 done
+parts=("${STATE_DIR:-/nonexistent}/sweep_$name.tgz.part"*)
+if [ -f "${parts[0]}" ]; then
+  cat "${parts[@]}" | tar xzf - -C "$runs" && echo "restored ${#parts[@]} part(s) of sweep_$name.tgz"
+fi
 log="$out/sweep_$name.log"
 "$python" -m experiments.sweep "$name" --runs-dir "$runs" --continue --time-limit "$limit" "$@" >"$log" 2>&1
 echo "experiments.sweep exited $?" >>"$log"
@@ -30,9 +41,14 @@ sweep=$(ls -d "$runs/sweeps/$name"/*/ 2>/dev/null | sort | tail -n 1)
 [ -n "$sweep" ] || exit 1
 sweep=${sweep%/}
 rel=${sweep#"$runs"/}
-for run in "$sweep"/*/; do
-  label=$(basename "$run")
-  tar czf "$out/$label.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' \
-    "$rel/$label" "$rel/sweep.json" "$rel/sweep.md"
-done
+rm -f "$out/sweep_$name.tgz.part"*
+tar czf - -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "$rel" |
+  split -b 15m -d -a 2 - "$out/sweep_$name.tgz.part"
+size=$(cat "$out/sweep_$name.tgz.part"* | wc -c)
+count=$(ls "$out/sweep_$name.tgz.part"* | wc -l)
+echo "packed $rel: $((size / 1048576)) MiB in $count part(s) of at most 15 MiB"
+if [ "$size" -gt $((62 * 1048576)) ] || [ "$count" -gt 7 ]; then
+  echo "sweep.sh: the pack is over what a device call brings back (8 files, 64 MiB in all, the log one" \
+    "of them): parts will be missing; train fewer variants per call (about 7.4 MB each)"
+fi
 ls -la "$out"
