@@ -15,12 +15,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from experiments import configs
-from omnimimic_jax.core import settings
-from omnimimic_jax.env import batch
 from omnimimic_jax.env.config import evaluation_config
-from omnimimic_jax.env.randomize import nominal_domain
-from omnimimic_jax.env.state import EnvParams, Progress, Reference
-from omnimimic_jax.evaluation.rollout import export_actor
+from omnimimic_jax.env.state import Reference
+from omnimimic_jax.evaluation.rollout import export_actor, rollout
 from omnimimic_jax.experiment.run import build_env
 from omnimimic_jax.policy import export_format
 
@@ -39,32 +36,21 @@ for g, _ in enumerate(ev.gaits):
         clip_command = np.asarray(env.tables.command[g, condition]).mean(axis=0)
         for label, vy in offsets:
             cases.append((g, condition, label, clip_command + np.array([0.0, vy, 0.0])))
-n = len(cases) * len(starts)
 cmds = jnp.asarray(np.repeat([c[3] for c in cases], len(starts), axis=0), jnp.float32)
 refs = Reference(
     gait=jnp.asarray(np.repeat([c[0] for c in cases], len(starts)), jnp.int32),
     condition=jnp.asarray(np.repeat([c[1] for c in cases], len(starts)), jnp.int32),
     frame=jnp.asarray(np.tile(starts, len(cases)), jnp.int32),
 )
-domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (n, *x.shape)), nominal_domain())
 steps, settle = 250, 50
-reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
 scale = {k: getattr(ev.rewards, k) * ev.control_dt for k in ("joint_imitation", "feet_imitation")}
 
 
-@jax.jit
-def run(env_settings):
-    params = EnvParams(domain=domain, progress=Progress.at(2400.0, 2400.0 * 24), settings=env_settings)
-    s0 = reset_to(params, jax.random.split(jax.random.PRNGKey(0), n), refs, cmds)
-
-    def one(s, _):
-        nxt = step(params, s, actor(s.obs))
-        return nxt, (nxt.base_velocity, nxt.style.joint_imitation, nxt.style.feet_imitation, nxt.done)
-
-    return jax.lax.scan(one, s0, None, length=steps)[1]
+def imitation_record(env, state, nxt):
+    return nxt.base_velocity, nxt.style.joint_imitation, nxt.style.feet_imitation, nxt.done
 
 
-vel, joint, feet, done = jax.device_get(run(settings.as_arrays(ev)))
+vel, joint, feet, done = jax.device_get(rollout(env, actor, refs, cmds, steps, record=imitation_record))
 rows = []
 for k, (g, condition, label, command) in enumerate(cases):
     sl = slice(len(starts) * k, len(starts) * (k + 1))
