@@ -6,11 +6,11 @@
 # OUT/sweep_NAME.tgz.part00, part01, ..., and the log as OUT/sweep_NAME.log. A device call brings back
 # at most 8 files of 16 MiB, 64 MiB in all: each variant's pack is about 7.4 MB (its portable state,
 # about 6.7 MB, is the SMP actor's and two critics' parameters with Adam's two moments), so at most 8
-# variants come back whole; past that the script says so. Parts found in STATE_DIR (or per-variant
-# *.tgz packs of an older call) are unpacked first, so a machine continues the sweep from what came back;
-# but the working tree that travels is 64 MiB with the wheels, the label bank and the clips (about 45
-# MB), so a fresh machine can be handed only two or three variants' states: size a call of a larger
-# sweep to finish, or continue it on the same warm machine (its RUNS_DIR stays between calls).
+# variants come back whole; past that the script says so. Parts found in STATE_DIR are unpacked
+# first, so a machine continues the sweep from what came back; but the working tree that travels is
+# 64 MiB with the wheels, the label bank and the clips (about 45 MB), so a fresh machine can be handed
+# only two or three variants' states: size a call of a larger sweep to finish, or continue it on the
+# same warm machine (its RUNS_DIR stays between calls).
 #
 #   experiments/jobs/sweep.sh LIMIT_S RUNS_DIR NAME [experiments.sweep options: --vary ... --num-envs ...]
 #   (OUT=RUNS_DIR/packed, STATE_DIR unset, PYTHON=python3)
@@ -24,9 +24,6 @@ python=${PYTHON:-python3}
 export PYTHONUNBUFFERED=1
 export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
 mkdir -p "$runs" "$out"
-for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
-  [ -f "$pack" ] && tar xzf "$pack" -C "$runs" && echo "restored $pack"
-done
 parts=("${STATE_DIR:-/nonexistent}/sweep_$name.tgz.part"*)
 if [ -f "${parts[0]}" ]; then
   cat "${parts[@]}" | tar xzf - -C "$runs" && echo "restored ${#parts[@]} part(s) of sweep_$name.tgz"
@@ -44,8 +41,9 @@ rel=${sweep#"$runs"/}
 rm -f "$out/sweep_$name.tgz.part"*
 tar czf - -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "$rel" |
   split -b 15m -d -a 2 - "$out/sweep_$name.tgz.part"
-size=$(cat "$out/sweep_$name.tgz.part"* | wc -c)
-count=$(ls "$out/sweep_$name.tgz.part"* | wc -l)
+packed=("$out/sweep_$name.tgz.part"*)
+count=${#packed[@]}
+size=$(stat -c %s "${packed[@]}" | awk '{ total += $1 } END { print total }')
 echo "packed $rel: $((size / 1048576)) MiB in $count part(s) of at most 15 MiB"
 if [ "$size" -gt $((62 * 1048576)) ] || [ "$count" -gt 7 ]; then
   echo "sweep.sh: the pack is over what a device call brings back (8 files, 64 MiB in all, the log one" \

@@ -1,4 +1,4 @@
-"""python artifacts/diagnostics/lateral/imitation_probe.py OUT.json (CPU, about 3 min).
+"""python artifacts/diagnostics/lateral/imitation_probe.py OUT.json (CPU, 80-110 s).
 
 The shipped full-method policy in the evaluation env (nominal dynamics, no guidance), every gait, from
 its forward and its time-reversed clip: at the clip's own mean command, and with +-1 m/s added
