@@ -3,19 +3,39 @@
     python -m experiments.runs finished RUNS_DIR NAME [NAME ...]   exit 0 when every NAME's latest run
                                                                    has reached its config's iterations
     python -m experiments.runs latest RUNS_DIR NAME                print NAME's latest run directory
+    python -m experiments.runs finished-states DIR                 print the portable state of every
+                                                                   finished run in DIR (a sweep's),
+                                                                   relative to DIR
 
-Both answer as :func:`omnimimic_jax.learn.checkpoint.finished` and ``latest_run`` do (the latest run has
-the newest ``config.json``). The module imports no MJX, so a question costs about a second.
+The first two answer as :func:`omnimimic_jax.learn.checkpoint.finished` and ``latest_run`` do (the latest
+run has the newest ``config.json``). The third lists what a pack of a sweep may leave behind: a finished
+run's policy export (which its portable state is written beside) is all that evaluation reads, and a
+state is what makes a variant's pack 7 MB instead of 1. The module imports no MJX, so a question costs
+about a second.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
 from experiments import cli
-from omnimimic_jax.learn.checkpoint import finished, latest_run
+from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, finished, latest_run
+from omnimimic_jax.policy.export_format import exported_iteration
+
+
+def finished_states(directory: Path) -> list[Path]:
+    """The ``portable.npz`` of every run directly in ``directory`` whose policy export has reached the
+    iterations of its ``config.json``, in name order."""
+    out = []
+    for config in sorted(directory.glob("*/config.json")):
+        run = config.parent
+        target = json.loads(config.read_text())["iterations"]
+        if (run / PORTABLE_FILE).is_file() and (exported_iteration(run) or 0) >= target:
+            out.append(run / PORTABLE_FILE)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -27,7 +47,13 @@ def main(argv: list[str] | None = None) -> int:
     ask_latest = questions.add_parser("latest", help="print NAME's latest run directory")
     ask_latest.add_argument("runs_dir", type=Path, help="runs directory (as experiments.train --runs-dir)")
     ask_latest.add_argument("name", help="experiment name")
+    ask_states = questions.add_parser("finished-states", help="print the portable state of each finished run")
+    ask_states.add_argument("directory", type=Path, help="a folder of run directories (a sweep's)")
     args = parser.parse_args(argv)
+    if args.question == "finished-states":
+        for path in finished_states(args.directory):
+            print(path.relative_to(args.directory))
+        return 0
     if args.question == "finished":
         return 0 if finished(args.runs_dir, *args.names) else 1
     run = latest_run(args.runs_dir / args.name)

@@ -22,7 +22,10 @@ once evaluated, Grid-9^3 with per-axis agreement. ``--continue`` continues the l
 under ``RUNS_DIR`` asked with the same variants (all in lockstep), and starts one when there is none;
 ``--time-limit`` stops with a checkpoint as in ``experiments.train``. ``--evaluate grid9`` (or other
 protocols of ``experiments.evaluate``) evaluates every finished variant into ``RUN/evaluation/`` and
-adds its scores to the summary; a variant already evaluated is not evaluated again.
+adds its scores to the summary; a variant already evaluated is not evaluated again. A finished variant
+needs no state: a sweep carried from another machine without its variants' checkpoints and portable
+states (``experiments/jobs/sweep.sh`` packs a finished variant so) is finished by its policy exports,
+and is summarised and evaluated as it stands.
 """
 
 from __future__ import annotations
@@ -40,7 +43,8 @@ from experiments import cli, configs
 from omnimimic_jax.core import settings
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment import run as runs_lib
-from omnimimic_jax.learn.checkpoint import saved_iteration
+from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, saved_iteration
+from omnimimic_jax.policy.export_format import exported_iteration
 
 SWEEP_FILE = "sweep.json"
 # Top-level fields a variant may change: they select its tables (label bank, clips) or its seed.
@@ -238,7 +242,7 @@ def summarize(sweep_dir: Path, name: str, spec: dict, variants_: list[Variant]) 
                 "run_dir": str(run),
                 "values": v.values,
                 "iterations": v.cfg.iterations,
-                "done": saved_iteration(run) or 0,
+                "done": trained_iteration(run),
                 "training": final_metrics(run),
                 "evaluation": evaluation_scores(run),
             }
@@ -350,10 +354,11 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"  {v.label}: {v.values}", flush=True)
     summarize(sweep_dir, args.name, spec, todo)
     runs = [sweep_dir / v.label for v in todo]
-    done = [saved_iteration(r) or 0 for r in runs]
+    done = [trained_iteration(r) for r in runs]
     if any(d < v.cfg.iterations for d, v in zip(done, todo, strict=True)):
+        _refuse_lost_states(runs, done)
         runs_lib.train_together([v.cfg for v in todo], runs, [d > 0 for d in done], args.time_limit)
-    finished = [(saved_iteration(r) or 0) >= v.cfg.iterations for r, v in zip(runs, todo, strict=True)]
+    finished = [trained_iteration(r) >= v.cfg.iterations for r, v in zip(runs, todo, strict=True)]
     if args.evaluate and all(finished):
         for run in runs:
             results = run / "evaluation" / "results.json"
@@ -366,6 +371,28 @@ def main(argv: list[str] | None = None) -> dict:
     summary = summarize(sweep_dir, args.name, spec, todo)
     print((sweep_dir / "sweep.md").read_text(), flush=True)
     return summary
+
+
+def trained_iteration(run_dir: Path) -> int:
+    """How far a variant has trained: where its resume starts (its checkpoint or portable state), else
+    its policy export's iteration (a finished variant packed without its state); 0 before its first save."""
+    saved = saved_iteration(run_dir)
+    return saved if saved is not None else exported_iteration(run_dir) or 0
+
+
+def _refuse_lost_states(runs: list[Path], done: list[int]) -> None:
+    """Refuse to continue variants that trained but whose state is not here (only their export is)."""
+    lost = [
+        f"{r} (exported at iteration {d})"
+        for r, d in zip(runs, done, strict=True)
+        if d and saved_iteration(r) is None
+    ]
+    if lost:
+        raise SystemExit(
+            f"sweep: cannot continue: {len(lost)} variant(s) hold a policy export but neither checkpoints/ "
+            f"nor {PORTABLE_FILE} to resume from: {', '.join(lost)}. Copy each one's {PORTABLE_FILE} "
+            "from the machine that trained it, or start the sweep again without --continue"
+        )
 
 
 def evaluate_run(run_dir: Path, protocols: list[str]) -> None:

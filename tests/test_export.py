@@ -77,6 +77,19 @@ def test_bad_arrays_and_missing_files_are_refused(tmp_path):
         export_format.read_export(tmp_path)
 
 
+def test_exported_iteration_of_a_run_or_an_export(tmp_path):
+    run = tmp_path / "run"
+    assert export_format.exported_iteration(run) is None  # nothing exported yet
+    _write(run / "policy")
+    assert export_format.exported_iteration(run) == 7 == export_format.exported_iteration(run / "policy")
+    desc = json.loads((run / "policy" / export_format.POLICY_JSON).read_text())
+    (run / "policy" / export_format.POLICY_JSON).write_text(json.dumps({**desc, "iteration": "7"}))
+    with pytest.raises(
+        export_format.ExportError, match=r"policy\.json: field 'iteration' is '7', expected an"
+    ):
+        export_format.exported_iteration(run)
+
+
 def test_observation_layout_matches_the_env(trot_env):
     """Build the actor observation from raw state by the documented layout; compare with the env's
     noise-free copy (the first 49 critic entries are the clean actor terms)."""

@@ -1,7 +1,8 @@
 """The GPU job scripts of ``experiments/jobs`` (the queue that one time-limited device call runs): their
 sequencing, resumes and packs, with a stand-in interpreter whose ``experiments.train`` advances each run
 by a fixed number of iterations and whose ``experiments.evaluate`` writes a results file. The questions
-the scripts ask of their runs (``experiments.runs finished`` and ``latest``) go to the real module."""
+the scripts ask of their runs (``experiments.runs finished``, ``latest`` and ``finished-states``) go to
+the real module."""
 
 from __future__ import annotations
 
@@ -168,14 +169,18 @@ def test_queue_with_no_protocols_trains_only_and_keeps_no_evaluation_time(queue,
     assert not list((tmp_path / "m/ablation_b/run0").glob("evaluation"))
 
 
-# Stands in for python3 in sweep.sh: -m experiments.sweep NAME --runs-dir RUNS ... continues the sweep it
-# finds under RUNS/sweeps/NAME (saying so) or writes one of FAKE_VARIANTS variants, each with
-# FAKE_STATE_MB of incompressible portable state, an Orbax checkpoint and a TensorBoard file.
+# Stands in for python3 in sweep.sh: -m experiments.runs is the real module; -m experiments.sweep NAME
+# --runs-dir RUNS ... continues the sweep it finds under RUNS/sweeps/NAME (saying so) or writes one of
+# FAKE_VARIANTS variants, each at iteration FAKE_DONE of 2 (its export's), with FAKE_STATE_MB of
+# incompressible portable state, an Orbax checkpoint and a TensorBoard file.
 FAKE_SWEEP_PYTHON = f"""#!{sys.executable}
-import os, sys
+import json, os, sys
 from pathlib import Path
 
 args = sys.argv[1:]
+if args[1] == "experiments.runs":
+    from experiments.runs import main
+    sys.exit(main(args[2:]))
 name, rest = args[2], args[3:]
 root = Path(rest[rest.index("--runs-dir") + 1]) / "sweeps" / name
 found = sorted(root.glob("*/sweep.json"))
@@ -189,8 +194,8 @@ for k in range(int(os.environ["FAKE_VARIANTS"])):
         (run / sub).mkdir(parents=True)
     (run / "checkpoints/2/state").write_text("not packed")
     (run / "tb/events").write_text("not packed")
-    (run / "config.json").write_text("{{}}")
-    (run / "policy/policy.json").write_text("{{}}")
+    (run / "config.json").write_text(json.dumps({{"iterations": 2}}))
+    (run / "policy/policy.json").write_text(json.dumps({{"iteration": int(os.environ["FAKE_DONE"])}}))
     (run / "portable.npz").write_bytes(os.urandom(int(float(os.environ["FAKE_STATE_MB"]) * 1e6)))
 (sweep / "sweep.json").write_text("{{}}")
 (sweep / "sweep.md").write_text("table")
@@ -198,12 +203,12 @@ print("trained")
 """
 
 
-def _sweep_call(tmp_path, runs, out, variants, state_mb, state_dir=None):
+def _sweep_call(tmp_path, runs, out, variants, state_mb, state_dir=None, done=1):
     fake = tmp_path / "python"
     fake.write_text(FAKE_SWEEP_PYTHON)
     fake.chmod(0o755)
-    env = dict(os.environ, PYTHON=str(fake), OUT=str(out), FAKE_VARIANTS=str(variants))
-    env |= {"FAKE_STATE_MB": str(state_mb)}
+    env = dict(os.environ, PYTHON=str(fake), PYTHONPATH=str(REPO), OUT=str(out))
+    env |= {"FAKE_VARIANTS": str(variants), "FAKE_STATE_MB": str(state_mb), "FAKE_DONE": str(done)}
     env.pop("STATE_DIR", None)
     if state_dir is not None:
         env["STATE_DIR"] = str(state_dir)
@@ -243,3 +248,17 @@ def test_sweep_packs_in_parts_that_come_back_and_restore_on_another_machine(tmp_
 
     out = _sweep_call(tmp_path, tmp_path / "m3", tmp_path / "packs3", variants=9, state_mb=7.4)
     assert "over what a device call brings back" in out
+
+
+def test_a_finished_sweep_packs_its_exports_without_the_states(tmp_path):
+    """Twelve finished variants of 7.4 MB state (89 MB, more than a call brings back): their portable
+    states stay behind, so the pack is one small part with every export, and nothing is refused."""
+    out = _sweep_call(tmp_path, tmp_path / "m1", tmp_path / "packs", variants=12, state_mb=7.4, done=2)
+    assert "(12 finished variant(s) packed without their portable state)" in out
+    assert "over what a device call brings back" not in out
+    (part,) = (tmp_path / "packs").glob("sweep_trot_pace_canter_pronk.tgz.part*")
+    assert part.stat().st_size < 1048576
+    names = packed_names(part)
+    stamp = "sweeps/trot_pace_canter_pronk/2026-12-21_00-00-00"
+    assert {f"{stamp}/v{k}/policy/policy.json" for k in range(12)} | {f"{stamp}/sweep.md"} <= names
+    assert not any(n.endswith("portable.npz") or "/checkpoints" in n for n in names)

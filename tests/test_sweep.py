@@ -8,12 +8,14 @@ continues exactly from its checkpoint; the summary holds each variant's values, 
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from experiments import configs, sweep, train
+from experiments import runs as runs_cli
 from omnimimic_jax.core import settings
 from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.learn.checkpoint import latest_run
@@ -175,6 +177,37 @@ def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, 
     assert "0.5000 | 90.0 | 60.0 | 85.0 |" in table
     sweep.main([*args, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
     assert len(evaluated) == 2  # finished and evaluated: nothing runs again
+
+
+def test_a_sweep_carried_without_its_states_is_finished_by_its_exports(
+    env_sweep, tmp_path, bank_dir, monkeypatch
+):
+    """What sweep.sh brings back of a finished sweep (no checkpoints, no portable states): ``--continue``
+    trains nothing and evaluates every variant; when a variant's export is short of its iterations, the
+    sweep, which trains in lockstep, is refused, naming every variant without its state."""
+    runs, _ = env_sweep
+    stamp = _sweep_stamp(runs)
+    source = runs / "sweeps" / NAME / stamp
+    assert [p.parent.name for p in runs_cli.finished_states(source)] == [
+        "v0_base",
+        "v1_decay_base-0.9_entropy_coef-0.05",
+    ]
+    carried = tmp_path / "sweeps" / NAME / stamp
+    shutil.copytree(source, carried, ignore=shutil.ignore_patterns("checkpoints", "portable.npz"))
+    assert runs_cli.finished_states(carried) == []  # nothing left to leave behind
+    evaluated = []
+    monkeypatch.setattr(sweep, "evaluate_run", lambda run, protocols: evaluated.append(Path(run).name))
+    monkeypatch.setattr(sweep.runs_lib, "train_together", lambda *a: pytest.fail("trained again"))
+    args = [NAME, *VARY, "--continue", *_common(bank_dir, tmp_path), "--evaluate", "grid9"]
+    summary = sweep.main(args)
+    assert [r["done"] for r in summary["variants"]] == [2, 2] and len(evaluated) == 2
+    export = carried / "v1_decay_base-0.9_entropy_coef-0.05" / "policy" / export_format.POLICY_JSON
+    export.write_text(json.dumps({**json.loads(export.read_text()), "iteration": 1}))
+    with pytest.raises(
+        SystemExit, match=r"2 variant\(s\) hold a policy export but neither checkpoints/"
+    ) as err:
+        sweep.main(args)  # the variants train in lockstep: every one needs its state
+    assert "entropy_coef-0.05 (exported at iteration 1)" in str(err.value)
 
 
 def test_the_summary_reads_every_protocol_it_finds(tmp_path):

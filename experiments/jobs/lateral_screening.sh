@@ -10,11 +10,12 @@
 #   5 imitation_gate   the imitation terms weighted by command compatibility (env.imitation_command_gate)
 #   6 task_kernel_x4   lin-vel tracking kernel 4x wider (sigma 1.0): large errors keep a gradient
 #   7 mirror_loss      rsl_rl's symmetry loss, weight 0.1 (learner.ppo.mirror_coef)
-# Eight, not more: a device call brings back about 8 variants' packs (sweep.sh). The guidance torque
-# weighted by command compatibility (env.guidance.command_gate = 1) waits for a second sweep: the prior
-# left late in training is ~5 % of the joint torque (artifacts/diagnostics/lateral/guidance_probe.json).
-# Size LIMIT_S for the sweep to finish in one call (sweep.sh: a fresh machine cannot be handed eight
-# variants' states), or continue it on the same warm machine.
+# Eight, not more: should the call end before the sweep finishes, a device call brings back about 8
+# unfinished variants' packs (sweep.sh; finished ones are about 1 MB each). The guidance torque weighted
+# by command compatibility (env.guidance.command_gate = 1) waits for a second sweep: the prior left late
+# in training is ~5 % of the joint torque (artifacts/diagnostics/lateral/guidance_probe.json). Size
+# LIMIT_S for the sweep to finish in one call (sweep.sh: a fresh machine cannot be handed eight variants'
+# states), or continue it on the same warm machine.
 #
 #   [CURRICULUM=I_c] experiments/jobs/lateral_screening.sh LIMIT_S RUNS_DIR [more experiments.sweep
 #   options: a later --num-envs or --iterations overrides the default budget, for all variants alike;

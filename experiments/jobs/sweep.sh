@@ -2,15 +2,17 @@
 # One time-limited GPU call's worth of a sweep (experiments.sweep): continue the latest sweep of NAME
 # asked with the same options under RUNS_DIR (or start one) within LIMIT_S seconds, then pack the whole
 # sweep (every variant's run directory without Orbax checkpoints and TensorBoard files: config, metrics,
-# policy export and portable.npz, plus the sweep's summary) as one archive in 15 MiB parts,
-# OUT/sweep_NAME.tgz.part00, part01, ..., and the log as OUT/sweep_NAME.log. A device call brings back
-# at most 8 files of 16 MiB, 64 MiB in all: each variant's pack is about 7.4 MB (its portable state,
-# about 6.7 MB, is the SMP actor's and two critics' parameters with Adam's two moments), so at most 8
-# variants come back whole; past that the script says so. Parts found in STATE_DIR are unpacked
-# first, so a machine continues the sweep from what came back; but the working tree that travels is
-# 64 MiB with the wheels, the label bank and the clips (about 45 MB), so a fresh machine can be handed
-# only two or three variants' states: size a call of a larger sweep to finish, or continue it on the
-# same warm machine (its RUNS_DIR stays between calls).
+# policy export and, while the variant is unfinished, portable.npz; plus the sweep's summary) as one
+# archive in 15 MiB parts, OUT/sweep_NAME.tgz.part00, part01, ..., and the log as OUT/sweep_NAME.log.
+# A device call brings back at most 8 files of 16 MiB, 64 MiB in all. An unfinished variant's pack is
+# about 7.4 MB (its portable state, about 6.7 MB, is the SMP actor's and two critics' parameters with
+# Adam's two moments), so at most 8 unfinished variants come back whole; a finished one's is about 1 MB
+# (evaluation reads its export, and experiments.sweep counts it finished by that), so a sweep sized to
+# finish in its call may have several times more variants. Past the limit the script says so. Parts
+# found in STATE_DIR are unpacked first, so a machine continues the sweep from what came back; but the
+# working tree that travels is 64 MiB with the wheels, the label bank and the clips (about 45 MB), so a
+# fresh machine can be handed only two or three unfinished variants' states: size a call of a larger
+# sweep to finish, or continue it on the same warm machine (its RUNS_DIR stays between calls).
 #
 #   experiments/jobs/sweep.sh LIMIT_S RUNS_DIR NAME [experiments.sweep options: --vary ... --num-envs ...]
 #   (OUT=RUNS_DIR/packed, STATE_DIR unset, PYTHON=python3)
@@ -38,15 +40,21 @@ sweep=$(ls -d "$runs/sweeps/$name"/*/ 2>/dev/null | sort | tail -n 1)
 [ -n "$sweep" ] || exit 1
 sweep=${sweep%/}
 rel=${sweep#"$runs"/}
+# Finished variants' portable states stay behind (exact names, so no wildcard after --no-wildcards).
+left=()
+while IFS= read -r state; do
+  left+=("--exclude=$rel/$state")
+done < <("$python" -m experiments.runs finished-states "$sweep")
 rm -f "$out/sweep_$name.tgz.part"*
-tar czf - -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "$rel" |
+tar czf - -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards ${left[@]+"${left[@]}"} "$rel" |
   split -b 15m -d -a 2 - "$out/sweep_$name.tgz.part"
 packed=("$out/sweep_$name.tgz.part"*)
 count=${#packed[@]}
 size=$(stat -c %s "${packed[@]}" | awk '{ total += $1 } END { print total }')
-echo "packed $rel: $((size / 1048576)) MiB in $count part(s) of at most 15 MiB"
+echo "packed $rel: $((size / 1048576)) MiB in $count part(s) of at most 15 MiB;" \
+  "(${#left[@]} finished variant(s) packed without their portable state)"
 if [ "$size" -gt $((62 * 1048576)) ] || [ "$count" -gt 7 ]; then
   echo "sweep.sh: the pack is over what a device call brings back (8 files, 64 MiB in all, the log one" \
-    "of them): parts will be missing; train fewer variants per call (about 7.4 MB each)"
+    "of them): parts will be missing; train fewer variants per call (about 7.4 MB each unfinished)"
 fi
 ls -la "$out"

@@ -242,6 +242,23 @@ def export_dir(source: Path | str) -> Path:
     return run_export if (run_export / POLICY_JSON).is_file() else source
 
 
+def exported_iteration(source: Path | str) -> int | None:
+    """The training iteration of the export in ``source`` (a run directory or an export directory), None
+    when it holds none. A run exports its policy at every save, beside its state, so for a run whose
+    state stayed behind (``experiments/jobs/sweep.sh`` packs finished variants without it) this is how
+    far it trained."""
+    path = export_dir(source) / POLICY_JSON
+    if not path.is_file():
+        return None
+    try:
+        iteration = json.loads(path.read_text()).get("iteration")
+    except (json.JSONDecodeError, AttributeError) as e:
+        raise ExportError(f"{path}: not a JSON object ({e})") from e
+    if not isinstance(iteration, int) or isinstance(iteration, bool) or iteration < 0:
+        raise ExportError(f"{path}: field 'iteration' is {iteration!r}, expected an integer >= 0")
+    return iteration
+
+
 def read_export(directory: Path | str) -> tuple[dict, dict[str, np.ndarray]]:
     """(description, arrays) of an export; raises :class:`ExportError` naming what is wrong."""
     directory = Path(directory)
