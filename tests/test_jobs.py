@@ -10,6 +10,7 @@ import os
 import subprocess
 import sys
 import tarfile
+import time
 from pathlib import Path
 
 import pytest
@@ -172,7 +173,8 @@ def test_queue_with_no_protocols_trains_only_and_keeps_no_evaluation_time(queue,
 # Stands in for python3 in sweep.sh: -m experiments.runs is the real module; -m experiments.sweep NAME
 # --runs-dir RUNS ... continues the sweep it finds under RUNS/sweeps/NAME (saying so) or writes one of
 # FAKE_VARIANTS variants, each at iteration FAKE_DONE of 2 (its export's), with FAKE_STATE_MB of
-# incompressible portable state, an Orbax checkpoint and a TensorBoard file.
+# incompressible portable state, an Orbax checkpoint and a TensorBoard file; then it sleeps
+# FAKE_EVALUATION_S when that is set.
 FAKE_SWEEP_PYTHON = f"""#!{sys.executable}
 import json, os, sys
 from pathlib import Path
@@ -199,21 +201,26 @@ for k in range(int(os.environ["FAKE_VARIANTS"])):
     (run / "portable.npz").write_bytes(os.urandom(int(float(os.environ["FAKE_STATE_MB"]) * 1e6)))
 (sweep / "sweep.json").write_text("{{}}")
 (sweep / "sweep.md").write_text("table")
-print("trained")
+print("trained", flush=True)
+if "FAKE_EVALUATION_S" in os.environ:  # an --evaluate that runs past the call's time
+    import time
+    time.sleep(float(os.environ["FAKE_EVALUATION_S"]))
+    print("evaluated")
 """
 
 
-def _sweep_call(tmp_path, runs, out, variants, state_mb, state_dir=None, done=1):
+def _sweep_call(tmp_path, runs, out, variants, state_mb, state_dir=None, done=1, limit=60, **extra_env):
     fake = tmp_path / "python"
     fake.write_text(FAKE_SWEEP_PYTHON)
     fake.chmod(0o755)
     env = dict(os.environ, PYTHON=str(fake), PYTHONPATH=str(REPO), OUT=str(out))
     env |= {"FAKE_VARIANTS": str(variants), "FAKE_STATE_MB": str(state_mb), "FAKE_DONE": str(done)}
+    env |= extra_env
     env.pop("STATE_DIR", None)
     if state_dir is not None:
         env["STATE_DIR"] = str(state_dir)
     done = subprocess.run(
-        ["bash", str(JOBS / "sweep.sh"), "60", str(runs), "trot_pace_canter_pronk", "--vary", "k=1,2"],
+        ["bash", str(JOBS / "sweep.sh"), str(limit), str(runs), "trot_pace_canter_pronk", "--vary", "k=1,2"],
         env=env,
         capture_output=True,
         text=True,
@@ -262,3 +269,19 @@ def test_a_finished_sweep_packs_its_exports_without_the_states(tmp_path):
     stamp = "sweeps/trot_pace_canter_pronk/2026-12-21_00-00-00"
     assert {f"{stamp}/v{k}/policy/policy.json" for k in range(12)} | {f"{stamp}/sweep.md"} <= names
     assert not any(n.endswith("portable.npz") or "/checkpoints" in n for n in names)
+
+
+def test_an_evaluation_past_the_limit_is_stopped_and_the_sweep_still_packs(tmp_path):
+    """experiments.sweep gets LIMIT_S + GRACE_S, then TERM: what it wrote is packed, since a device call
+    killed before the pack would bring nothing back."""
+    started = time.perf_counter()
+    out = _sweep_call(
+        tmp_path, tmp_path / "m1", tmp_path / "packs", 2, 0.1, limit=1, GRACE_S="1", FAKE_EVALUATION_S="60"
+    )
+    assert time.perf_counter() - started < 30
+    log = (tmp_path / "packs" / "sweep_trot_pace_canter_pronk.log").read_text()
+    assert "trained" in log and "evaluated" not in log
+    assert "sweep.sh: experiments.sweep stopped at LIMIT_S + GRACE_S = 2 s (status 124)" in log
+    assert "experiments.sweep exited 124" in out and "packed sweeps/trot_pace_canter_pronk/" in out
+    (part,) = (tmp_path / "packs").glob("sweep_trot_pace_canter_pronk.tgz.part*")
+    assert "sweeps/trot_pace_canter_pronk/2026-12-21_00-00-00/v1/portable.npz" in packed_names(part)

@@ -13,9 +13,14 @@
 # working tree that travels is 64 MiB with the wheels, the label bank and the clips (about 45 MB), so a
 # fresh machine can be handed only two or three unfinished variants' states: size a call of a larger
 # sweep to finish, or continue it on the same warm machine (its RUNS_DIR stays between calls).
+# Training stops with a checkpoint before LIMIT_S (experiments.sweep --time-limit), but --evaluate runs
+# after it unbounded; so experiments.sweep gets LIMIT_S + GRACE_S (default 45 s: the final saves) and is
+# then stopped (TERM, its evaluations with it), and the pack is made from what it has written: a device
+# call killed before the pack brings nothing back. Size the call's timeout to LIMIT_S + GRACE_S + about
+# 30 s (install, pack).
 #
 #   experiments/jobs/sweep.sh LIMIT_S RUNS_DIR NAME [experiments.sweep options: --vary ... --num-envs ...]
-#   (OUT=RUNS_DIR/packed, STATE_DIR unset, PYTHON=python3)
+#   (OUT=RUNS_DIR/packed, STATE_DIR unset, PYTHON=python3, GRACE_S=45)
 set -u
 limit=${1:?usage: sweep.sh LIMIT_S RUNS_DIR NAME [sweep options]}
 runs=${2:?usage: sweep.sh LIMIT_S RUNS_DIR NAME [sweep options]}
@@ -31,8 +36,15 @@ if [ -f "${parts[0]}" ]; then
   cat "${parts[@]}" | tar xzf - -C "$runs" && echo "restored ${#parts[@]} part(s) of sweep_$name.tgz"
 fi
 log="$out/sweep_$name.log"
-"$python" -m experiments.sweep "$name" --runs-dir "$runs" --continue --time-limit "$limit" "$@" >"$log" 2>&1
-echo "experiments.sweep exited $?" >>"$log"
+grace=${GRACE_S:-45}
+timeout -s TERM -k 20 "$((limit + grace))" \
+  "$python" -m experiments.sweep "$name" --runs-dir "$runs" --continue --time-limit "$limit" "$@" >"$log" 2>&1
+status=$?
+if [ "$status" -eq 124 ] || [ "$status" -eq 137 ]; then
+  echo "sweep.sh: experiments.sweep stopped at LIMIT_S + GRACE_S = $((limit + grace)) s (status $status):" \
+    "packing what it wrote; evaluations left undone run on the next --continue" >>"$log"
+fi
+echo "experiments.sweep exited $status" >>"$log"
 grep -v ' it ' "$log" | tail -n 40
 grep ' it ' "$log" | awk 'NR % 250 == 0' | tail -n 20
 grep ' it ' "$log" | tail -n 8
