@@ -43,8 +43,7 @@ from experiments import cli, configs
 from omnimimic_jax.core import settings
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment import run as runs_lib
-from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, saved_iteration
-from omnimimic_jax.policy.export_format import exported_iteration
+from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, saved_iteration, trained_iteration
 
 SWEEP_FILE = "sweep.json"
 # Top-level fields a variant may change: they select its tables (label bank, clips) or its seed.
@@ -242,7 +241,7 @@ def summarize(sweep_dir: Path, name: str, spec: dict, variants_: list[Variant]) 
                 "run_dir": str(run),
                 "values": v.values,
                 "iterations": v.cfg.iterations,
-                "done": trained_iteration(run),
+                "done": trained_iteration(run) or 0,
                 "training": final_metrics(run),
                 "evaluation": evaluation_scores(run),
             }
@@ -354,11 +353,11 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"  {v.label}: {v.values}", flush=True)
     summarize(sweep_dir, args.name, spec, todo)
     runs = [sweep_dir / v.label for v in todo]
-    done = [trained_iteration(r) for r in runs]
+    done = [trained_iteration(r) or 0 for r in runs]
     if any(d < v.cfg.iterations for d, v in zip(done, todo, strict=True)):
         _refuse_lost_states(runs, done)
         runs_lib.train_together([v.cfg for v in todo], runs, [d > 0 for d in done], args.time_limit)
-    finished = [trained_iteration(r) >= v.cfg.iterations for r, v in zip(runs, todo, strict=True)]
+    finished = [(trained_iteration(r) or 0) >= v.cfg.iterations for r, v in zip(runs, todo, strict=True)]
     if args.evaluate and all(finished):
         for run in runs:
             results = run / "evaluation" / "results.json"
@@ -371,13 +370,6 @@ def main(argv: list[str] | None = None) -> dict:
     summary = summarize(sweep_dir, args.name, spec, todo)
     print((sweep_dir / "sweep.md").read_text(), flush=True)
     return summary
-
-
-def trained_iteration(run_dir: Path) -> int:
-    """How far a variant has trained: where its resume starts (its checkpoint or portable state), else
-    its policy export's iteration (a finished variant packed without its state); 0 before its first save."""
-    saved = saved_iteration(run_dir)
-    return saved if saved is not None else exported_iteration(run_dir) or 0
 
 
 def _refuse_lost_states(runs: list[Path], done: list[int]) -> None:

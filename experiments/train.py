@@ -45,7 +45,7 @@ from omnimimic_jax.experiment.run import (
     new_run_dir,
     train_together,
 )
-from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, latest_run, saved_iteration
+from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, latest_run, saved_iteration, trained_iteration
 
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -112,7 +112,10 @@ def _plan(name: str, args: argparse.Namespace) -> _Plan:
         requested = configs.requested(name, args.set, **updates)
     if resume_dir is None:
         return _Plan(requested, new_run_dir(args.runs_dir / name), resume=False, finished=None)
-    done = saved_iteration(resume_dir)
+    done = trained_iteration(resume_dir)
+    # A finished sweep variant comes back with its export but without its state (sweep.sh): enough to
+    # know it has ended, not to train it further.
+    state_left_behind = done is not None and saved_iteration(resume_dir) is None
     if done is None:
         if not args.continue_latest:
             raise SystemExit(f"--resume {resume_dir}: no checkpoint or {PORTABLE_FILE} there to resume from")
@@ -136,6 +139,12 @@ def _plan(name: str, args: argparse.Namespace) -> _Plan:
         metrics = resume_dir / "metrics.jsonl"
         lines = metrics.read_text().splitlines() if metrics.is_file() else []
         return _Plan(cfg, resume_dir, True, json.loads(lines[-1]) if lines else {"iteration": float(done)})
+    if state_left_behind:
+        raise SystemExit(
+            f"{resume_dir}: its policy export is at iteration {done} of {cfg.iterations}, but neither "
+            f"checkpoints/ nor {PORTABLE_FILE} is there to continue from (a finished sweep variant is "
+            f"packed without its state): copy its {PORTABLE_FILE} from the machine that trained it"
+        )
     return _Plan(cfg, resume_dir, resume=True, finished=None)
 
 

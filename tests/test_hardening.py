@@ -110,6 +110,32 @@ def test_no_readable_checkpoint_and_a_damaged_portable_state_name_the_files(two_
         checkpoint.saved_iteration(run)
 
 
+def test_a_finished_run_carried_without_its_state_is_finished_not_restarted(
+    two_checkpoints, tmp_path, capsys
+):
+    """sweep.sh packs a finished variant's export without its state: train sees it has ended by its
+    export, and refuses by name to train it further."""
+    runs = tmp_path / "runs"
+    run = runs / NAME / two_checkpoints.name
+    shutil.copytree(two_checkpoints, run)
+    shutil.rmtree(run / "checkpoints")
+    (run / checkpoint.PORTABLE_FILE).unlink()
+    assert checkpoint.saved_iteration(run) is None and checkpoint.trained_iteration(run) == 2
+    assert checkpoint.finished(runs, NAME)
+    for args in (
+        ["--resume", str(run)],
+        ["--continue", "--runs-dir", str(runs), "--num-envs", "4", "--set", "checkpoint_every=1"],
+    ):
+        plan = train._plan(NAME, train._parse_args([NAME, *args]))
+        assert plan.run_dir == run and plan.finished["iteration"] == 2.0
+        assert f"{run} has finished: iteration 2 of 2" in capsys.readouterr().out
+    with pytest.raises(
+        SystemExit, match=r"its policy export is at iteration 2 of 3, but neither checkpoints/"
+    ):
+        train._plan(NAME, train._parse_args([NAME, "--resume", str(run), "--iterations", "3"]))
+    assert sorted(p.name for p in (runs / NAME).iterdir()) == [run.name]  # no new run beside it
+
+
 # --- labels and motions -------------------------------------------------------------------------
 
 

@@ -20,6 +20,7 @@ import orbax.checkpoint as ocp
 
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.core.errors import InputError
+from omnimimic_jax.policy.export_format import exported_iteration
 
 # What Orbax leaves in a finished step directory of ours (a step without them is damaged or foreign).
 STEP_FILES = ("_CHECKPOINT_METADATA", "state/_METADATA", "config/metadata")
@@ -188,6 +189,14 @@ def saved_iteration(run_dir: Path | str) -> int | None:
     return None
 
 
+def trained_iteration(run_dir: Path | str) -> int | None:
+    """How far ``run_dir`` has trained: where its resume starts (:func:`saved_iteration`), else its policy
+    export's iteration (a run exports at every save, and a finished sweep variant comes back with its
+    export but without its state); None when it holds neither."""
+    saved = saved_iteration(run_dir)
+    return saved if saved is not None else exported_iteration(run_dir)
+
+
 def latest_run(experiment_dir: Path) -> Path | None:
     """The run directory under ``experiment_dir`` trained last (``config.json`` is rewritten by every
     invocation, so its modification time says), or None when there is none."""
@@ -204,7 +213,7 @@ def finished(runs_dir: Path | str, *names: str) -> bool:
         if run is None:
             return False
         target = json.loads((run / "config.json").read_text())["iterations"]
-        if (saved_iteration(run) or 0) < target:
+        if (trained_iteration(run) or 0) < target:
             return False
     return True
 
