@@ -7,7 +7,7 @@
                                                                    finished run in DIR (a sweep's),
                                                                    relative to DIR
 
-The first two answer as :func:`omnimimic_jax.learn.checkpoint.finished` and ``latest_run`` do (the latest
+The first two answer as :func:`omnimimic_jax.experiment.progress.finished` and ``latest_run`` do (the latest
 run has the newest ``config.json``). The third lists what a pack of a sweep may leave behind: a finished
 run's policy export (which its portable state is written beside) is all that evaluation reads, and a
 state is what makes a variant's pack 7 MB instead of 1. The module imports no MJX, so a question costs
@@ -22,7 +22,8 @@ import sys
 from pathlib import Path
 
 from experiments import cli
-from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, finished, latest_run
+from omnimimic_jax.experiment.progress import finished
+from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, latest_run
 from omnimimic_jax.policy.export_format import exported_iteration
 
 

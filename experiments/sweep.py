@@ -43,7 +43,8 @@ from experiments import cli, configs
 from omnimimic_jax.core import settings
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment import run as runs_lib
-from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, saved_iteration, trained_iteration
+from omnimimic_jax.experiment.progress import trained_iteration
+from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, saved_iteration
 
 SWEEP_FILE = "sweep.json"
 # Top-level fields a variant may change: they select its tables (label bank, clips) or its seed.

@@ -39,13 +39,14 @@ import json
 from pathlib import Path
 
 from experiments import cli, configs
+from omnimimic_jax.experiment.progress import trained_iteration
 from omnimimic_jax.experiment.run import (
     RESUME_MAY_CHANGE,
     check_continued_config,
     new_run_dir,
     train_together,
 )
-from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, latest_run, saved_iteration, trained_iteration
+from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, latest_run, saved_iteration
 
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:

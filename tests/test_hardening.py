@@ -20,6 +20,7 @@ import pytest
 from experiments import configs, inspect_labels, make_labels, play, train
 from omnimimic_jax.core import robot
 from omnimimic_jax.core.errors import InputError
+from omnimimic_jax.experiment import progress
 from omnimimic_jax.experiment import run as run_lib
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn import checkpoint
@@ -120,8 +121,8 @@ def test_a_finished_run_carried_without_its_state_is_finished_not_restarted(
     shutil.copytree(two_checkpoints, run)
     shutil.rmtree(run / "checkpoints")
     (run / checkpoint.PORTABLE_FILE).unlink()
-    assert checkpoint.saved_iteration(run) is None and checkpoint.trained_iteration(run) == 2
-    assert checkpoint.finished(runs, NAME)
+    assert checkpoint.saved_iteration(run) is None and progress.trained_iteration(run) == 2
+    assert progress.finished(runs, NAME)
     for args in (
         ["--resume", str(run)],
         ["--continue", "--runs-dir", str(runs), "--num-envs", "4", "--set", "checkpoint_every=1"],

@@ -16,9 +16,9 @@ from experiments import runs as runs_cli
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.experiment import run as run_lib
+from omnimimic_jax.experiment.progress import finished
 from omnimimic_jax.learn.checkpoint import (
     RunCheckpoints,
-    finished,
     latest_run,
     read_portable,
     saved_iteration,

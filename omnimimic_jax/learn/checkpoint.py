@@ -20,7 +20,6 @@ import orbax.checkpoint as ocp
 
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.core.errors import InputError
-from omnimimic_jax.policy.export_format import exported_iteration
 
 # What Orbax leaves in a finished step directory of ours (a step without them is damaged or foreign).
 STEP_FILES = ("_CHECKPOINT_METADATA", "state/_METADATA", "config/metadata")
@@ -189,33 +188,11 @@ def saved_iteration(run_dir: Path | str) -> int | None:
     return None
 
 
-def trained_iteration(run_dir: Path | str) -> int | None:
-    """How far ``run_dir`` has trained: where its resume starts (:func:`saved_iteration`), else its policy
-    export's iteration (a run exports at every save, and a finished sweep variant comes back with its
-    export but without its state); None when it holds neither."""
-    saved = saved_iteration(run_dir)
-    return saved if saved is not None else exported_iteration(run_dir)
-
-
 def latest_run(experiment_dir: Path) -> Path | None:
     """The run directory under ``experiment_dir`` trained last (``config.json`` is rewritten by every
     invocation, so its modification time says), or None when there is none."""
     runs = [d for d in experiment_dir.glob("*/") if (d / "config.json").is_file()]
     return max(runs, key=lambda d: (d / "config.json").stat().st_mtime_ns) if runs else None
-
-
-def finished(runs_dir: Path | str, *names: str) -> bool:
-    """True when the latest run (:func:`latest_run`) of every experiment in ``names`` under ``runs_dir``
-    has reached the iterations of its own ``config.json`` (what the jobs in ``experiments/jobs`` ask:
-    this module imports no MJX, so the question costs a second less than ``experiments.train``)."""
-    for name in names:
-        run = latest_run(Path(runs_dir) / name)
-        if run is None:
-            return False
-        target = json.loads((run / "config.json").read_text())["iterations"]
-        if (trained_iteration(run) or 0) < target:
-            return False
-    return True
 
 
 def read_portable(path: Path | str, like):
