@@ -20,8 +20,9 @@ JOBS = REPO / "experiments" / "jobs"
 TRACKING = ("tracking_trot", "tracking_pace", "tracking_canter", "tracking_pronk")
 
 # Stands in for python3: -m experiments.runs is the real module; -m experiments.train moves each NAME's
-# latest run (or a new run0) FAKE_STEP iterations on towards FAKE_ITERATIONS, rewriting its config.json and
-# portable.npz as a real invocation does, and -m experiments.evaluate writes OUT/results.json.
+# latest run (or a new run0) FAKE_STEP iterations on towards FAKE_ITERATIONS, rewriting its config.json,
+# portable.npz and policy export's iteration as a real invocation does, and -m experiments.evaluate
+# writes OUT/results.json.
 FAKE_PYTHON = f"""#!{sys.executable}
 import json, os, sys
 from pathlib import Path
@@ -41,20 +42,25 @@ if module == "experiments.train":
     runs = Path(rest[rest.index("--runs-dir") + 1])
     target = int(os.environ["FAKE_ITERATIONS"])
     for name in names:
-        # latest_run's and saved_iteration's rules, restated: importing them would put jax in every call.
+        # latest_run's and trained_iteration's rules, restated: importing them would put jax in every call.
         dirs = sorted(runs.glob(name + "/*/config.json"), key=lambda p: p.stat().st_mtime_ns)
         run = dirs[-1].parent if dirs else runs / name / "run0"
         (run / "tb").mkdir(parents=True, exist_ok=True)
         (run / "tb" / "events").write_text("not packed")
+        (run / "policy").mkdir(exist_ok=True)
+        export = run / "policy" / "policy.json"
         done = 0
         if (run / "portable.npz").is_file():
             done = int(np.load(run / "portable.npz")[".iteration"])
+        elif export.is_file():
+            done = json.loads(export.read_text())["iteration"]
         if done >= target:
             print(f"{{run}} has finished: iteration {{done}} of {{target}}")
             continue
         done = min(target, done + int(os.environ["FAKE_STEP"]))
         (run / "config.json").write_text(json.dumps({{"name": name, "iterations": target}}))
         np.savez(run / "portable.npz", **{{".iteration": np.int64(done)}})
+        export.write_text(json.dumps({{"iteration": done}}))
         print(f"{{name}} it {{done:5d}}/{{target}} | fake")
 elif module == "experiments.evaluate":
     out = Path(rest[rest.index("--out") + 1])
@@ -124,6 +130,8 @@ def test_queue_resumes_across_calls_and_machines(queue, tmp_path):
     assert out.count("restored tracking_") == 4
     assert "tracking finished" in out and "apex_baseline waits for the next call" in out
     assert not (tmp_path / "machine2/apex_baseline").exists()
+    names = packed_names(packs / "tracking_trot.tgz")  # finished: its export, without its state
+    assert "tracking_trot/run0/policy/policy.json" in names and "tracking_trot/run0/portable.npz" not in names
 
     # Call 3, same machine: tracking is skipped; apex_baseline starts and gets 2 of its 3 iterations.
     out, packs = queue(1000, tmp_path / "machine2")
@@ -131,9 +139,17 @@ def test_queue_resumes_across_calls_and_machines(queue, tmp_path):
     assert sorted(p.name for p in packs.glob("*.tgz")) == ["apex_baseline.tgz"]
 
     # Call 4: apex_baseline finishes and is evaluated; the queue is done.
-    out, _ = queue(1000, tmp_path / "machine2")
+    out, packs = queue(1000, tmp_path / "machine2")
     assert "queue done" in out
     assert (tmp_path / "machine2/apex_baseline/run0/evaluation/results.json").is_file()
+    names = packed_names(packs / "apex_baseline.tgz")
+    assert (
+        "apex_baseline/run0/evaluation/results.json" in names
+        and "apex_baseline/run0/portable.npz" not in names
+    )
+    # Its pack, carried to a fresh machine without the state, is finished there: nothing trains.
+    out, _ = queue(1000, tmp_path / "machine4", state_dir=packs, TRACKING="")
+    assert "restored apex_baseline" in out and "queue done" in out and "train_and_evaluate" not in out
 
     # A fresh machine with TRACKING="" (the policies trained elsewhere) goes straight to the experiments.
     out, _ = queue(1000, tmp_path / "machine3", TRACKING="")
@@ -145,7 +161,7 @@ def test_queue_resumes_across_calls_and_machines(queue, tmp_path):
     assert len(tracking) == 2 and all("--continue --time-limit" in c for c in tracking)
     # Each tracking job gets the call's budget less 75 s for its last iteration, checkpoint and pack.
     assert int(tracking[1].split("--time-limit ")[1].split()[0]) <= 239 - 75
-    assert sum(c.startswith("experiments.train apex_baseline") for c in calls) == 3
+    assert sum(c.startswith("experiments.train apex_baseline") for c in calls) == 3  # none on machine4
     run = tmp_path / "machine2/apex_baseline/run0"
     assert [c for c in calls if c.startswith("experiments.evaluate")] == [
         f"experiments.evaluate {run} --protocols grid9 reference --out {run}/evaluation"

@@ -2,9 +2,10 @@
 # One time-limited machine call's worth of the GPU queue: the four tracking policies (#8) until they have
 # finished, then each experiment of $EXPERIMENTS in turn (#7: train, then evaluate), all within BUDGET_S
 # seconds. Every step resumes where the last call stopped; after each step its runs are packed as
-# OUT/<name>.tgz (config, metrics, sessions, policy export and portable.npz: no Orbax checkpoints, so a
-# pack stays under 16 MB and continues on another machine). Packs found in STATE_DIR are unpacked first,
-# so a fresh machine picks up where a lost one stopped.
+# OUT/<name>.tgz (config, metrics, sessions, policy export and, until the run has finished, portable.npz:
+# no Orbax checkpoints, so a pack stays under 16 MB and continues on another machine; a finished run's
+# export is all that its evaluation and commit need, 0.7 MB instead of 7.4). Packs found in STATE_DIR are
+# unpacked first, so a fresh machine picks up where a lost one stopped.
 #
 #   experiments/jobs/gpu_queue.sh BUDGET_S [RUNS_DIR=runs]
 #   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline", TRACKING=the four tracking_<gait>,
@@ -36,12 +37,18 @@ for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
 done
 # finished NAME...: exit status 0 when the latest run of every NAME has reached its config's iterations.
 finished() { "$python" -m experiments.runs finished "$runs" "$@"; }
-# pack LOG NAME...: each run NAME as OUT/NAME.tgz, with RUNS/logs/LOG.log
+# pack LOG NAME...: each run NAME as OUT/NAME.tgz, with RUNS/logs/LOG.log, without the portable state of
+# its finished runs (exact names after --no-wildcards; if the question fails, the states are packed).
 pack() {
-  local log=$1
+  local log=$1 name state
   shift
   for name in "$@"; do
-    tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "$name" "logs/$log.log" 2>/dev/null
+    local left=()
+    while IFS= read -r state; do
+      left+=("--exclude=$name/$state")
+    done < <("$python" -m experiments.runs finished-states "$runs/$name")
+    tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards \
+      ${left[@]+"${left[@]}"} "$name" "logs/$log.log" 2>/dev/null
   done
 }
 log "budget $budget s, runs in $runs, packs in $out, commit ${OMNIMIMIC_COMMIT:-(from git)}"
