@@ -1,9 +1,10 @@
 """The golden runs of the architecture refactor (#47): a fixed-seed 3-iteration CPU run (4 envs) of the
 full method, the APEX baseline and a tracking config, reduced to numbers a refactor must reproduce.
 
-``python tests/golden.py BANK_DIR OUT.json`` writes them with the code it imports (it was run at commit
-6215463, before the library took over assembly and the env step became stages); ``test_golden.py``
-compares the current code's numbers with ``tests/data/golden_runs.json``.
+``python tests/golden.py BANK_DIR OUT.json`` writes them with the code it imports (first run at commit
+6215463, before the library took over assembly and the env step became stages; again when the PPO KL
+became cancellation-free, ``test_golden.py`` says why); ``test_golden.py`` compares the current code's
+numbers with ``tests/data/golden_runs.json``.
 """
 
 from __future__ import annotations

@@ -86,8 +86,22 @@ def test_adaptive_learning_rate_and_kl():
     assert float(ppo.adapt_learning_rate(1e-3, 0.001, cfg)) == pytest.approx(1.5e-3)
     assert float(ppo.adapt_learning_rate(1e-3, 0.01, cfg)) == pytest.approx(1e-3)
     assert float(ppo.adapt_learning_rate(1e-5, 0.5, cfg)) == pytest.approx(1e-5)  # floor
+    assert float(ppo.adapt_learning_rate(1e-3, 0.0, cfg)) == pytest.approx(1.5e-3)  # not moved yet
     kl = ppo.gaussian_kl(jnp.zeros((1, 12)), jnp.zeros(12), jnp.full((1, 12), 0.1), jnp.zeros(12))
     assert float(kl) == pytest.approx(12 * 0.01 / 2, rel=1e-6)
+    # sigma 1 -> e^0.1 and the mean moved by 0.3 in one dimension, 2 samples alike:
+    # log(e^0.1) + (1 + 0.09) / (2 e^0.2) - 1/2 + 11 x (0.1 + 1 / (2 e^0.2) - 1/2) = 0.149227...
+    mean_old = jnp.zeros((2, 12))
+    kl = ppo.gaussian_kl(mean_old, jnp.zeros(12), mean_old.at[:, 0].set(0.3), jnp.full(12, 0.1))
+    expected = 0.1 + 1.09 / (2 * np.exp(0.2)) - 0.5 + 11 * (0.1 + 0.5 / np.exp(0.2) - 0.5)
+    assert float(kl) == pytest.approx(expected)
+    # An unchanged policy: exactly 0, where the textbook form leaves float32 noise of either sign.
+    # (The textbook form gives -3e-8, -3e-8, -1.2e-7 for seeds 1-3: a sign that flipped the first step.)
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        log_std = jnp.asarray(rng.normal(-0.5, 0.3, 12), jnp.float32)
+        means = jnp.asarray(rng.normal(0.0, 1.0, (64, 12)), jnp.float32)
+        assert float(jax.jit(ppo.gaussian_kl)(means, log_std, means, log_std)) == 0.0
 
 
 def test_parameter_counts_match_the_paper():

@@ -88,16 +88,28 @@ def clipped_value_loss(values, old_values, returns, clip):
 
 
 def gaussian_kl(mean_old, log_std_old, mean_new, log_std_new):
-    """Mean over the batch of KL(old || new) of diagonal Gaussians, summed over action dimensions."""
-    var_old, var_new = jnp.exp(2 * log_std_old), jnp.exp(2 * log_std_new)
-    kl = log_std_new - log_std_old + (var_old + (mean_old - mean_new) ** 2) / (2.0 * var_new) - 0.5
+    """Mean over the batch of KL(old || new) of diagonal Gaussians, summed over action dimensions:
+
+        KL = sum_i [ (expm1(2 r_i) - 2 r_i) / 2 + (mu_old - mu_new)_i^2 / (2 sigma_new_i^2) ],
+        r_i = log sigma_old_i - log sigma_new_i,
+
+    the textbook log(sigma_new / sigma_old) + (sigma_old^2 + d^2) / (2 sigma_new^2) - 1/2 rearranged so
+    that nothing cancels: an unchanged policy gives 0 (not +-1e-7 of float32 noise per dimension, whose
+    sign used to decide the schedule's first step of an iteration), and a changed one a KL >= 0."""
+    r = log_std_old - log_std_new
+    spread = 0.5 * (jnp.expm1(2.0 * r) - 2.0 * r)
+    kl = spread + (mean_old - mean_new) ** 2 / (2.0 * jnp.exp(2.0 * log_std_new))
     return jnp.mean(jnp.sum(kl, axis=-1))
 
 
 def adapt_learning_rate(lr, kl, config: PPOConfig):
-    """rsl_rl's schedule: KL > 2 x desired -> lr / 1.5; KL < desired / 2 -> lr x 1.5; within bounds."""
+    """rsl_rl's schedule: KL > 2 x desired -> lr / 1.5; KL < desired / 2 -> lr x 1.5; within bounds.
+
+    rsl_rl also asks KL > 0 before raising the rate, but its PPO's KL adds 1e-5 inside the log, so that
+    test always passes; ours has no such bias, and a zero KL (the policy has not moved yet: an iteration's
+    first minibatch) raises the rate as rsl_rl's does, instead of hanging on the sign of rounding."""
     lr = jnp.where(kl > 2.0 * config.desired_kl, lr / 1.5, lr)
-    lr = jnp.where((kl < 0.5 * config.desired_kl) & (kl > 0.0), lr * 1.5, lr)
+    lr = jnp.where(kl < 0.5 * config.desired_kl, lr * 1.5, lr)
     return jnp.clip(lr, config.lr_min, config.lr_max)
 
 
