@@ -1,0 +1,144 @@
+"""python artifacts/diagnostics/lateral/advantage_probe.py OUT.json (CPU, about 3 min).
+
+What PPO's two reward groups say about stepping sideways, at the shipped full-method policy. The policy
+acts as it does in training (mean + exp(log_std) * noise) in the training env's dynamics at iteration
+2,400 (guidance on: d_t = 0.316, alpha = 0), nominal domain, for a +1 m/s lateral command with the
+forward clip (vx +0.8, condition 0) and the reversed one (vx -0.8, condition 1) of every gait. The rollout
+is cut into PPO-sized windows (24 steps, after 48 settling steps); per window: the mean lateral velocity
+toward the command v and each group's summed reward R_g (scaled, x dt, as the trainer adds them).
+
+Across the windows of one case the exploration noise alone makes v vary. The slope dR_g/dv, divided by
+the std sigma_g of R_g over every window of every case (PPO normalizes each group's advantage over the
+whole batch, then weights them 0.5 / 0.5), is how strongly each group's advantage rewards the windows
+that moved sideways more: the net 0.5 (dR_s/dv / sigma_s + dR_t/dv / sigma_t) > 0 favours stepping toward
+the command, < 0 favours staying on the clip. A correlation over the policy's own noise, not an
+intervention, and returns over a window, not GAE advantages (the export carries no critic).
+
+The same windows scored with other kernel widths (exp(-e / s') = exp(-e / s)^(s / s'), so the recorded
+kernels give them exactly): the lin-vel tracking kernel 4x wider (sigma 1.0, the screening's
+task_kernel_x4) and the joint and feet imitation kernels 4x wider (sigma 0.04, imitation_x4). What the
+signal would be on these trajectories, not what training with them would do."""
+
+import dataclasses
+import json
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from experiments import configs
+from omnimimic_jax.core import settings
+from omnimimic_jax.env import batch
+from omnimimic_jax.env.config import evaluation_config
+from omnimimic_jax.env.randomize import nominal_domain
+from omnimimic_jax.env.state import EnvParams, Progress, Reference
+from omnimimic_jax.evaluation.rollout import export_actor
+from omnimimic_jax.experiment.run import build_env
+from omnimimic_jax.policy import export_format
+
+src = "assets/policies/trot_pace_canter_pronk"
+description, arrays = export_format.read_export(src)
+cfg = configs.get("trot_pace_canter_pronk")
+ev = evaluation_config(cfg.env)
+ev = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=True))
+env = build_env(dataclasses.replace(cfg, env=ev))
+actor = export_actor(description, arrays)
+std = jnp.exp(jnp.asarray(arrays["log_std"], jnp.float32))
+
+per_case, settle, window, windows = 64, 48, 24, 10
+steps = settle + window * windows
+cases = [(g, c) for g in range(len(ev.gaits)) for c in (0, 1)]  # (gait, condition 0 forward / 1 reversed)
+commands = np.array([[0.8 if c == 0 else -0.8, 1.0, 0.0] for _, c in cases], np.float32)
+n = len(cases) * per_case
+cmds = jnp.asarray(np.repeat(commands, per_case, axis=0))
+refs = Reference(
+    gait=jnp.asarray(np.repeat([g for g, _ in cases], per_case), jnp.int32),
+    condition=jnp.asarray(np.repeat([c for _, c in cases], per_case), jnp.int32),
+    frame=jnp.asarray(np.tile(np.arange(per_case) * 3, len(cases)), jnp.int32),
+)
+domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (n, *x.shape)), nominal_domain())
+params = EnvParams(domain=domain, progress=Progress.at(2400.0, 2400.0 * 24), settings=settings.as_arrays(ev))
+reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
+
+
+@jax.jit
+def run(key):
+    key_reset, key_noise = jax.random.split(key)
+    s0 = reset_to(params, jax.random.split(key_reset, n), refs, cmds)
+
+    def one(s, k):
+        action = actor(s.obs) + std * jax.random.normal(k, (n, 12))
+        nxt = step(params, s, action)
+        kernels = jnp.stack([nxt.task.lin_vel_tracking, nxt.style.joint_imitation, nxt.style.feet_imitation])
+        return nxt, (nxt.base_velocity, nxt.reward, nxt.done, kernels.T)
+
+    return jax.lax.scan(one, s0, jax.random.split(key_noise, steps))[1]
+
+
+vel, reward, done, kernels = jax.device_get(run(jax.random.PRNGKey(0)))
+lin, joint, feet = np.moveaxis(kernels, -1, 0)  # [T, B] raw kernels exp(-e / sigma)
+dt, scales = ev.control_dt, ev.rewards
+# (style, task) per step under each reward setting; the trainer's own sums for "paper".
+wider_task = scales.lin_vel_tracking * dt * (lin**0.25 - lin)
+wider_style = dt * (
+    scales.joint_imitation * (joint**0.25 - joint) + scales.feet_imitation * (feet**0.25 - feet)
+)
+settings_rewards = {
+    "paper": reward,
+    "task_kernel_x4": reward + np.stack([0 * lin, wider_task], -1),
+    "imitation_x4": reward + np.stack([wider_style, 0 * lin], -1),
+}
+
+
+def windowed(x):  # [T, B, ...] -> [windows, B, ...] sums over each window after the settling steps
+    x = x[settle:]
+    return x.reshape(windows, window, *x.shape[1:]).sum(axis=1)
+
+
+v = windowed(vel[..., 1]) / window  # mean lateral velocity per window (the command's +1 direction)
+clean = windowed(done) == 0  # windows without an episode end
+
+
+def slope(x, y):
+    """Least-squares dy/dx and its standard error."""
+    b = np.cov(x, y)[0, 1] / np.var(x, ddof=1)
+    resid = y - y.mean() - b * (x - x.mean())
+    return float(b), float(np.sqrt(resid.var(ddof=2) / ((len(x) - 1) * np.var(x, ddof=1))))
+
+
+rows, sigmas = [], {}
+for name, rewards in settings_rewards.items():
+    returns = windowed(rewards)  # [windows, B, 2] (style, task)
+    sigma = returns[clean].std(axis=0)  # [2] over every clean window of every case
+    sigmas[name] = [round(float(x), 4) for x in sigma]
+    for k, (g, c) in enumerate(cases):
+        sl = slice(per_case * k, per_case * (k + 1))
+        m = clean[:, sl]
+        vk, rk = v[:, sl][m], returns[:, sl][m]
+        fits = [slope(vk, rk[:, j]) for j in range(2)]
+        normalized = [b / float(sigma[j]) for j, (b, _) in enumerate(fits)]
+        rows.append(
+            {
+                "rewards": name,
+                "gait": ev.gaits[g],
+                "clip": ("forward", "reversed")[c],
+                "command": commands[k].tolist(),
+                "windows": int(m.sum()),
+                "mean_vy": round(float(vk.mean()), 3),
+                "std_vy": round(float(vk.std()), 3),
+                "mean_return": [round(float(x), 4) for x in rk.mean(axis=0)],
+                "slope_per_mps": [round(b, 4) for b, _ in fits],  # dR_g / dv, (style, task)
+                "slope_se": [round(se, 4) for _, se in fits],
+                "normalized_slope": [round(b, 3) for b in normalized],  # dR_g / dv / sigma_g
+                "net": round(0.5 * sum(normalized), 3),
+            }
+        )
+        print(rows[-1], flush=True)
+out = {
+    "policy": src,
+    "windows": {"settle": settle, "length": window, "count": windows, "per_case_envs": per_case},
+    "sigma_return": sigmas,  # (style, task) over all clean windows, per reward setting
+    "rows": rows,
+}
+json.dump(out, open(sys.argv[1], "w"), indent=1)
