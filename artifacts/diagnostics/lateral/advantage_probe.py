@@ -19,31 +19,18 @@ kernels give them exactly): the lin-vel tracking kernel 4x wider (sigma 1.0, the
 task_kernel_x4) and the joint and feet imitation kernels 4x wider (sigma 0.04, imitation_x4). What the
 signal would be on these trajectories, not what training with them would do."""
 
-import dataclasses
 import json
 import sys
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+import shipped
 
-from experiments import configs
-from omnimimic_jax.core import settings
 from omnimimic_jax.env import batch
-from omnimimic_jax.env.config import evaluation_config
-from omnimimic_jax.env.randomize import nominal_domain
-from omnimimic_jax.env.state import EnvParams, Progress, Reference
-from omnimimic_jax.evaluation.rollout import export_actor
-from omnimimic_jax.experiment.run import build_env
-from omnimimic_jax.policy import export_format
+from omnimimic_jax.env.state import Reference
 
-src = "assets/policies/trot_pace_canter_pronk"
-description, arrays = export_format.read_export(src)
-cfg = configs.get("trot_pace_canter_pronk")
-ev = evaluation_config(cfg.env)
-ev = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=True))
-env = build_env(dataclasses.replace(cfg, env=ev))
-actor = export_actor(description, arrays)
+ev, env, actor, arrays = shipped.load(guidance=True)
 std = jnp.exp(jnp.asarray(arrays["log_std"], jnp.float32))
 
 per_case, settle, window, windows = 64, 48, 24, 10
@@ -57,8 +44,7 @@ refs = Reference(
     condition=jnp.asarray(np.repeat([c for _, c in cases], per_case), jnp.int32),
     frame=jnp.asarray(np.tile(np.arange(per_case) * 3, len(cases)), jnp.int32),
 )
-domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (n, *x.shape)), nominal_domain())
-params = EnvParams(domain=domain, progress=Progress.at(2400.0, 2400.0 * 24), settings=settings.as_arrays(ev))
+params = shipped.params_at_the_end_of_training(n, ev)
 reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
 
 
@@ -77,8 +63,14 @@ def run(key):
 
 
 vel, reward, done, kernels = jax.device_get(run(jax.random.PRNGKey(0)))
-lin, joint, feet = np.moveaxis(kernels, -1, 0)  # [T, B] raw kernels exp(-e / sigma)
 dt, scales = ev.control_dt, ev.rewards
+# The env keeps each term scaled (scale x dt x kernel): back to the kernels exp(-e / sigma) [T, B].
+lin, joint, feet = (
+    x / (getattr(scales, name) * dt)
+    for x, name in zip(
+        np.moveaxis(kernels, -1, 0), ("lin_vel_tracking", "joint_imitation", "feet_imitation"), strict=True
+    )
+)
 # (style, task) per step under each reward setting; the trainer's own sums for "paper".
 wider_task = scales.lin_vel_tracking * dt * (lin**0.25 - lin)
 wider_style = dt * (
@@ -136,7 +128,7 @@ for name, rewards in settings_rewards.items():
         )
         print(rows[-1], flush=True)
 out = {
-    "policy": src,
+    "policy": shipped.SOURCE,
     "windows": {"settle": settle, "length": window, "count": windows, "per_case_envs": per_case},
     "sigma_return": sigmas,  # (style, task) over all clean windows, per reward setting
     "rows": rows,

@@ -11,38 +11,24 @@ import sys
 import jax
 import jax.numpy as jnp
 import numpy as np
+import shipped
 
-from experiments import configs
-from omnimimic_jax.core import settings
 from omnimimic_jax.env import batch
-from omnimimic_jax.env.config import evaluation_config
-from omnimimic_jax.env.randomize import nominal_domain
-from omnimimic_jax.env.state import EnvParams, Progress, Reference
-from omnimimic_jax.evaluation.rollout import export_actor
-from omnimimic_jax.experiment.run import build_env
-from omnimimic_jax.policy import export_format
+from omnimimic_jax.env.state import Reference
 
-src = "assets/policies/trot_pace_canter_pronk"
-description, arrays = export_format.read_export(src)
-cfg = configs.get("trot_pace_canter_pronk")
-ev = evaluation_config(cfg.env)
-ev = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=True))
-env = build_env(dataclasses.replace(cfg, env=ev))
-actor = export_actor(description, arrays)
+ev, env, actor, _ = shipped.load(guidance=True)
 commands = jnp.array([[0.8, 0.0, 0.0], [0.8, 1.0, 0.0], [0.0, 1.0, 0.0], [-0.8, 1.0, 0.0]], jnp.float32)
 n = commands.shape[0] * 4
 cmds = jnp.repeat(commands, 4, axis=0)
 frames = jnp.tile(jnp.array([0, 20, 40, 60], jnp.int32), commands.shape[0])
 cond = jnp.where(cmds[:, 0] < 0, 1, 0).astype(jnp.int32)  # the reversed clip for vx < 0 (DOCE's pairing)
 refs = Reference(gait=jnp.zeros(n, jnp.int32), condition=cond, frame=frames)
-domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (n, *x.shape)), nominal_domain())
 steps = 300
 reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
 
 
 @jax.jit
-def run(env_settings):
-    params = EnvParams(domain=domain, progress=Progress.at(2400.0, 2400.0 * 24), settings=env_settings)
+def run(params):
     s0 = reset_to(params, jax.random.split(jax.random.PRNGKey(0), n), refs, cmds)
 
     def one(s, _):
@@ -60,7 +46,7 @@ def run(env_settings):
 out = {}
 for label, on in (("guidance on (d_t 0.316)", True), ("guidance off", False)):
     c = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=on))
-    vel, guide, tau, done = jax.device_get(run(settings.as_arrays(c)))
+    vel, guide, tau, done = jax.device_get(run(shipped.params_at_the_end_of_training(n, c)))
     rows = []
     for k in range(commands.shape[0]):
         sl = slice(4 * k, 4 * k + 4)

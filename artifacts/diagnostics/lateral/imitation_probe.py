@@ -6,28 +6,18 @@ laterally. Per case: the mean body velocity, and the raw joint and feet imitatio
 exp(-e / sigma) (1 = on the clip). Question: the policy steps sideways only when moving backward;
 does it imitate the reversed clips less well, so that leaving them costs less style reward?"""
 
-import dataclasses
 import json
 import sys
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+import shipped
 
-from experiments import configs
-from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
-from omnimimic_jax.evaluation.rollout import export_actor, rollout
-from omnimimic_jax.experiment.run import build_env
-from omnimimic_jax.policy import export_format
+from omnimimic_jax.evaluation.rollout import rollout
 
-src = "assets/policies/trot_pace_canter_pronk"
-description, arrays = export_format.read_export(src)
-cfg = configs.get("trot_pace_canter_pronk")
-ev = evaluation_config(cfg.env)
-env = build_env(dataclasses.replace(cfg, env=ev))
-actor = export_actor(description, arrays)
-
+ev, env, actor, _ = shipped.load(guidance=False)
 starts = np.array([0, 20, 40, 60])
 offsets = (("clip", 0.0), ("+1 lateral", 1.0), ("-1 lateral", -1.0))
 cases = []  # (gait index, condition, offset label, command [3])
@@ -66,4 +56,5 @@ for k, (g, condition, label, command) in enumerate(cases):
     }
     rows.append(row)
     print(row, flush=True)
-json.dump({"policy": src, "steps": steps, "settle": settle, "rows": rows}, open(sys.argv[1], "w"), indent=1)
+out = {"policy": shipped.SOURCE, "steps": steps, "settle": settle, "rows": rows}
+json.dump(out, open(sys.argv[1], "w"), indent=1)
