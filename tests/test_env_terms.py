@@ -60,6 +60,16 @@ def test_task_terms():
     assert rewards.lin_vel_tracking(jnp.array([1.0, 0.0]), jnp.array([0.5, 0.0])) == pytest.approx(
         np.exp(-1.0)
     )
+    # Two-scale kernel, sigma 0.25 and 1.0 at a 1 m/s error: (e^-4 + e^-1) / 2; 1 on the command; and the
+    # paper's single kernel exactly when the wide one is off.
+    c, v = jnp.array([0.5, 1.0]), jnp.array([0.5, 0.0])
+    assert float(rewards.lin_vel_tracking(c, v, 0.25, 1.0)) == pytest.approx((np.exp(-4) + np.exp(-1)) / 2)
+    assert float(rewards.lin_vel_tracking(c, c, 0.25, 1.0)) == 1.0
+    assert float(rewards.lin_vel_tracking(c, v, 0.25, 0.0)) == float(rewards.lin_vel_tracking(c, v, 0.25))
+    slope = jax.grad(lambda vy, w: rewards.lin_vel_tracking(c, jnp.array([0.5, vy]), 0.25, w))
+    # d/dvy at a 1 m/s error: 8 e^-4 = 0.147 (sharp); (8 e^-4 + 2 e^-1) / 2 = 0.441 (two-scale)
+    assert float(slope(0.0, 0.0)) == pytest.approx(8 * np.exp(-4), rel=1e-5)
+    assert float(slope(0.0, 1.0)) == pytest.approx((8 * np.exp(-4) + 2 * np.exp(-1)) / 2, rel=1e-5)
     assert rewards.ang_vel_tracking(1.0, 0.5) == pytest.approx(np.exp(-1.0))
     assert rewards.height_error(0.3, 0.25) == pytest.approx(0.0025)
     assert rewards.ang_vel_xy(jnp.array([1.0, 2.0, 5.0])) == pytest.approx(5.0)

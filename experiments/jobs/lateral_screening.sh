@@ -11,9 +11,11 @@
 #   6 task_kernel_x4   lin-vel tracking kernel 4x wider (sigma 1.0): large errors keep a gradient
 #   7 mirror_loss      rsl_rl's symmetry loss, weight 0.1 (learner.ppo.mirror_coef)
 # Eight, not more: should the call end before the sweep finishes, a device call brings back about 8
-# unfinished variants' packs (sweep.sh; finished ones are about 1 MB each). The guidance torque weighted
-# by command compatibility (env.guidance.command_gate = 1) waits for a second sweep: the prior left late
-# in training is ~5 % of the joint torque (artifacts/diagnostics/lateral/guidance_probe.json). Size
+# unfinished variants' packs (sweep.sh; finished ones are about 1 MB each). Two waits for a second sweep:
+# the guidance torque weighted by command compatibility (env.guidance.command_gate = 1; the prior left
+# late in training is ~5 % of the joint torque, artifacts/diagnostics/lateral/guidance_probe.json) and
+# the two-scale task kernel (env.sigmas.lin_vel_tracking_wide = 1.0: sharp near the command like the
+# paper's, with the wide kernel's pull far from it, which the advantage probe finds missing). Size
 # LIMIT_S for the sweep to finish in one call (sweep.sh: a fresh machine cannot be handed eight variants'
 # states), or continue it on the same warm machine.
 #

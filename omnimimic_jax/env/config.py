@@ -122,6 +122,9 @@ class RewardSigmas:
     orientation_imitation: float = 0.5
     lin_vel_tracking: float = 0.25
     ang_vel_tracking: float = 0.25
+    # > 0: lin-vel tracking averages a second, wider kernel with the first (rewards.lin_vel_tracking), so
+    # that large errors keep a gradient; 0 = the paper's single kernel.
+    lin_vel_tracking_wide: float = 0.0
 
 
 @sweepable()

@@ -530,7 +530,7 @@ class Go2Env:
         sig, qpos, qvel = cfg.sigmas, m.data.qpos, m.data.qvel
         raw = TaskTerms(
             lin_vel_tracking=rewards.lin_vel_tracking(
-                state.command[:2], m.lin_vel_body[:2], sig.lin_vel_tracking
+                state.command[:2], m.lin_vel_body[:2], sig.lin_vel_tracking, sig.lin_vel_tracking_wide
             ),
             ang_vel_tracking=rewards.ang_vel_tracking(state.command[2], qvel[5], sig.ang_vel_tracking),
             height=rewards.height_error(qpos[2], frame_of(t, "qpos", state.ref)[2]),

@@ -122,9 +122,16 @@ def physics_reward(errors: PhysicsErrors, masks, beta, sigma, lam, rho, g_cmd, c
 # --- task: velocity tracking and APEX's regularizers -------------------------------------------------
 
 
-def lin_vel_tracking(command_xy, base_vel_xy, sigma=0.25):
-    """exp(-|c_xy - v_xy|^2 / sigma), body-frame base velocity [2] (m/s)."""
-    return jnp.exp(-jnp.sum((command_xy - base_vel_xy) ** 2) / sigma)
+def lin_vel_tracking(command_xy, base_vel_xy, sigma=0.25, wide_sigma=0.0):
+    """exp(-e / sigma), e = |c_xy - v_xy|^2, body-frame base velocity [2] (m/s): the paper's term.
+
+    With ``wide_sigma`` > 0 ((m/s)^2), the two-scale kernel (exp(-e / sigma) + exp(-e / wide_sigma)) / 2:
+    as sharp near the command, 1 at e = 0 as before, and with a gradient left where the sharp kernel is
+    flat (exp(-4) = 0.018 at 1 m/s for sigma 0.25). A departure from the paper, for the lateral study."""
+    e = jnp.sum((command_xy - base_vel_xy) ** 2)
+    sharp = jnp.exp(-e / sigma)
+    wide = jnp.exp(-e / jnp.where(wide_sigma > 0.0, wide_sigma, 1.0))
+    return jnp.where(wide_sigma > 0.0, 0.5 * (sharp + wide), sharp)
 
 
 def ang_vel_tracking(command_wz, base_wz, sigma=0.25):
