@@ -1,8 +1,9 @@
-"""python artifacts/diagnostics/lateral/advantage_probe.py OUT.json (CPU, about 3 min).
+"""python artifacts/diagnostics/lateral/advantage_probe.py OUT.json [POLICY] (CPU, about 95 s).
 
-What PPO's two reward groups say about stepping sideways, at the shipped full-method policy. The policy
-acts as it does in training (mean + exp(log_std) * noise) in the training env's dynamics at iteration
-2,400 (guidance on: d_t = 0.316, alpha = 0), nominal domain, for a +1 m/s lateral command with the
+What PPO's two reward groups say about stepping sideways, at the shipped full-method policy (or POLICY: an
+export or a run directory, scored with its own config's rewards). The policy acts as it does in training
+(mean + exp(log_std) * noise) in the training env's dynamics at its last iteration (the shipped one:
+2,400, guidance on: d_t = 0.316, alpha = 0), nominal domain, for a +1 m/s lateral command with the
 forward clip (vx +0.8, condition 0) and the reversed one (vx -0.8, condition 1) of every gait. The rollout
 is cut into PPO-sized windows (24 steps, after 48 settling steps); per window: the mean lateral velocity
 toward the command v and each group's summed reward R_g (scaled, x dt, as the trainer adds them).
@@ -30,8 +31,9 @@ import shipped
 from omnimimic_jax.env import batch
 from omnimimic_jax.env.state import Reference
 
-ev, env, actor, arrays = shipped.load(guidance=True)
-std = jnp.exp(jnp.asarray(arrays["log_std"], jnp.float32))
+probed = shipped.load(guidance=True, source=sys.argv[2] if len(sys.argv) > 2 else shipped.SOURCE)
+ev, env, actor = probed.env_config, probed.env, probed.actor
+std = jnp.exp(jnp.asarray(probed.arrays["log_std"], jnp.float32))
 
 per_case, settle, window, windows = 64, 48, 24, 10
 steps = settle + window * windows
@@ -44,7 +46,7 @@ refs = Reference(
     condition=jnp.asarray(np.repeat([c for _, c in cases], per_case), jnp.int32),
     frame=jnp.asarray(np.tile(np.arange(per_case) * 3, len(cases)), jnp.int32),
 )
-params = shipped.params_at_the_end_of_training(n, ev)
+params = shipped.params_at_the_end_of_training(n, ev, probed.iteration)
 reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
 
 
@@ -128,7 +130,8 @@ for name, rewards in settings_rewards.items():
         )
         print(rows[-1], flush=True)
 out = {
-    "policy": shipped.SOURCE,
+    "policy": probed.source,
+    "iteration": probed.iteration,
     "windows": {"settle": settle, "length": window, "count": windows, "per_case_envs": per_case},
     "sigma_return": sigmas,  # (style, task) over all clean windows, per reward setting
     "rows": rows,

@@ -16,7 +16,8 @@ import shipped
 from omnimimic_jax.env import batch
 from omnimimic_jax.env.state import Reference
 
-ev, env, actor, _ = shipped.load(guidance=True)
+probed = shipped.load(guidance=True)
+ev, env, actor = probed.env_config, probed.env, probed.actor
 commands = jnp.array([[0.8, 0.0, 0.0], [0.8, 1.0, 0.0], [0.0, 1.0, 0.0], [-0.8, 1.0, 0.0]], jnp.float32)
 n = commands.shape[0] * 4
 cmds = jnp.repeat(commands, 4, axis=0)
@@ -46,7 +47,7 @@ def run(params):
 out = {}
 for label, on in (("guidance on (d_t 0.316)", True), ("guidance off", False)):
     c = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=on))
-    vel, guide, tau, done = jax.device_get(run(shipped.params_at_the_end_of_training(n, c)))
+    vel, guide, tau, done = jax.device_get(run(shipped.params_at_the_end_of_training(n, c, probed.iteration)))
     rows = []
     for k in range(commands.shape[0]):
         sl = slice(4 * k, 4 * k + 4)

@@ -17,7 +17,8 @@ import shipped
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.rollout import rollout
 
-ev, env, actor, _ = shipped.load(guidance=False)
+probed = shipped.load(guidance=False)
+ev, env, actor = probed.env_config, probed.env, probed.actor
 starts = np.array([0, 20, 40, 60])
 offsets = (("clip", 0.0), ("+1 lateral", 1.0), ("-1 lateral", -1.0))
 cases = []  # (gait index, condition, offset label, command [3])

@@ -1,37 +1,54 @@
-"""The shipped full-method policy and its env as the lateral probes load them (imported by the probes,
-which run as ``python artifacts/diagnostics/lateral/NAME.py``, so this folder is on their path)."""
+"""A policy export and its env as the lateral probes load them (imported by the probes, which run as
+``python artifacts/diagnostics/lateral/NAME.py``, so this folder is on their path). Default: the
+shipped full-method policy; a screening variant's run directory works the same way."""
 
 import dataclasses
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 
-from experiments import configs
 from omnimimic_jax.core import settings
 from omnimimic_jax.env.config import EnvConfig, evaluation_config
+from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.randomize import nominal_domain
 from omnimimic_jax.env.state import EnvParams, Progress
 from omnimimic_jax.evaluation.rollout import export_actor
+from omnimimic_jax.experiment.config import find_config
 from omnimimic_jax.experiment.run import build_env
 from omnimimic_jax.policy import export_format
 
 SOURCE = "assets/policies/trot_pace_canter_pronk"
-ITERATION = 2400.0  # the shipped policy's last iteration: the schedules (d_t, alpha, rho) stand there
 
 
-def load(guidance: bool):
-    """``(env config, env, actor, export arrays)``: the evaluation env of the shipped policy's experiment
-    (nominal dynamics, no noise, fixed commands) with the guidance torque on or off, and its exported
+@dataclasses.dataclass(frozen=True)
+class Probed:
+    """An export, its experiment's evaluation env (nominal dynamics, no noise, fixed commands) and its
     deterministic actor ``obs [B, 49] -> action [B, 12]``."""
-    description, arrays = export_format.read_export(SOURCE)
-    cfg = configs.get("trot_pace_canter_pronk")
+
+    source: str
+    env_config: EnvConfig
+    env: Go2Env
+    actor: object
+    arrays: dict
+    iteration: int  # the export's training iteration: the schedules (d_t, alpha, rho) stand there
+
+
+def load(guidance: bool, source: str | Path = SOURCE) -> Probed:
+    """The export in ``source`` (an export or a run directory) with the env of the config saved beside it
+    (its own reward settings), the guidance torque on or off."""
+    policy_dir = export_format.export_dir(source)
+    description, arrays = export_format.read_export(policy_dir)
+    cfg = find_config(policy_dir)
     ev = evaluation_config(cfg.env)
     ev = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=guidance))
-    return ev, build_env(dataclasses.replace(cfg, env=ev)), export_actor(description, arrays), arrays
+    env = build_env(dataclasses.replace(cfg, env=ev))
+    actor = export_actor(description, arrays)
+    return Probed(str(source), ev, env, actor, arrays, int(description["iteration"]))
 
 
-def params_at_the_end_of_training(num_envs: int, env_config: EnvConfig) -> EnvParams:
-    """Nominal domain for every env, progress at the shipped policy's last iteration (24 steps an env)."""
+def params_at_the_end_of_training(num_envs: int, env_config: EnvConfig, iteration: int) -> EnvParams:
+    """Nominal domain for every env, progress at ``iteration`` (24 control steps an env and iteration)."""
     domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (num_envs, *x.shape)), nominal_domain())
-    progress = Progress.at(ITERATION, ITERATION * 24)
+    progress = Progress.at(float(iteration), float(iteration) * 24)
     return EnvParams(domain=domain, progress=progress, settings=settings.as_arrays(env_config))
