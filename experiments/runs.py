@@ -17,12 +17,11 @@ about a second.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from experiments import cli
-from omnimimic_jax.experiment.progress import finished
+from omnimimic_jax.experiment.progress import finished, target_iterations
 from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, latest_run
 from omnimimic_jax.policy.export_format import exported_iteration
 
@@ -33,8 +32,7 @@ def finished_states(directory: Path) -> list[Path]:
     out = []
     for config in sorted(directory.glob("*/config.json")):
         run = config.parent
-        target = json.loads(config.read_text())["iterations"]
-        if (run / PORTABLE_FILE).is_file() and (exported_iteration(run) or 0) >= target:
+        if (run / PORTABLE_FILE).is_file() and (exported_iteration(run) or 0) >= target_iterations(run):
             out.append(run / PORTABLE_FILE)
     return out
 

@@ -22,6 +22,11 @@ def trained_iteration(run_dir: Path | str) -> int | None:
     return saved if saved is not None else exported_iteration(run_dir)
 
 
+def target_iterations(run_dir: Path | str) -> int:
+    """The iterations ``run_dir`` is to train: its own ``config.json``'s."""
+    return json.loads((Path(run_dir) / "config.json").read_text())["iterations"]
+
+
 def finished(runs_dir: Path | str, *names: str) -> bool:
     """True when the latest run (:func:`~omnimimic_jax.learn.checkpoint.latest_run`) of every experiment
     in ``names`` under ``runs_dir`` has trained the iterations of its own ``config.json``."""
@@ -29,7 +34,6 @@ def finished(runs_dir: Path | str, *names: str) -> bool:
         run = latest_run(Path(runs_dir) / name)
         if run is None:
             return False
-        target = json.loads((run / "config.json").read_text())["iterations"]
-        if (trained_iteration(run) or 0) < target:
+        if (trained_iteration(run) or 0) < target_iterations(run):
             return False
     return True
