@@ -16,9 +16,10 @@ the command, < 0 favours staying on the clip. A correlation over the policy's ow
 intervention, and returns over a window, not GAE advantages (the export carries no critic).
 
 The same windows scored with other kernel widths (exp(-e / s') = exp(-e / s)^(s / s'), so the recorded
-kernels give them exactly): the lin-vel tracking kernel 4x wider (sigma 1.0, the screening's
-task_kernel_x4) and the joint and feet imitation kernels 4x wider (sigma 0.04, imitation_x4). What the
-signal would be on these trajectories, not what training with them would do."""
+kernels give them exactly where a term is one kernel; skipped where it is not): the lin-vel tracking
+kernel 4x wider (sigma 1.0, the screening's task_kernel_x4) and the joint and feet imitation kernels
+4x wider (sigma 0.04, imitation_x4). What the signal would be on these trajectories, not what training
+with them would do."""
 
 import json
 import sys
@@ -78,11 +79,16 @@ wider_task = scales.lin_vel_tracking * dt * (lin**0.25 - lin)
 wider_style = dt * (
     scales.joint_imitation * (joint**0.25 - joint) + scales.feet_imitation * (feet**0.25 - feet)
 )
-settings_rewards = {
-    "paper": reward,
-    "task_kernel_x4": reward + np.stack([0 * lin, wider_task], -1),
-    "imitation_x4": reward + np.stack([wider_style, 0 * lin], -1),
-}
+settings_rewards = {"paper": reward}
+# Exact only where a recorded term is one kernel: not the two-scale lin-vel kernel, not gated imitation.
+if ev.sigmas.lin_vel_tracking_wide == 0:
+    settings_rewards["task_kernel_x4"] = reward + np.stack([0 * lin, wider_task], -1)
+else:
+    print("task_kernel_x4 skipped: the lin-vel term is two-scale (env.sigmas.lin_vel_tracking_wide > 0)")
+if ev.imitation_command_gate == 0:
+    settings_rewards["imitation_x4"] = reward + np.stack([wider_style, 0 * lin], -1)
+else:
+    print("imitation_x4 skipped: this config weights imitation by command compatibility")
 
 
 def windowed(x):  # [T, B, ...] -> [windows, B, ...] sums over each window after the settling steps
