@@ -3,9 +3,11 @@
     python -m experiments.runs finished RUNS_DIR NAME [NAME ...]   exit 0 when every NAME's latest run
                                                                    has reached its config's iterations
     python -m experiments.runs latest RUNS_DIR NAME                print NAME's latest run directory
-    python -m experiments.runs finished-states DIR                 print the portable state of every
+    python -m experiments.runs finished-states DIR [--relative-to ROOT]
+                                                                   print the portable state of every
                                                                    finished run in DIR (a sweep's),
-                                                                   relative to DIR
+                                                                   relative to ROOT (default DIR): the
+                                                                   exact names a pack excludes (tar -X)
 
 The first two answer as :func:`omnimimic_jax.experiment.progress.finished` and ``latest_run`` do (the latest
 run has the newest ``config.json``). The third lists what a pack of a sweep may leave behind: a finished
@@ -48,10 +50,11 @@ def main(argv: list[str] | None = None) -> int:
     ask_latest.add_argument("name", help="experiment name")
     ask_states = questions.add_parser("finished-states", help="print the portable state of each finished run")
     ask_states.add_argument("directory", type=Path, help="a folder of run directories (a sweep's)")
+    ask_states.add_argument("--relative-to", type=Path, help="paths relative to this folder (default DIR)")
     args = parser.parse_args(argv)
     if args.question == "finished-states":
         for path in finished_states(args.directory):
-            print(path.relative_to(args.directory))
+            print(path.relative_to(args.relative_to or args.directory))
         return 0
     if args.question == "finished":
         return 0 if finished(args.runs_dir, *args.names) else 1

@@ -40,15 +40,12 @@ finished() { "$python" -m experiments.runs finished "$runs" "$@"; }
 # pack LOG NAME...: each run NAME as OUT/NAME.tgz, with RUNS/logs/LOG.log, without the portable state of
 # its finished runs (exact names after --no-wildcards; if the question fails, the states are packed).
 pack() {
-  local log=$1 name state
+  local log=$1 name
   shift
   for name in "$@"; do
-    local left=()
-    while IFS= read -r state; do
-      left+=("--exclude=$name/$state")
-    done < <("$python" -m experiments.runs finished-states "$runs/$name")
     tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards \
-      ${left[@]+"${left[@]}"} "$name" "logs/$log.log" 2>/dev/null
+      -X <("$python" -m experiments.runs finished-states "$runs/$name" --relative-to "$runs") \
+      "$name" "logs/$log.log" 2>/dev/null
   done
 }
 log "budget $budget s, runs in $runs, packs in $out, commit ${OMNIMIMIC_COMMIT:-(from git)}"

@@ -53,18 +53,16 @@ sweep=$(ls -d "$runs/sweeps/$name"/*/ 2>/dev/null | sort | tail -n 1)
 sweep=${sweep%/}
 rel=${sweep#"$runs"/}
 # Finished variants' portable states stay behind (exact names, so no wildcard after --no-wildcards).
-left=()
-while IFS= read -r state; do
-  left+=("--exclude=$rel/$state")
-done < <("$python" -m experiments.runs finished-states "$sweep")
+left=$("$python" -m experiments.runs finished-states "$sweep" --relative-to "$runs")
+kept_back=$(printf '%s' "$left" | grep -c .)
 rm -f "$out/sweep_$name.tgz.part"*
-tar czf - -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards ${left[@]+"${left[@]}"} "$rel" |
+tar czf - -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards -X <(printf '%s' "$left") "$rel" |
   split -b 15m -d -a 2 - "$out/sweep_$name.tgz.part"
 packed=("$out/sweep_$name.tgz.part"*)
 count=${#packed[@]}
 size=$(stat -c %s "${packed[@]}" | awk '{ total += $1 } END { print total }')
 echo "packed $rel: $((size / 1048576)) MiB in $count part(s) of at most 15 MiB;" \
-  "(${#left[@]} finished variant(s) packed without their portable state)"
+  "($kept_back finished variant(s) packed without their portable state)"
 if [ "$size" -gt $((62 * 1048576)) ] || [ "$count" -gt 7 ]; then
   echo "sweep.sh: the pack is over what a device call brings back (8 files, 64 MiB in all, the log one" \
     "of them): parts will be missing; train fewer variants per call (about 7.4 MB each unfinished)"
