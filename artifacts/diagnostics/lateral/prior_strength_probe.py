@@ -1,0 +1,82 @@
+"""python artifacts/diagnostics/lateral/prior_strength_probe.py OUT.json (CPU, about 2 min).
+
+Does the guidance torque, at the strength it had while DOCE expanded the command range, stop a policy
+that can step sideways from doing so? The shipped full-method policy steps sideways from the reversed pace
+and canter clips (vy ~ 1 m/s for a +1 m/s command, advantage probe) and not from the forward ones. Here it
+acts (its mean action) in the training env's dynamics with the guidance schedules (d_t, alpha, rho) set
+to where they stood at iterations 200, 600, 1200 and 2400 of the paper's run (d_t = 0.998^(24 i / 100):
+0.91, 0.75, 0.56, 0.32), and with the guidance off: every gait, forward clip (vx +0.8) and reversed clip
+(vx -0.8), +1 m/s lateral, 4 start frames, 300 steps, the first 50 dropped. Per case the mean lateral
+velocity, the guidance torque's norm and the joint torque's norm (N m), and falls.
+
+A probe of the finished policy, not of training: were the prior strong enough to pull a sideways-stepping
+gait back onto the clip's footfalls, a policy learning under it would find little lateral motion to
+reward while the range grew (curriculum_curve.py: the decay-0.99 run leaves the never-sideways line once
+d_t ~ 0.3)."""
+
+import dataclasses
+import json
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import shipped
+
+from omnimimic_jax.env import batch
+from omnimimic_jax.env.state import Reference
+
+probed = shipped.load(guidance=True)
+ev, env, actor = probed.env_config, probed.env, probed.actor
+starts, steps, settle = 4, 300, 50
+cases = [(g, c) for g in range(len(ev.gaits)) for c in (0, 1)]  # (gait, condition 0 forward / 1 reversed)
+n = len(cases) * starts
+cmds = jnp.asarray(
+    np.repeat([[0.8 if c == 0 else -0.8, 1.0, 0.0] for _, c in cases], starts, axis=0), jnp.float32
+)
+refs = Reference(
+    gait=jnp.asarray(np.repeat([g for g, _ in cases], starts), jnp.int32),
+    condition=jnp.asarray(np.repeat([c for _, c in cases], starts), jnp.int32),
+    frame=jnp.asarray(np.tile(np.arange(starts) * 20, len(cases)), jnp.int32),
+)
+reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
+
+
+@jax.jit
+def run(params):
+    s0 = reset_to(params, jax.random.split(jax.random.PRNGKey(0), n), refs, cmds)
+
+    def one(s, _):
+        nxt = step(params, s, actor(s.obs))
+        return nxt, (
+            nxt.base_velocity[:, 1],
+            nxt.physics.guide_norm,
+            jnp.linalg.norm(nxt.joint_torque, axis=-1),
+            nxt.done,
+        )
+
+    return jax.lax.scan(one, s0, None, length=steps)[1]
+
+
+settings = [(f"iteration {i}", True, i) for i in (200, 600, 1200, 2400)] + [("guidance off", False, 2400)]
+out = {"policy": shipped.SOURCE, "command_lateral": 1.0, "starts": starts, "steps": steps, "rows": []}
+for label, on, iteration in settings:
+    c = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=on))
+    vy, guide, tau, done = jax.device_get(run(shipped.params_at_the_end_of_training(n, c, iteration)))
+    for k, (g, cond) in enumerate(cases):
+        sl = slice(starts * k, starts * (k + 1))
+        row = {
+            "setting": label,
+            "d_t": round(ev.guidance.decay_base ** (24 * iteration / ev.guidance.decay_per), 3)
+            if on
+            else 0.0,
+            "gait": ev.gaits[g],
+            "clip": ("forward", "reversed")[cond],
+            "mean_vy": round(float(vy[settle:, sl].mean()), 3),
+            "guide_norm_Nm": round(float(guide[settle:, sl].mean()), 2),
+            "torque_norm_Nm": round(float(tau[settle:, sl].mean()), 2),
+            "falls": int(done[:, sl].sum()),
+        }
+        out["rows"].append(row)
+        print(row, flush=True)
+json.dump(out, open(sys.argv[1], "w"), indent=1)
