@@ -13,11 +13,10 @@ import jax.numpy as jnp
 import numpy as np
 import shipped
 
-from omnimimic_jax.env import batch
 from omnimimic_jax.env.state import Reference
 
 probed = shipped.load(guidance=True)
-ev, env, actor = probed.env_config, probed.env, probed.actor
+ev = probed.env_config
 commands = jnp.array([[0.8, 0.0, 0.0], [0.8, 1.0, 0.0], [0.0, 1.0, 0.0], [-0.8, 1.0, 0.0]], jnp.float32)
 n = commands.shape[0] * 4
 cmds = jnp.repeat(commands, 4, axis=0)
@@ -25,24 +24,7 @@ frames = jnp.tile(jnp.array([0, 20, 40, 60], jnp.int32), commands.shape[0])
 cond = jnp.where(cmds[:, 0] < 0, 1, 0).astype(jnp.int32)  # the reversed clip for vx < 0 (DOCE's pairing)
 refs = Reference(gait=jnp.zeros(n, jnp.int32), condition=cond, frame=frames)
 steps = 300
-reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
-
-
-@jax.jit
-def run(params):
-    s0 = reset_to(params, jax.random.split(jax.random.PRNGKey(0), n), refs, cmds)
-
-    def one(s, _):
-        nxt = step(params, s, actor(s.obs))
-        return nxt, (
-            nxt.base_velocity,
-            nxt.physics.guide_norm,
-            jnp.linalg.norm(nxt.joint_torque, axis=-1),
-            nxt.done,
-        )
-
-    return jax.lax.scan(one, s0, None, length=steps)[1]
-
+run = shipped.guided_rollout(probed, refs, cmds, steps)
 
 out = {}
 for label, on in (("guidance on (d_t 0.316)", True), ("guidance off", False)):

@@ -23,11 +23,10 @@ import jax.numpy as jnp
 import numpy as np
 import shipped
 
-from omnimimic_jax.env import batch
 from omnimimic_jax.env.state import Reference
 
 probed = shipped.load(guidance=True)
-ev, env, actor = probed.env_config, probed.env, probed.actor
+ev = probed.env_config
 starts, steps, settle = 4, 300, 50
 cases = [(g, c) for g in range(len(ev.gaits)) for c in (0, 1)]  # (gait, condition 0 forward / 1 reversed)
 n = len(cases) * starts
@@ -39,30 +38,13 @@ refs = Reference(
     condition=jnp.asarray(np.repeat([c for _, c in cases], starts), jnp.int32),
     frame=jnp.asarray(np.tile(np.arange(starts) * 20, len(cases)), jnp.int32),
 )
-reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
-
-
-@jax.jit
-def run(params):
-    s0 = reset_to(params, jax.random.split(jax.random.PRNGKey(0), n), refs, cmds)
-
-    def one(s, _):
-        nxt = step(params, s, actor(s.obs))
-        return nxt, (
-            nxt.base_velocity[:, 1],
-            nxt.physics.guide_norm,
-            jnp.linalg.norm(nxt.joint_torque, axis=-1),
-            nxt.done,
-        )
-
-    return jax.lax.scan(one, s0, None, length=steps)[1]
-
+run = shipped.guided_rollout(probed, refs, cmds, steps)
 
 settings = [(f"iteration {i}", True, i) for i in (200, 600, 1200, 2400)] + [("guidance off", False, 2400)]
 out = {"policy": shipped.SOURCE, "command_lateral": 1.0, "starts": starts, "steps": steps, "rows": []}
 for label, on, iteration in settings:
     c = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=on))
-    vy, guide, tau, done = jax.device_get(run(shipped.params_at_the_end_of_training(n, c, iteration)))
+    vel, guide, tau, done = jax.device_get(run(shipped.params_at_the_end_of_training(n, c, iteration)))
     for k, (g, cond) in enumerate(cases):
         sl = slice(starts * k, starts * (k + 1))
         row = {
@@ -72,7 +54,7 @@ for label, on, iteration in settings:
             else 0.0,
             "gait": ev.gaits[g],
             "clip": ("forward", "reversed")[cond],
-            "mean_vy": round(float(vy[settle:, sl].mean()), 3),
+            "mean_vy": round(float(vel[settle:, sl, 1].mean()), 3),
             "guide_norm_Nm": round(float(guide[settle:, sl].mean()), 2),
             "torque_norm_Nm": round(float(tau[settle:, sl].mean()), 2),
             "falls": int(done[:, sl].sum()),

@@ -9,10 +9,11 @@ import jax
 import jax.numpy as jnp
 
 from omnimimic_jax.core import settings
+from omnimimic_jax.env import batch
 from omnimimic_jax.env.config import EnvConfig, evaluation_config
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.randomize import nominal_domain
-from omnimimic_jax.env.state import EnvParams, Progress
+from omnimimic_jax.env.state import EnvParams, Progress, Reference
 from omnimimic_jax.evaluation.rollout import export_actor
 from omnimimic_jax.experiment.config import find_config
 from omnimimic_jax.experiment.run import build_env
@@ -52,3 +53,24 @@ def params_at_the_end_of_training(num_envs: int, env_config: EnvConfig, iteratio
     domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (num_envs, *x.shape)), nominal_domain())
     progress = Progress.at(float(iteration), float(iteration) * 24)
     return EnvParams(domain=domain, progress=progress, settings=settings.as_arrays(env_config))
+
+
+def guided_rollout(probed: Probed, refs: Reference, commands: jnp.ndarray, steps: int):
+    """A jitted ``params -> (base_velocity [T, B, 3], guide_norm [T, B], torque_norm [T, B] (N m),
+    done [T, B])``: the deterministic actor from ``refs`` with fixed ``commands`` [B, 3] for ``steps``
+    control steps in ``probed``'s env under ``params`` (its schedules, guidance on or off)."""
+    reset_to, step = batch.batched_reset_to(probed.env), batch.batched_step(probed.env)
+    n = commands.shape[0]
+
+    @jax.jit
+    def run(params):
+        s0 = reset_to(params, jax.random.split(jax.random.PRNGKey(0), n), refs, commands)
+
+        def one(s, _):
+            nxt = step(params, s, probed.actor(s.obs))
+            torque = jnp.linalg.norm(nxt.joint_torque, axis=-1)
+            return nxt, (nxt.base_velocity, nxt.physics.guide_norm, torque, nxt.done)
+
+        return jax.lax.scan(one, s0, None, length=steps)[1]
+
+    return run
