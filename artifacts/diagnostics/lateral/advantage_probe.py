@@ -21,6 +21,7 @@ kernel 4x wider (sigma 1.0, the screening's task_kernel_x4) and the joint and fe
 4x wider (sigma 0.04, imitation_x4). What the signal would be on these trajectories, not what training
 with them would do."""
 
+import dataclasses
 import json
 import sys
 
@@ -30,7 +31,7 @@ import numpy as np
 import shipped
 
 from omnimimic_jax.env import batch
-from omnimimic_jax.env.state import Reference
+from omnimimic_jax.env.state import Reference, StyleTerms, TaskTerms
 
 probed = shipped.load(guidance=True, source=sys.argv[2] if len(sys.argv) > 2 else shipped.SOURCE)
 ev, env, actor = probed.env_config, probed.env, probed.actor
@@ -48,6 +49,8 @@ refs = Reference(
     frame=jnp.asarray(np.tile(np.arange(per_case) * 3, len(cases)), jnp.int32),
 )
 params = shipped.params_at_the_end_of_training(n, ev, probed.iteration)
+STYLE_TERMS = tuple(f.name for f in dataclasses.fields(StyleTerms))
+TASK_TERMS = tuple(f.name for f in dataclasses.fields(TaskTerms))
 reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)
 
 
@@ -60,12 +63,13 @@ def run(key):
         action = actor(s.obs) + std * jax.random.normal(k, (n, 12))
         nxt = step(params, s, action)
         kernels = jnp.stack([nxt.task.lin_vel_tracking, nxt.style.joint_imitation, nxt.style.feet_imitation])
-        return nxt, (nxt.base_velocity, nxt.reward, nxt.done, kernels.T)
+        terms = [getattr(nxt.style, f) for f in STYLE_TERMS] + [getattr(nxt.task, f) for f in TASK_TERMS]
+        return nxt, (nxt.base_velocity, nxt.reward, nxt.done, kernels.T, jnp.stack(terms, axis=-1))
 
     return jax.lax.scan(one, s0, jax.random.split(key_noise, steps))[1]
 
 
-vel, reward, done, kernels = jax.device_get(run(jax.random.PRNGKey(0)))
+vel, reward, done, kernels, terms = jax.device_get(run(jax.random.PRNGKey(0)))
 dt, scales = ev.control_dt, ev.rewards
 # The env keeps each term scaled (scale x dt x kernel): back to the kernels exp(-e / sigma) [T, B].
 lin, joint, feet = (
@@ -107,6 +111,16 @@ def slope(x, y):
     return float(b), float(np.sqrt(resid.var(ddof=2) / ((len(x) - 1) * np.var(x, ddof=1))))
 
 
+# Per-term window returns under the paper's rewards, [windows, B, terms]; each group's terms sum to it.
+term_returns = windowed(terms)
+group_of_term = [0] * len(STYLE_TERMS) + [1] * len(TASK_TERMS)
+paper_returns = windowed(reward)
+term_sum_error = [
+    float(np.abs(term_returns[..., [g == j for g in group_of_term]].sum(-1) - paper_returns[..., j]).max())
+    for j in range(2)
+]
+print(f"per-term window returns sum to the groups' within {term_sum_error} (style, task)")
+
 rows, sigmas = [], {}
 for name, rewards in settings_rewards.items():
     returns = windowed(rewards)  # [windows, B, 2] (style, task)
@@ -134,12 +148,19 @@ for name, rewards in settings_rewards.items():
                 "net": round(0.5 * sum(normalized), 3),
             }
         )
+        if name == "paper":  # which terms make each group's slope (they sum to it), over the same sigma
+            names = [f"style/{f}" for f in STYLE_TERMS] + [f"task/{f}" for f in TASK_TERMS]
+            rows[-1]["term_normalized_slope"] = {
+                t: round(slope(vk, term_returns[:, sl][m][:, i])[0] / float(sigma[group_of_term[i]]), 3)
+                for i, t in enumerate(names)
+            }
         print(rows[-1], flush=True)
 out = {
     "policy": probed.source,
     "iteration": probed.iteration,
     "windows": {"settle": settle, "length": window, "count": windows, "per_case_envs": per_case},
     "sigma_return": sigmas,  # (style, task) over all clean windows, per reward setting
+    "term_sum_error": [round(x, 6) for x in term_sum_error],  # |sum of a group's terms - its return|, max
     "rows": rows,
 }
 json.dump(out, open(sys.argv[1], "w"), indent=1)
