@@ -19,7 +19,8 @@ The same windows scored with other kernel widths (exp(-e / s') = exp(-e / s)^(s 
 kernels give them exactly where a term is one kernel; skipped where it is not): the lin-vel tracking
 kernel 4x wider (sigma 1.0, the screening's task_kernel_x4) and the joint and feet imitation kernels
 4x wider (sigma 0.04, imitation_x4). What the signal would be on these trajectories, not what training
-with them would do."""
+with them would do. Under the paper's rewards each row also splits the two slopes by term
+(``term_normalized_slope``: a term's slope over its group's sigma; a group's terms sum to its slope)."""
 
 import dataclasses
 import json
