@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import jax
 import numpy as np
@@ -34,6 +35,7 @@ import numpy as np
 from benchmarks import brax_ppo, compile_guard
 from experiments import configs
 from omnimimic_jax.core import provenance
+from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.experiment.run import build_trainer
 from omnimimic_jax.learn.stacked import StackedTrainer
@@ -232,6 +234,13 @@ def main(argv=None):
         flush=True,
     )
     rows = []
+
+    def save():  # after every row, so a cut-off run keeps what it measured
+        if args.out:
+            payload = {"device": jax.devices()[0].device_kind, "commit": commit, "experiment": experiment}
+            payload |= {"overrides": args.set, "rows": rows}
+            write_atomic(Path(args.out), lambda fh: fh.write(json.dumps(payload, indent=1).encode()))
+
     for n in args.envs:
         if args.stack:
             r = measure_stacked(args.stack, n, args.iterations, args.bank, args.set)
@@ -252,6 +261,7 @@ def main(argv=None):
             flush=True,
         )
         rows.append(r)
+        save()
         for k in args.sweep if not args.stack else ():
             s = measure_sweep(sweep_configs(args.experiment, k, n, args.bank, args.set), args.iterations)
             s["over_one"] = s["iteration_s"] / r["iteration_s"]
@@ -262,6 +272,7 @@ def main(argv=None):
                 flush=True,
             )
             rows.append(s)
+            save()
         if args.brax_iterations > 0 and not args.stack:
             b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set, args.experiment)
             r.update(b)
@@ -276,19 +287,7 @@ def main(argv=None):
                 + ("" if r["like_for_like"] else f" (ours with the {actor} actor: not like for like)"),
                 flush=True,
             )
-        if args.out:  # after every size, so a cut-off run keeps what it measured
-            with open(args.out, "w") as fh:
-                json.dump(
-                    {
-                        "device": jax.devices()[0].device_kind,
-                        "commit": commit,
-                        "experiment": experiment,
-                        "overrides": args.set,
-                        "rows": rows,
-                    },
-                    fh,
-                    indent=1,
-                )
+        save()
     return rows
 
 

@@ -132,3 +132,21 @@ def test_the_compile_guard_fails_a_window_with_a_compile_and_passes_a_steady_one
     with pytest.raises(compile_guard.CompileInWindow, match=r"forced recompile: .*compile event"):
         with compile_guard.no_compiles("forced recompile"):
             f(jnp.ones(5)).block_until_ready()  # a new shape: traced and compiled again
+
+
+def test_a_cut_off_benchmark_keeps_the_rows_it_measured(tmp_path, monkeypatch):
+    # The single run is measured, then the sweep row dies (as a GPU call killed at its time limit):
+    # the JSON already holds the single run's row, and it is a complete, readable file.
+    row = train_throughput.timing_row(4096, 98_304, 0.25, 30.0, 2400)
+
+    def dies(*args, **kwargs):
+        raise RuntimeError("cut off")
+
+    monkeypatch.setattr(train_throughput, "measure", lambda *args, **kwargs: dict(row))
+    monkeypatch.setattr(train_throughput, "measure_sweep", dies)
+    out = tmp_path / "throughput.json"
+    argv = ["--envs", "4096", "--iterations", "1", "--brax-iterations", "0", "--sweep", "4"]
+    with pytest.raises(RuntimeError, match="cut off"):
+        train_throughput.main([*argv, "--out", str(out)])
+    saved = json.loads(out.read_text())
+    assert saved["rows"] == [row] and saved["experiment"] == "trot_pace_canter_pronk"
