@@ -102,6 +102,7 @@ def windowed(x):  # [T, B, ...] -> [windows, B, ...] sums over each window after
 
 
 v = windowed(vel[..., 1]) / window  # mean lateral velocity per window (the command's +1 direction)
+v_x = windowed(vel[..., 0]) / window  # and forward: how far exploration moves each axis
 clean = windowed(done) == 0  # windows without an episode end
 
 
@@ -142,6 +143,8 @@ for name, rewards in settings_rewards.items():
                 "windows": int(m.sum()),
                 "mean_vy": round(float(vk.mean()), 3),
                 "std_vy": round(float(vk.std()), 3),
+                "mean_vx": round(float(v_x[:, sl][m].mean()), 3),
+                "std_vx": round(float(v_x[:, sl][m].std()), 3),
                 "mean_return": [round(float(x), 4) for x in rk.mean(axis=0)],
                 "slope_per_mps": [round(b, 4) for b, _ in fits],  # dR_g / dv, (style, task)
                 "slope_se": [round(se, 4) for _, se in fits],
