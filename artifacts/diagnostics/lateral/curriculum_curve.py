@@ -11,13 +11,13 @@ draws per p, with the c_max of the run's config):
 
 A run whose error lies on ``never_sideways`` ignores the lateral command (its v_x error adds to it, so
 lying below the line means the lateral command is partly followed). Runs: RUN_DIR ... (run directories
-with ``config.json`` and ``metrics.jsonl`` or ``metrics.jsonl.gz``: a screening variant's, say), default
-the shipped full method (``artifacts/trot_pace_canter_pronk``, prior decay 0.998, 2,400 iterations) and the
-600-iteration run with APEX's decay 0.99 (``artifacts/diagnostics/prior_decay_099``), both 4,096 envs and
-DOCE's I_c = 2,000, so equal iterations are equal p; the two differ in the decay only (their configs,
-compared field by field), at two commits (dd99fbe, 04b2e35) with the same env and PPO code."""
+with ``config.json`` and ``metrics.jsonl`` or ``metrics.jsonl.gz``, read by
+``experiment.run.read_metrics``: a screening variant's, say), default the shipped full method
+(``artifacts/trot_pace_canter_pronk``, prior decay 0.998, 2,400 iterations) and the 600-iteration run
+with APEX's decay 0.99 (``artifacts/diagnostics/prior_decay_099``), both 4,096 envs and DOCE's I_c =
+2,000, so equal iterations are equal p; the two differ in the decay only (their configs, compared field
+by field), at two commits (dd99fbe, 04b2e35) with the same env and PPO code."""
 
-import gzip
 import json
 import sys
 from pathlib import Path
@@ -28,6 +28,7 @@ import numpy as np
 
 from omnimimic_jax.env import doce
 from omnimimic_jax.env.go2 import CONDITION_SIGNS
+from omnimimic_jax.experiment.run import read_metrics
 
 ROOT = Path(__file__).resolve().parents[3]
 BANK = ROOT / "motion_bank" / "labels"
@@ -69,16 +70,8 @@ def floors(p: float, c_max, c_ref: np.ndarray, condition: np.ndarray) -> dict:
     }
 
 
-def metrics(run: Path) -> list[dict]:
-    for name, opener in (("metrics.jsonl", open), ("metrics.jsonl.gz", gzip.open)):
-        if (run / name).is_file():
-            with opener(run / name, "rt") as fh:
-                return [json.loads(line) for line in fh if line.strip()]
-    raise SystemExit(f"{run}: no metrics.jsonl or metrics.jsonl.gz")
-
-
 def curve(run: Path, c_ref: np.ndarray, condition: np.ndarray) -> list[dict]:
-    rows = metrics(run)
+    rows = read_metrics(run)
     c_max = json.loads((run / "config.json").read_text())["env"]["command"]["c_max"]
     out = []
     reported = [i for i in ITERATIONS if i < len(rows)] + [len(rows)]  # and always the last one
