@@ -32,7 +32,7 @@ import numpy as np
 import shipped
 
 from omnimimic_jax.env import batch
-from omnimimic_jax.env.state import Reference, StyleTerms, TaskTerms
+from omnimimic_jax.env.state import StyleTerms, TaskTerms
 
 probed = shipped.load(guidance=True, source=sys.argv[2] if len(sys.argv) > 2 else shipped.SOURCE)
 ev, env, actor = probed.env_config, probed.env, probed.actor
@@ -40,15 +40,8 @@ std = jnp.exp(jnp.asarray(probed.arrays["log_std"], jnp.float32))
 
 per_case, settle, window, windows = 64, 48, 24, 10
 steps = settle + window * windows
-cases = [(g, c) for g in range(len(ev.gaits)) for c in (0, 1)]  # (gait, condition 0 forward / 1 reversed)
-commands = np.array([[0.8 if c == 0 else -0.8, 1.0, 0.0] for _, c in cases], np.float32)
+cases, commands, cmds, refs = shipped.every_gait_and_clip(ev, np.arange(per_case) * 3, lateral=1.0)
 n = len(cases) * per_case
-cmds = jnp.asarray(np.repeat(commands, per_case, axis=0))
-refs = Reference(
-    gait=jnp.asarray(np.repeat([g for g, _ in cases], per_case), jnp.int32),
-    condition=jnp.asarray(np.repeat([c for _, c in cases], per_case), jnp.int32),
-    frame=jnp.asarray(np.tile(np.arange(per_case) * 3, len(cases)), jnp.int32),
-)
 params = shipped.params_at_the_end_of_training(n, ev, probed.iteration)
 STYLE_TERMS = tuple(f.name for f in dataclasses.fields(StyleTerms))
 TASK_TERMS = tuple(f.name for f in dataclasses.fields(TaskTerms))

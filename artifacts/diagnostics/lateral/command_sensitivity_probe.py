@@ -20,20 +20,13 @@ import shipped
 
 from omnimimic_jax.core.observation import COMMAND_OBS_SCALE, term_slice
 from omnimimic_jax.core.robot import JOINT_NAMES
-from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.rollout import rollout
 
 probed = shipped.load(guidance=False)
 ev, env, actor = probed.env_config, probed.env, probed.actor
 starts, steps, settle = np.array([0, 20, 40, 60]), 250, 50
-cases = [(g, c) for g in range(len(ev.gaits)) for c in (0, 1)]  # (gait, condition 0 forward / 1 reversed)
+cases, _, cmds, refs = shipped.every_gait_and_clip(ev, starts, lateral=0.0)
 n = len(cases) * len(starts)
-cmds = jnp.asarray(np.repeat([[0.8 if c == 0 else -0.8, 0.0, 0.0] for _, c in cases], len(starts), axis=0))
-refs = Reference(
-    gait=jnp.asarray(np.repeat([g for g, _ in cases], len(starts)), jnp.int32),
-    condition=jnp.asarray(np.repeat([c for _, c in cases], len(starts)), jnp.int32),
-    frame=jnp.asarray(np.tile(starts, len(cases)), jnp.int32),
-)
 COMMAND = term_slice("command")
 HIPS = [i for i, name in enumerate(JOINT_NAMES) if "_hip_" in name]
 

@@ -19,39 +19,31 @@ import json
 import sys
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import shipped
 
-from omnimimic_jax.env.state import Reference
+from omnimimic_jax.env import schedules
 
 probed = shipped.load(guidance=True)
 ev = probed.env_config
 starts, steps, settle = 4, 300, 50
-cases = [(g, c) for g in range(len(ev.gaits)) for c in (0, 1)]  # (gait, condition 0 forward / 1 reversed)
+cases, _, cmds, refs = shipped.every_gait_and_clip(ev, np.arange(starts) * 20, lateral=1.0)
 n = len(cases) * starts
-cmds = jnp.asarray(
-    np.repeat([[0.8 if c == 0 else -0.8, 1.0, 0.0] for _, c in cases], starts, axis=0), jnp.float32
-)
-refs = Reference(
-    gait=jnp.asarray(np.repeat([g for g, _ in cases], starts), jnp.int32),
-    condition=jnp.asarray(np.repeat([c for _, c in cases], starts), jnp.int32),
-    frame=jnp.asarray(np.tile(np.arange(starts) * 20, len(cases)), jnp.int32),
-)
 run = shipped.guided_rollout(probed, refs, cmds, steps)
 
 settings = [(f"iteration {i}", True, i) for i in (200, 600, 1200, 2400)] + [("guidance off", False, 2400)]
 out = {"policy": shipped.SOURCE, "command_lateral": 1.0, "starts": starts, "steps": steps, "rows": []}
 for label, on, iteration in settings:
     c = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=on))
-    vel, guide, tau, done = jax.device_get(run(shipped.params_at_the_end_of_training(n, c, iteration)))
+    params = shipped.params_at_the_end_of_training(n, c, iteration)
+    decay = c.guidance  # d_t as the env's schedule computes it at this iteration's control steps
+    d_t = float(schedules.exponential_decay(params.progress.control_steps, decay.decay_base, decay.decay_per))
+    vel, guide, tau, done = jax.device_get(run(params))
     for k, (g, cond) in enumerate(cases):
         sl = slice(starts * k, starts * (k + 1))
         row = {
             "setting": label,
-            "d_t": round(ev.guidance.decay_base ** (24 * iteration / ev.guidance.decay_per), 3)
-            if on
-            else 0.0,
+            "d_t": round(d_t, 3) if on else 0.0,
             "gait": ev.gaits[g],
             "clip": ("forward", "reversed")[cond],
             "mean_vy": round(float(vel[settle:, sl, 1].mean()), 3),

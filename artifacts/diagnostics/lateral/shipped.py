@@ -4,9 +4,11 @@ shipped full-method policy; a screening variant's run directory works the same w
 
 import dataclasses
 from pathlib import Path
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from omnimimic_jax.core import settings
 from omnimimic_jax.env import batch
@@ -46,6 +48,29 @@ def load(guidance: bool, source: str | Path = SOURCE) -> Probed:
     env = build_env(dataclasses.replace(cfg, env=ev))
     actor = export_actor(description, arrays)
     return Probed(str(source), ev, env, actor, arrays, int(description["iteration"]))
+
+
+class Cases(NamedTuple):
+    """Every gait from its forward (condition 0) and reversed (1) clip, a few envs a case."""
+
+    cases: list  # (gait index, condition), gait-major
+    commands: np.ndarray  # [cases, 3] (vx +0.8 forward / -0.8 reversed, vy lateral, 0)
+    env_commands: jnp.ndarray  # [B, 3], each case's command for each of its envs
+    refs: Reference  # [B], each case's envs from its start frames
+
+
+def every_gait_and_clip(env_config: EnvConfig, frames, lateral: float) -> Cases:
+    """The probes' cases: every gait of ``env_config`` walking at 0.8 m/s along its clip (forward or
+    reversed) with ``lateral`` m/s sideways, one env per start frame of ``frames``."""
+    cases = [(g, c) for g in range(len(env_config.gaits)) for c in (0, 1)]
+    commands = np.array([[0.8 if c == 0 else -0.8, lateral, 0.0] for _, c in cases], np.float32)
+    per_case = len(frames)
+    refs = Reference(
+        gait=jnp.asarray(np.repeat([g for g, _ in cases], per_case), jnp.int32),
+        condition=jnp.asarray(np.repeat([c for _, c in cases], per_case), jnp.int32),
+        frame=jnp.asarray(np.tile(frames, len(cases)), jnp.int32),
+    )
+    return Cases(cases, commands, jnp.asarray(np.repeat(commands, per_case, axis=0)), refs)
 
 
 def params_at_the_end_of_training(num_envs: int, env_config: EnvConfig, iteration: int) -> EnvParams:
