@@ -42,7 +42,7 @@ per_case, settle, window, windows = 64, 48, 24, 10
 steps = settle + window * windows
 cases, commands, cmds, refs = shipped.every_gait_and_clip(ev, np.arange(per_case) * 3, lateral=1.0)
 n = len(cases) * per_case
-params = shipped.params_at_the_end_of_training(n, ev, probed.iteration)
+params = shipped.training_params_at(n, ev, probed.iteration)
 STYLE_TERMS = tuple(f.name for f in dataclasses.fields(StyleTerms))
 TASK_TERMS = tuple(f.name for f in dataclasses.fields(TaskTerms))
 reset_to, step = batch.batched_reset_to(env), batch.batched_step(env)

@@ -29,7 +29,7 @@ run = shipped.guided_rollout(probed, refs, cmds, steps)
 out = {}
 for label, on in (("guidance on (d_t 0.316)", True), ("guidance off", False)):
     c = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=on))
-    vel, guide, tau, done = jax.device_get(run(shipped.params_at_the_end_of_training(n, c, probed.iteration)))
+    vel, guide, tau, done = jax.device_get(run(shipped.training_params_at(n, c, probed.iteration)))
     rows = []
     for k in range(commands.shape[0]):
         sl = slice(4 * k, 4 * k + 4)

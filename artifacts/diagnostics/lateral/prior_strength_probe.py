@@ -35,7 +35,7 @@ settings = [(f"iteration {i}", True, i) for i in (200, 600, 1200, 2400)] + [("gu
 out = {"policy": shipped.SOURCE, "command_lateral": 1.0, "starts": starts, "steps": steps, "rows": []}
 for label, on, iteration in settings:
     c = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=on))
-    params = shipped.params_at_the_end_of_training(n, c, iteration)
+    params = shipped.training_params_at(n, c, iteration)
     decay = c.guidance  # d_t as the env's schedule computes it at this iteration's control steps
     d_t = float(schedules.exponential_decay(params.progress.control_steps, decay.decay_base, decay.decay_per))
     vel, guide, tau, done = jax.device_get(run(params))

@@ -73,7 +73,7 @@ def every_gait_and_clip(env_config: EnvConfig, frames, lateral: float) -> Cases:
     return Cases(cases, commands, jnp.asarray(np.repeat(commands, per_case, axis=0)), refs)
 
 
-def params_at_the_end_of_training(num_envs: int, env_config: EnvConfig, iteration: int) -> EnvParams:
+def training_params_at(num_envs: int, env_config: EnvConfig, iteration: int) -> EnvParams:
     """Nominal domain for every env, progress at ``iteration`` (24 control steps an env and iteration)."""
     domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (num_envs, *x.shape)), nominal_domain())
     progress = Progress.at(float(iteration), float(iteration) * 24)
