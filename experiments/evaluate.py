@@ -33,10 +33,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
 import jax
+import mujoco
 import numpy as np
 
 from experiments import cli
@@ -99,14 +101,26 @@ def run_grid(env, actor, values, steps: int, chunk: int, chunk_dir: Path | None,
 
 def qualitative_filmstrips(tracking: list[dict], qpos: np.ndarray, control_dt: float, out: Path) -> list:
     """Fig. 7: a filmstrip per command (``out/qualitative_trot.png``, 2 x 4 panels) and each command's
-    success (:func:`filmstrip.qualitative_success`) added to its tracking entry."""
-    renderer = filmstrip.FilmstripRenderer()
-    panels, captions = [], []
-    for b, entry in enumerate(tracking):
-        ok = entry["fell_at_step"] is None and filmstrip.qualitative_success(
+    success (:func:`filmstrip.qualitative_success`) added to its tracking entry. Where no OpenGL backend
+    can be opened (a GPU machine without libEGL or PyOpenGL), the successes are still scored and the
+    figure is left out, saying why."""
+    for entry in tracking:
+        entry["success"] = entry["fell_at_step"] is None and filmstrip.qualitative_success(
             entry["command"], entry["mean_velocity"]
         )
-        entry["success"] = ok
+    try:
+        renderer = filmstrip.FilmstripRenderer()
+    except (ImportError, RuntimeError, mujoco.FatalError) as err:
+        print(
+            f"qualitative: no filmstrip {out / 'qualitative_trot.png'}: MuJoCo cannot render here "
+            f"(MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}: {err}); the successes are scored without it. "
+            "A headless machine needs libEGL (MUJOCO_GL=egl) or OSMesa (MUJOCO_GL=osmesa) and PyOpenGL",
+            flush=True,
+        )
+        return tracking
+    panels, captions = [], []
+    for b, entry in enumerate(tracking):
+        ok = entry["success"]
         panels.append(renderer.panel(qpos[:, b], control_dt))
         c, v = entry["command"], entry["mean_velocity"]
         captions.append(

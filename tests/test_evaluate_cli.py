@@ -3,6 +3,8 @@
 import dataclasses
 import json
 
+import numpy as np
+
 from experiments import configs, evaluate
 from omnimimic_jax.core import robot
 from omnimimic_jax.experiment.config import common_reference_labels
@@ -81,3 +83,22 @@ def test_qualitative_protocol_renders_filmstrips(tmp_path, bank_dir):
 def test_the_fine_grid_runs_by_default_only_on_a_gpu():
     assert evaluate.default_protocols("cpu") == ["reference", "grid9", "qualitative"]
     assert evaluate.default_protocols("gpu") == list(evaluate.PROTOCOLS)
+
+
+def test_qualitative_scores_its_commands_where_nothing_can_render(tmp_path, monkeypatch, capsys):
+    """A GPU machine without an OpenGL backend (no PyOpenGL) still gets the protocol's successes."""
+
+    def no_backend(*args, **kwargs):
+        raise ImportError("Failed to import OpenGL backend (MUJOCO_GL='egl'): No module named 'OpenGL'")
+
+    monkeypatch.setattr(evaluate.filmstrip, "FilmstripRenderer", no_backend)
+    tracking = [
+        {"command": [1.0, 1.0, 1.0], "mean_velocity": [0.8, 0.6, 0.9], "fell_at_step": None},
+        {"command": [1.0, 1.0, 1.0], "mean_velocity": [0.8, 0.04, 0.97], "fell_at_step": None},
+        {"command": [1.0, -1.0, 1.0], "mean_velocity": [0.8, -0.6, 0.9], "fell_at_step": 120},
+    ]
+    scored = evaluate.qualitative_filmstrips(tracking, np.zeros((10, 3, 19)), 0.02, tmp_path)
+    assert [e["success"] for e in scored] == [True, False, False]  # vy below half; a fall
+    assert not (tmp_path / "qualitative_trot.png").exists()
+    printed = capsys.readouterr().out
+    assert "no filmstrip" in printed and "No module named 'OpenGL'" in printed and "PyOpenGL" in printed
