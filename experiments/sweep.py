@@ -3,7 +3,7 @@
     python -m experiments.sweep NAME --vary KEY=V1,V2[,...] [--vary KEY=...] [--product] [--seeds N]
                                 [--set KEY=VALUE ...] [--iterations N] [--num-envs N] [--seed S]
                                 [--runs-dir DIR] [--time-limit SECONDS] [--continue]
-                                [--evaluate PROTOCOL ...]
+                                [--evaluate PROTOCOL ...] [--dry-run]
 
 Each ``--vary`` gives one setting's values (a dotted config key, as ``--set`` takes them; tuple values in
 parentheses: ``--vary env.command.c_max=(2,2,1.5),(1,1,1)``). Several ``--vary`` are zipped (variant i
@@ -25,7 +25,8 @@ protocols of ``experiments.evaluate``) evaluates every finished variant into ``R
 adds its scores to the summary; a variant already evaluated is not evaluated again. A finished variant
 needs no state: a sweep carried from another machine without its variants' checkpoints and portable
 states (``experiments/jobs/sweep.sh`` packs a finished variant so) is finished by its policy exports,
-and is summarised and evaluated as it stands.
+and is summarised and evaluated as it stands. ``--dry-run`` lists the variants it would train, with
+their values, and stops (check a job script's sweep before spending a GPU call on it).
 """
 
 from __future__ import annotations
@@ -323,6 +324,11 @@ def main(argv: list[str] | None = None) -> dict:
         metavar="PROTOCOL",
         help="evaluate each finished variant (grid9 ...)",
     )
+    parser.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="list the variants and their settings, then stop: nothing is trained or written",
+    )
     args = parser.parse_args(argv)
     if not args.vary:
         raise SystemExit("sweep: give at least one --vary KEY=V1,V2")
@@ -341,6 +347,10 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit(
             f"sweep: {len(todo)} variant; a sweep trains two or more (use experiments.train for one)"
         )
+    if args.dry_run:
+        for v in todo:
+            print(f"{v.label}: {v.values}", flush=True)
+        return {"name": args.name, "variants": [{"label": v.label, "config": v.cfg} for v in todo]}
     spec = _spec(args)
     sweeps_dir = args.runs_dir / "sweeps" / args.name
     sweep_dir = latest_sweep(sweeps_dir, spec) if args.continue_latest else None
@@ -359,18 +369,38 @@ def main(argv: list[str] | None = None) -> dict:
         _refuse_lost_states(runs, done)
         runs_lib.train_together([v.cfg for v in todo], runs, [d > 0 for d in done], args.time_limit)
     finished = [(trained_iteration(r) or 0) >= v.cfg.iterations for r, v in zip(runs, todo, strict=True)]
+    failed = []
     if args.evaluate and all(finished):
-        for run in runs:
-            results = run / "evaluation" / "results.json"
-            have = set(json.loads(results.read_text())) if results.is_file() else set()
-            missing = [p for p in args.evaluate if p not in have]
-            if missing:
-                evaluate_run(run, missing)
+        failed = evaluate_all(runs, args.evaluate)
     elif args.evaluate:
         print("sweep: not every variant has finished; evaluate after the last --continue", flush=True)
     summary = summarize(sweep_dir, args.name, spec, todo)
     print((sweep_dir / "sweep.md").read_text(), flush=True)
+    if failed:
+        raise SystemExit(
+            f"sweep: the evaluation of {len(failed)} variant(s) failed (its output above): "
+            f"{', '.join(failed)}; the others are in the summary, and --continue --evaluate runs what is "
+            "missing again"
+        )
     return summary
+
+
+def evaluate_all(runs: list[Path], protocols: list[str]) -> list[str]:
+    """Each run's protocols missing from its ``evaluation/results.json``; a failed evaluation does not stop
+    the next run's. Returns the failed runs' names."""
+    failed = []
+    for run in runs:
+        results = run / "evaluation" / "results.json"
+        have = set(json.loads(results.read_text())) if results.is_file() else set()
+        missing = [p for p in protocols if p not in have]
+        if not missing:
+            continue
+        try:
+            evaluate_run(run, missing)
+        except subprocess.CalledProcessError as err:
+            print(f"sweep: evaluating {run.name} failed (exit status {err.returncode})", flush=True)
+            failed.append(run.name)
+    return failed
 
 
 def _refuse_lost_states(runs: list[Path], done: list[int]) -> None:

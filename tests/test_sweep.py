@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -236,3 +237,30 @@ def test_the_summary_reads_every_protocol_it_finds(tmp_path):
     row = {"label": "v0_base", "values": {}, "iterations": 2, "done": 2, "training": {}, "evaluation": scores}
     table = sweep.sweep_markdown({"experiment": NAME, "variants": [row]})
     assert "| 1/8 | 0.20 | 0.300 | 0.030 | 0.080 |" in table
+
+
+def test_a_failed_evaluation_does_not_stop_the_other_variants(env_sweep, tmp_path, bank_dir, monkeypatch):
+    """A variant whose evaluation fails (a GPU machine that cannot render, say) leaves the next variant's
+    evaluation running; the sweep then exits naming it, and the summary holds the others."""
+    runs, _ = env_sweep
+    stamp = _sweep_stamp(runs)
+    shutil.copytree(runs / "sweeps" / NAME / stamp, tmp_path / "sweeps" / NAME / stamp)
+    evaluated = []
+
+    def first_fails(run_dir, protocols):
+        evaluated.append(Path(run_dir).name)
+        if Path(run_dir).name == "v0_base":
+            raise subprocess.CalledProcessError(1, ["python", "-m", "experiments.evaluate", str(run_dir)])
+        out = Path(run_dir) / "evaluation"
+        out.mkdir(parents=True, exist_ok=True)
+        grid9 = {"mean": 0.5, "per_gait": {"trot": 0.5}, "all_gaits_agreement": [90.0, 60.0, 85.0]}
+        (out / "results.json").write_text(json.dumps({"grid9": grid9}))
+
+    monkeypatch.setattr(sweep, "evaluate_run", first_fails)
+    args = [NAME, *VARY, "--continue", *_common(bank_dir, tmp_path), "--evaluate", "grid9"]
+    with pytest.raises(SystemExit, match=r"evaluation of 1 variant\(s\) failed .*: v0_base;") as err:
+        sweep.main(args)
+    assert "--continue --evaluate" in str(err.value)
+    assert evaluated == ["v0_base", "v1_decay_base-0.9_entropy_coef-0.05"]
+    table = (tmp_path / "sweeps" / NAME / stamp / "sweep.md").read_text()
+    assert "0.5000 | 90.0 | 60.0 | 85.0 |" in table  # the second variant's scores are in the summary
