@@ -34,7 +34,7 @@ import shipped
 from omnimimic_jax.env import batch
 from omnimimic_jax.env.state import StyleTerms, TaskTerms
 
-probed = shipped.load(guidance=True, source=sys.argv[2] if len(sys.argv) > 2 else shipped.SOURCE)
+probed = shipped.load(guidance=True, source=shipped.source_argument())
 ev, env, actor = probed.env_config, probed.env, probed.actor
 std = jnp.exp(jnp.asarray(probed.arrays["log_std"], jnp.float32))
 

@@ -1,14 +1,15 @@
-"""python artifacts/diagnostics/lateral/command_sensitivity_probe.py OUT.json (CPU, about 60 s).
+"""python artifacts/diagnostics/lateral/command_sensitivity_probe.py OUT.json [POLICY] (CPU, about 60 s).
 
-Does the shipped policy respond to the lateral command at all where it does not step sideways? The actor
-(mean action) in the evaluation env (nominal, no guidance) walks each gait straight, from its forward
-clip at (+0.8, 0, 0) and from its reversed clip at (-0.8, 0, 0), 4 starts, 250 steps, the first 50
-dropped. On every visited observation the command entry alone is changed, counterfactually (the state
-stays), and the action change |a(o') - a(o)| is measured (the 12 joints' norm, and the 4 hip-abduction
-joints' alone): lateral +1 m/s, forward +0.5 m/s in the clip's direction, yaw +1 rad/s. Where the policy
-steps sideways (reversed pace and canter) the lateral change should be large; where it does not, a
-lateral change as large as the forward one would mean that it answers the command with actions that do
-not move it sideways, a small one that it has learned to ignore the input."""
+Does the shipped policy (or POLICY: an export or a run directory) respond to the lateral command at all
+where it does not step sideways? The actor (mean action) in the evaluation env (nominal, no guidance)
+walks each gait straight, from its forward clip at (+0.8, 0, 0) and from its reversed clip at (-0.8, 0,
+0), 4 starts, 250 steps, the first 50 dropped. On every visited observation the command entry alone is
+changed, counterfactually (the state stays), and the action change |a(o') - a(o)| is measured (the 12
+joints' norm, and the 4 hip-abduction joints' alone): lateral +1 m/s, forward +0.5 m/s in the clip's
+direction, yaw +1 rad/s. Where the policy steps sideways (reversed pace and canter) the lateral change
+should be large; where it does not, a lateral change as large as the forward one would mean that it
+answers the command with actions that do not move it sideways, a small one that it has learned to ignore
+the input."""
 
 import json
 import sys
@@ -22,7 +23,7 @@ from omnimimic_jax.core.observation import COMMAND_OBS_SCALE, term_slice
 from omnimimic_jax.core.robot import JOINT_NAMES
 from omnimimic_jax.evaluation.rollout import rollout
 
-probed = shipped.load(guidance=False)
+probed = shipped.load(guidance=False, source=shipped.source_argument())
 ev, env, actor = probed.env_config, probed.env, probed.actor
 starts, steps, settle = np.array([0, 20, 40, 60]), 250, 50
 cases, _, cmds, refs = shipped.every_gait_and_clip(ev, starts, lateral=0.0)
@@ -69,7 +70,7 @@ for k, (g, c) in enumerate(cases):
     rows.append(row)
     print(row, flush=True)
 json.dump(
-    {"policy": shipped.SOURCE, "steps": steps, "settle": settle, "rows": rows},
+    {"policy": probed.source, "steps": steps, "settle": settle, "rows": rows},
     open(sys.argv[1], "w"),
     indent=1,
 )

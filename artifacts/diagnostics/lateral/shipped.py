@@ -3,6 +3,7 @@
 shipped full-method policy; a screening variant's run directory works the same way."""
 
 import dataclasses
+import sys
 from pathlib import Path
 from typing import NamedTuple
 
@@ -35,6 +36,11 @@ class Probed:
     actor: object
     arrays: dict
     iteration: int  # the export's training iteration: the schedules (d_t, alpha, rho) stand there
+
+
+def source_argument() -> str:
+    """The probe's POLICY argument (``NAME.py OUT.json [POLICY]``), the shipped policy when it is left out."""
+    return sys.argv[2] if len(sys.argv) > 2 else SOURCE
 
 
 def load(guidance: bool, source: str | Path = SOURCE) -> Probed:
