@@ -4,6 +4,7 @@
                                 [--set KEY=VALUE ...] [--iterations N] [--num-envs N] [--seed S]
                                 [--runs-dir DIR] [--time-limit SECONDS] [--continue]
                                 [--evaluate PROTOCOL ...] [--dry-run]
+    python -m experiments.sweep --summarize SWEEP_DIR
 
 Each ``--vary`` gives one setting's values (a dotted config key, as ``--set`` takes them; tuple values in
 parentheses: ``--vary env.command.c_max=(2,2,1.5),(1,1,1)``). Several ``--vary`` are zipped (variant i
@@ -26,7 +27,9 @@ adds its scores to the summary; a variant already evaluated is not evaluated aga
 needs no state: a sweep carried from another machine without its variants' checkpoints and portable
 states (``experiments/jobs/sweep.sh`` packs a finished variant so) is finished by its policy exports,
 and is summarised and evaluated as it stands. ``--dry-run`` lists the variants it would train, with
-their values, and stops (check a job script's sweep before spending a GPU call on it).
+their values, and stops (check a job script's sweep before spending a GPU call on it). ``--summarize
+SWEEP_DIR`` rewrites a sweep's summary from its variants' directories as they stand (after evaluating
+them one by one, or after moving the sweep: its variants' ``metrics.jsonl.gz`` are read too).
 """
 
 from __future__ import annotations
@@ -190,7 +193,10 @@ def latest_sweep(sweeps_dir: Path, spec: dict) -> Path | None:
 
 def final_metrics(run_dir: Path, last: int = LAST_ITERATIONS) -> dict:
     """Means of the summary's training metrics over the run's last ``last`` iterations (``metrics.jsonl``)."""
-    rows = runs_lib.read_metrics(run_dir) if (run_dir / "metrics.jsonl").is_file() else []
+    try:
+        rows = runs_lib.read_metrics(run_dir)  # metrics.jsonl, or a committed run's metrics.jsonl.gz
+    except runs_lib.RunError:
+        rows = []  # not started yet
     if not rows:
         return {}
     rows = rows[-last:]
@@ -248,7 +254,28 @@ def summarize(sweep_dir: Path, name: str, spec: dict, variants_: list[Variant]) 
                 "evaluation": evaluation_scores(run),
             }
         )
-    summary = {"experiment": name, "spec": spec, "variants": rows}
+    return _write_summary(sweep_dir, {"experiment": name, "spec": spec, "variants": rows})
+
+
+def refresh_summary(sweep_dir: Path) -> dict:
+    """Rewrite a sweep's ``sweep.json`` and ``sweep.md`` from its variants' run directories as they stand
+    now, wherever the sweep has been moved (a sweep brought back from a GPU machine and committed, whose
+    variants were then evaluated one by one with ``experiments.evaluate``)."""
+    path = sweep_dir / SWEEP_FILE
+    if not path.is_file():
+        raise SystemExit(f"sweep --summarize {sweep_dir}: no {SWEEP_FILE} there; is it a sweep's directory?")
+    saved = json.loads(path.read_text())
+    rows = []
+    for row in saved["variants"]:
+        run = sweep_dir / row["label"]
+        if not run.is_dir():
+            raise SystemExit(f"{path}: variant {row['label']} has no run directory {run}")
+        fresh = {"done": trained_iteration(run) or 0, "training": final_metrics(run)}
+        rows.append(row | {"run_dir": str(run), "evaluation": evaluation_scores(run)} | fresh)
+    return _write_summary(sweep_dir, saved | {"variants": rows})
+
+
+def _write_summary(sweep_dir: Path, summary: dict) -> dict:
     write_atomic(sweep_dir / SWEEP_FILE, lambda fh: fh.write(json.dumps(summary, indent=1).encode()))
     write_atomic(sweep_dir / "sweep.md", lambda fh: fh.write(sweep_markdown(summary).encode()))
     return summary
@@ -305,7 +332,9 @@ def sweep_markdown(summary: dict) -> str:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("name", metavar="NAME", help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}")
+    parser.add_argument(
+        "name", metavar="NAME", nargs="?", help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}"
+    )
     parser.add_argument(
         "--vary", action="append", default=[], metavar="KEY=V1,V2", help="a setting and its values"
     )
@@ -329,7 +358,19 @@ def main(argv: list[str] | None = None) -> dict:
         action="store_true",
         help="list the variants and their settings, then stop: nothing is trained or written",
     )
+    parser.add_argument(
+        "--summarize",
+        type=Path,
+        metavar="SWEEP_DIR",
+        help="rewrite that sweep's summary from its run directories as they stand, then stop",
+    )
     args = parser.parse_args(argv)
+    if args.summarize is not None:
+        summary = refresh_summary(args.summarize)
+        print((args.summarize / "sweep.md").read_text(), flush=True)
+        return summary
+    if args.name is None:
+        parser.error("NAME is required (or --summarize SWEEP_DIR)")
     if not args.vary:
         raise SystemExit("sweep: give at least one --vary KEY=V1,V2")
     if args.seeds < 1:

@@ -7,6 +7,7 @@ continues exactly from its checkpoint; the summary holds each variant's values, 
 
 from __future__ import annotations
 
+import gzip
 import json
 import shutil
 import subprocess
@@ -264,3 +265,27 @@ def test_a_failed_evaluation_does_not_stop_the_other_variants(env_sweep, tmp_pat
     assert evaluated == ["v0_base", "v1_decay_base-0.9_entropy_coef-0.05"]
     table = (tmp_path / "sweeps" / NAME / stamp / "sweep.md").read_text()
     assert "0.5000 | 90.0 | 60.0 | 85.0 |" in table  # the second variant's scores are in the summary
+
+
+def test_a_moved_sweep_is_summarized_from_its_run_directories(env_sweep, tmp_path):
+    """``--summarize`` after the sweep was moved (committed, metrics compressed) and a variant evaluated by
+    hand: the summary follows the directories as they stand."""
+    runs, before = env_sweep
+    moved = tmp_path / "committed"
+    shutil.copytree(runs / "sweeps" / NAME / _sweep_stamp(runs), moved)
+    v0, v1 = moved / "v0_base", moved / "v1_decay_base-0.9_entropy_coef-0.05"
+    with open(v0 / "metrics.jsonl", "rb") as src, gzip.open(v0 / "metrics.jsonl.gz", "wb") as dst:
+        dst.write(src.read())
+    (v0 / "metrics.jsonl").unlink()
+    (v1 / "evaluation").mkdir()
+    grid9 = {"mean": 0.7, "per_gait": {"trot": 0.7}, "all_gaits_agreement": [80.0, 44.4, 90.0]}
+    (v1 / "evaluation" / "results.json").write_text(json.dumps({"grid9": grid9}))
+    summary = sweep.main(["--summarize", str(moved)])
+    rows = summary["variants"]
+    assert [r["run_dir"] for r in rows] == [str(v0), str(v1)]
+    assert [r["training"] for r in rows] == [r["training"] for r in before["variants"]]  # .gz read alike
+    assert rows[0]["evaluation"] == {} and rows[1]["evaluation"]["agreement"] == [80.0, 44.4, 90.0]
+    assert json.loads((moved / "sweep.json").read_text()) == json.loads(json.dumps(summary))
+    assert "0.7000 | 80.0 | 44.4 | 90.0 |" in (moved / "sweep.md").read_text()
+    with pytest.raises(SystemExit, match=r"no sweep\.json there"):
+        sweep.main(["--summarize", str(tmp_path)])
