@@ -19,7 +19,9 @@ trained as one vmapped program (:class:`~omnimimic_jax.learn.stacked.StackedTrai
 ``--sweep K [K ...]`` times, after the single run at each size, K variants of ``--experiment`` that
 differ in a numeric setting (``env.guidance.decay_base`` spread below its value, as
 ``experiments.sweep`` trains them), ``--envs`` each, as one vmapped program; each row gives its
-iteration time over the single run's (``over_one``) measured in the same process.
+iteration time over the single run's (``over_one``) measured in the same process, and, unless
+``--no-phases``, the sweep's rollout, advantage and update mapped over its variants and timed alone (where
+a variant's cost over a solo run goes).
 """
 
 from __future__ import annotations
@@ -120,19 +122,58 @@ def sweep_configs(experiment: str, k: int, num_envs: int, bank: str | None, over
     ]
 
 
-def measure_sweep(cfgs: list, iterations: int) -> dict:
-    """Time one iteration of the variants ``cfgs`` trained as one program (StackedTrainer)."""
+def measure_sweep(cfgs: list, iterations: int, phases: bool = False) -> dict:
+    """Time one iteration of the variants ``cfgs`` trained as one program (StackedTrainer); with
+    ``phases``, also their rollout, advantage and update, each mapped over the variants and timed alone."""
     trainers = [build_trainer(cfg) for cfg in cfgs]
     program = StackedTrainer(trainers)
     state = program.stack(
         [t.init(jax.random.PRNGKey(cfg.seed)) for t, cfg in zip(trainers, cfgs, strict=True)]
     )
-    _, compile_s, per_iter = _time_iterations(program, state, iterations)
+    state, compile_s, per_iter = _time_iterations(program, state, iterations)
     k, num_envs = len(cfgs), cfgs[0].num_envs
     steps = k * num_envs * cfgs[0].learner.ppo.steps_per_env
+    extra = phase_times(program.base, state, program.run_params, batched=True) if phases else {}
     return timing_row(
-        num_envs, steps, per_iter, compile_s, cfgs[0].iterations, variants=k, total_envs=k * num_envs
+        num_envs,
+        steps,
+        per_iter,
+        compile_s,
+        cfgs[0].iterations,
+        variants=k,
+        total_envs=k * num_envs,
+        **extra,
     )
+
+
+def phase_times(trainer, state, run, batched: bool) -> dict:
+    """The iteration's rollout, advantage (values, GAE of both groups, their combination, normalization)
+    and PPO update, each jitted and timed alone on ``state`` with the run parameters ``run``, as
+    :meth:`Trainer.iteration` calls them (three more compiles); ``batched`` maps each over the policy
+    axis of a stacked state, as :class:`StackedTrainer` maps the iteration."""
+
+    def rollout(s, r):
+        progress = Progress.at(s.iteration, s.control_steps)
+        return trainer.rollout(s, s.env_params.replace(progress=progress, settings=r.env, tables=r.tables))[2]
+
+    def advantage(s, traj, r):
+        return trainer.minibatch_source(s, traj, r.learner.ppo)
+
+    def update(s, mb, r):
+        key = jax.random.PRNGKey(1)
+        return trainer.update(
+            s.params, s.opt_state, s.learning_rate, mb, s.params.log_std, key, r.learner.ppo
+        )[0]
+
+    rollout, advantage, update = (
+        jax.jit(jax.vmap(f)) if batched else jax.jit(f) for f in (rollout, advantage, update)
+    )
+    t_rollout = time_call(rollout, state, run)
+    traj = rollout(state, run)
+    t_adv = time_call(advantage, state, traj, run)
+    mb = advantage(state, traj, run)
+    t_update = time_call(update, state, mb, run)
+    return {"rollout_s": t_rollout, "advantage_s": t_adv, "update_s": t_update}
 
 
 def measure(
@@ -150,33 +191,16 @@ def measure(
     state = trainer.init(jax.random.PRNGKey(0))
     state, compile_s, per_iter = _time_iterations(trainer, state, iterations)
     steps = num_envs * cfg.learner.ppo.steps_per_env
-    if not phases:
-        return timing_row(num_envs, steps, per_iter, compile_s, cfg.iterations)
-
-    env_params = state.env_params.replace(progress=Progress.at(state.iteration, state.control_steps))
-    rollout = jax.jit(lambda s: trainer.rollout(s, env_params)[2])
-    t_rollout = time_call(rollout, state)
-    traj = rollout(state)
-    # Between rollout and update: values, GAE of both groups, their combination, normalization.
-    advantage = jax.jit(lambda s, tr: trainer.minibatch_source(s, tr, cfg.learner.ppo))
-    t_adv = time_call(advantage, state, traj)
-    mb = advantage(state, traj)
-    update = jax.jit(
-        lambda s, b: trainer.update(
-            s.params, s.opt_state, s.learning_rate, b, s.params.log_std, jax.random.PRNGKey(1)
-        )[0]
-    )
-    t_update = time_call(update, state, mb)
+    extra = phase_times(trainer, state, trainer.run_params(), batched=False) if phases else {}
     # the experiment's own budget (2400 iterations for the full method)
-    return timing_row(
-        num_envs,
-        steps,
-        per_iter,
-        compile_s,
-        cfg.iterations,
-        rollout_s=t_rollout,
-        advantage_s=t_adv,
-        update_s=t_update,
+    return timing_row(num_envs, steps, per_iter, compile_s, cfg.iterations, **extra)
+
+
+def _phases_text(row: dict) -> str:
+    if "rollout_s" not in row:
+        return ""
+    return (
+        f" (rollout {row['rollout_s']:.3f}, advantage {row['advantage_s']:.4f}, update {row['update_s']:.3f})"
     )
 
 
@@ -251,10 +275,7 @@ def main(argv=None):
         else:
             r = measure(n, args.iterations, args.bank, args.set, args.experiment, phases=not args.no_phases)
             head = f"{n:6d} envs: {r['env_steps_per_s']:11,.0f} env steps/s end to end | "
-            head += f"iteration {r['iteration_s']:.3f} s"
-            if "rollout_s" in r:
-                head += f" (rollout {r['rollout_s']:.3f}, advantage {r['advantage_s']:.4f}, "
-                head += f"update {r['update_s']:.3f})"
+            head += f"iteration {r['iteration_s']:.3f} s{_phases_text(r)}"
         print(
             f"{head} | {r['budget_iterations']} iterations: {r['budget_min']:.1f} min | "
             f"compile {r['compile_s']:.0f} s",
@@ -263,11 +284,12 @@ def main(argv=None):
         rows.append(r)
         save()
         for k in args.sweep if not args.stack else ():
-            s = measure_sweep(sweep_configs(args.experiment, k, n, args.bank, args.set), args.iterations)
+            variants = sweep_configs(args.experiment, k, n, args.bank, args.set)
+            s = measure_sweep(variants, args.iterations, phases=not args.no_phases)
             s["over_one"] = s["iteration_s"] / r["iteration_s"]
             print(
                 f"sweep {k} x {n} envs: {s['env_steps_per_s']:11,.0f} env steps/s (all variants) | "
-                f"iteration {s['iteration_s']:.3f} s = {s['over_one']:.2f} x one run | "
+                f"iteration {s['iteration_s']:.3f} s = {s['over_one']:.2f} x one run{_phases_text(s)} | "
                 f"compile {s['compile_s']:.0f} s",
                 flush=True,
             )

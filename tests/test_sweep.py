@@ -111,10 +111,12 @@ def test_the_throughput_benchmark_times_a_sweep(env_sweep, bank_dir):
 
     cfgs = train_throughput.sweep_configs(NAME, 2, 4, str(bank_dir))
     assert [c.env.guidance.decay_base for c in cfgs] == pytest.approx([0.998, 0.997])
-    row = train_throughput.measure_sweep(cfgs, iterations=1)
+    row = train_throughput.measure_sweep(cfgs, iterations=1, phases=True)
     steps = configs.get(NAME).learner.ppo.steps_per_env
     assert (row["envs"], row["variants"], row["total_envs"]) == (4, 2, 8)
     assert row["env_steps_per_s"] == pytest.approx(8 * steps / row["iteration_s"]) and row["compile_s"] > 0
+    # Where a sweep's iteration goes: its phases, each mapped over the variants and timed alone.
+    assert all(row[f"{phase}_s"] > 0 for phase in ("rollout", "advantage", "update"))
 
 
 def _sweep_stamp(runs_dir) -> str:
