@@ -38,6 +38,7 @@ import argparse
 import dataclasses
 import itertools
 import json
+import math
 import re
 import subprocess
 import sys
@@ -211,8 +212,8 @@ def evaluation_scores(run_dir: Path) -> dict:
     """The scores of ``RUN/evaluation/results.json`` that the summary shows, for the protocols it holds:
     Grid-9^3 (mean, per gait, per-axis agreement over all gaits); the qualitative protocol's successes
     (of its 8 sign combinations) and lateral response (mean of sign(vy*) x mean vy over them: 1 follows
-    the +-1 m/s lateral commands, 0 ignores them); the reference protocol's q, h, x_ee (means over
-    gaits and both directions)."""
+    the +-1 m/s lateral commands, 0 ignores them; a fall before the mean's window counts 0); the
+    reference protocol's q, h, x_ee (means over gaits and both directions)."""
     path = run_dir / "evaluation" / "results.json"
     if not path.is_file():
         return {}
@@ -228,8 +229,11 @@ def evaluation_scores(run_dir: Path) -> dict:
     qualitative = results.get("qualitative")
     if qualitative:
         out["qualitative_successes"] = sum(bool(r["success"]) for r in qualitative)
+        # A command whose robot fell before the 1-6 s window has no mean velocity (NaN): it did not follow.
         out["lateral_response"] = sum(
-            (1.0 if r["command"][1] > 0 else -1.0) * r["mean_velocity"][1] for r in qualitative
+            (1.0 if r["command"][1] > 0 else -1.0) * r["mean_velocity"][1]
+            for r in qualitative
+            if math.isfinite(r["mean_velocity"][1])
         ) / len(qualitative)
     reference = results.get("reference")
     if reference:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -220,6 +221,7 @@ def test_the_summary_reads_every_protocol_it_finds(tmp_path):
     qualitative = [
         {"command": [1.0, 1.0, 1.0], "mean_velocity": [0.9, 0.6, 0.9], "success": True},
         {"command": [1.0, -1.0, 1.0], "mean_velocity": [0.9, 0.2, 0.9], "success": False},
+        {"command": [1.0, 1.0, -1.0], "mean_velocity": [math.nan] * 3, "success": False},  # fell before 1 s
     ]
     reference = {
         "per_gait": {
@@ -232,14 +234,14 @@ def test_the_summary_reads_every_protocol_it_finds(tmp_path):
     results = {"qualitative": qualitative, "reference": reference}
     (run / "evaluation" / "results.json").write_text(json.dumps(results))
     scores = sweep.evaluation_scores(run)
-    # One success; lateral response (+0.6 - 0.2) / 2 = 0.2 (the second goes the wrong way); q, h, x_ee
-    # means of the two directions.
-    assert scores["qualitative_successes"] == 1 and scores["lateral_response"] == pytest.approx(0.2)
+    # One success; lateral response (+0.6 - 0.2 + 0) / 3 (the second goes the wrong way, the third fell
+    # before the window); q, h, x_ee means of the two directions.
+    assert scores["qualitative_successes"] == 1 and scores["lateral_response"] == pytest.approx(0.4 / 3)
     assert scores["reference"] == pytest.approx({"q": 0.3, "h": 0.03, "x_ee": 0.08})
     assert "grid9" not in scores
     row = {"label": "v0_base", "values": {}, "iterations": 2, "done": 2, "training": {}, "evaluation": scores}
     table = sweep.sweep_markdown({"experiment": NAME, "variants": [row]})
-    assert "| 1/8 | 0.20 | 0.300 | 0.030 | 0.080 |" in table
+    assert "| 1/8 | 0.13 | 0.300 | 0.030 | 0.080 |" in table
 
 
 def test_a_failed_evaluation_does_not_stop_the_other_variants(env_sweep, tmp_path, bank_dir, monkeypatch):
