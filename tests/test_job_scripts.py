@@ -37,7 +37,7 @@ def test_the_lateral_screening_builds_its_eight_variants(tmp_path):
     variants = sweep_of("lateral_screening.sh", tmp_path, "--num-envs", "1536", CURRICULUM="600")
     cfgs = [v["config"] for v in variants]
     assert len(cfgs) == 8 and {c.num_envs for c in cfgs} == {1536}  # the later --num-envs wins
-    assert {c.iterations for c in cfgs} == {800}
+    assert {c.iterations for c in cfgs} == {600}
     paper, task_only = cfgs[0], cfgs[1]
     assert paper.env.command.curriculum_iterations == 600 and paper.env.guidance.enabled
     assert task_only.learner.ppo.group_weights == (0.0, 1.0) and not task_only.env.guidance.enabled
@@ -52,6 +52,12 @@ def test_the_lateral_screening_builds_its_eight_variants(tmp_path):
         paper.learner, ppo=dataclasses.replace(paper.learner.ppo, mirror_coef=0.1)
     )
     assert all(c.env.guidance.enabled and c.env.physics_reward.enabled for c in cfgs[2:])
+
+
+def test_the_screening_keeps_the_papers_curriculum_by_default(tmp_path):
+    cfgs = [v["config"] for v in sweep_of("lateral_screening.sh", tmp_path)]
+    assert {(c.num_envs, c.iterations) for c in cfgs} == {(2048, 600)}
+    assert [c.env.command.curriculum_iterations for c in cfgs] == [2000, 1] + [2000] * 6
 
 
 def test_the_lead_check_repeats_the_decay_run_beside_its_controls(tmp_path):
