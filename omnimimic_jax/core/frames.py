@@ -128,6 +128,12 @@ def heading_to_world(vec_heading, yaw):
     return _xp(vec_heading).einsum("...ij,...j->...i", yaw_matrix(yaw), vec_heading)
 
 
+def base_linear_velocity(quat_wxyz, qvel):
+    """The base linear velocity in the BODY frame ``R^T qvel[0:3]`` [..., 3] (m/s) from MuJoCo's free-joint
+    ``qvel`` [..., >= 3], whose linear part is in the world frame."""
+    return _xp(qvel).einsum("...ji,...j->...i", quat_to_matrix(quat_wxyz), qvel[..., 0:3])
+
+
 def projected_gravity(quat_wxyz):
     """The unit gravity direction in the body frame ``R^T (0, 0, -1)`` [..., 3]."""
     return -quat_to_matrix(quat_wxyz)[..., 2, :]

@@ -14,6 +14,7 @@ GAITS = ("trot", "pace", "canter", "pronk")  # the order of the one-hot gait cod
 COMMAND_OBS_SCALE = (2.0, 2.0, 0.25)  # APEX's command scaling
 ANG_VEL_OBS_SCALE = 0.25
 JOINT_VEL_OBS_SCALE = 0.05
+LIN_VEL_OBS_SCALE = 2.0  # legged_gym's; the critic's base linear velocity, and the actor's where it has one
 
 
 class ObsTerm(NamedTuple):
@@ -35,6 +36,11 @@ ACTOR_OBS_TERMS = (
 )
 ACTOR_OBS_SIZE = sum(t.size for t in ACTOR_OBS_TERMS)  # 49
 
+# Not in the paper (#43): the actor may also see its base linear velocity, as legged_gym's and MuJoCo
+# Playground's joystick policies do (env.actor_base_lin_vel). It goes just before the gait code, which
+# closes every actor observation (the SMP actor's gate reads the last four entries).
+BASE_LIN_VEL_TERM = ObsTerm("base_lin_vel", 3, LIN_VEL_OBS_SCALE, "base linear velocity, base frame, m/s")
+
 
 def term_slice(name: str, terms=ACTOR_OBS_TERMS) -> slice:
     """Where term ``name`` lies in an observation laid out as ``terms`` (e.g. the gait code,
@@ -47,18 +53,26 @@ def term_slice(name: str, terms=ACTOR_OBS_TERMS) -> slice:
     raise KeyError(f"observation term '{name}': not one of {[t.name for t in terms]}")
 
 
-GAIT_CODE = term_slice("gait_one_hot")
-
-
-def actor_terms(ang_vel_body, quat_wxyz, joint_pos_rel, joint_vel, last_action, command, gait_one_hot):
-    """The scaled terms of :data:`ACTOR_OBS_TERMS`, in order (concatenate them for the [49] observation).
+def actor_terms(
+    ang_vel_body,
+    quat_wxyz,
+    joint_pos_rel,
+    joint_vel,
+    last_action,
+    command,
+    gait_one_hot,
+    lin_vel_body=None,
+):
+    """The scaled terms of :data:`ACTOR_OBS_TERMS`, in order (concatenate them for the [49] observation);
+    with ``lin_vel_body``, the layout of ``actor_obs_terms(base_lin_vel=True)`` [52].
 
     ang_vel_body [3] rad/s (MuJoCo free-joint ``qvel[3:6]``), quat_wxyz [4] base orientation,
     joint_pos_rel [12] q - q_default (rad), joint_vel [12] rad/s, last_action [12], command [3]
-    (vx, vy in m/s, base frame; wz rad/s), gait_one_hot [4].
+    (vx, vy in m/s, base frame; wz rad/s), gait_one_hot [4], lin_vel_body [3] m/s, base frame
+    (:func:`frames.base_linear_velocity`).
     """
     xp = frames._xp(quat_wxyz)
-    return [
+    terms = [
         ang_vel_body * ANG_VEL_OBS_SCALE,
         frames.projected_gravity(quat_wxyz),
         joint_pos_rel,
@@ -67,6 +81,13 @@ def actor_terms(ang_vel_body, quat_wxyz, joint_pos_rel, joint_vel, last_action, 
         command * xp.asarray(COMMAND_OBS_SCALE),
         gait_one_hot,
     ]
+    return terms if lin_vel_body is None else with_base_lin_vel(terms, lin_vel_body)
+
+
+def with_base_lin_vel(terms: list, lin_vel_body) -> list:
+    """The actor terms ``terms`` (:data:`ACTOR_OBS_TERMS`' layout) with :data:`BASE_LIN_VEL_TERM` from
+    ``lin_vel_body`` [3] (m/s, base frame) inserted before the closing gait code."""
+    return [*terms[:-1], lin_vel_body * LIN_VEL_OBS_SCALE, terms[-1]]
 
 
 # The AMP discriminator's motion features of one state (Escontrela et al. 2022's choice for legged
@@ -114,10 +135,14 @@ REFERENCE_OBS_TERMS = (
 )
 
 
-def actor_obs_terms(reference_observation: bool = False) -> tuple[ObsTerm, ...]:
-    """The actor observation's terms: :data:`ACTOR_OBS_TERMS`, plus :data:`REFERENCE_OBS_TERMS` for a
-    reference-conditioned tracking policy."""
-    return ACTOR_OBS_TERMS + (REFERENCE_OBS_TERMS if reference_observation else ())
+def actor_obs_terms(reference_observation: bool = False, base_lin_vel: bool = False) -> tuple[ObsTerm, ...]:
+    """The actor observation's terms: :data:`ACTOR_OBS_TERMS` (with :data:`BASE_LIN_VEL_TERM` before the
+    gait code if ``base_lin_vel``), plus :data:`REFERENCE_OBS_TERMS` for a reference-conditioned tracking
+    policy."""
+    terms = (
+        (*ACTOR_OBS_TERMS[:-1], BASE_LIN_VEL_TERM, *ACTOR_OBS_TERMS[-1:]) if base_lin_vel else ACTOR_OBS_TERMS
+    )
+    return terms + (REFERENCE_OBS_TERMS if reference_observation else ())
 
 
 def _reflect_motion_features(features):

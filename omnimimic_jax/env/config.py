@@ -135,6 +135,7 @@ class NoiseConfig:
     gravity: float = 0.05
     joint_pos: float = 0.01  # rad
     joint_vel: float = 1.5  # rad/s
+    lin_vel: float = 0.1  # m/s; legged_gym's, where the actor sees its base linear velocity
 
 
 @sweepable()
@@ -152,7 +153,9 @@ class DomainRandomizationConfig:
     push_ang_vel: float = 0.8  # rad/s: base angular velocity set to U(-w, w)
 
 
-@sweepable("gaits", "substeps", "solver", "reference_observation", "step_mean_foot_force")
+@sweepable(
+    "gaits", "substeps", "solver", "reference_observation", "actor_base_lin_vel", "step_mean_foot_force"
+)
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
     gaits: tuple[str, ...] = ("trot", "pace", "canter", "pronk")
@@ -177,6 +180,10 @@ class EnvConfig:
     # Tracking policies (label collection, never deployed): the actor also sees the reference frame's
     # motion features and l / (N - 1) (observation.REFERENCE_OBS_TERMS).
     reference_observation: bool = False
+    # Not in the paper (#43): the actor also sees its base linear velocity (observation.BASE_LIN_VEL_TERM,
+    # with noise.lin_vel), as legged_gym's and MuJoCo Playground's joystick policies do; the paper's
+    # actor has none, so it can follow a lateral command only open loop. Structural: the actor's size.
+    actor_base_lin_vel: bool = False
     # Measure contact forces over the whole control step: keep each foot's force averaged over the
     # step's substeps (its contact impulse / dt, consistent with the step-mean qacc and torque) in
     # EnvState.foot_force_step_mean, and let the physics terms read it instead of the last substep's

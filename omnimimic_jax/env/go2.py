@@ -27,10 +27,12 @@ from mujoco.mjx._src import support as mjx_support
 from omnimimic_jax.core import frames, robot, settings
 from omnimimic_jax.core.observation import (
     ACTOR_OBS_TERMS,
+    LIN_VEL_OBS_SCALE,
     MOTION_FEATURE_SIZE,
     actor_obs_terms,
     actor_terms,
     motion_features,
+    with_base_lin_vel,
 )
 from omnimimic_jax.env import doce, guidance, rewards, schedules
 from omnimimic_jax.env.config import EnvConfig
@@ -48,7 +50,6 @@ from omnimimic_jax.labels.events import LOADED_FRACTION
 from omnimimic_jax.motion.sources import GAITS
 
 CRITIC_OBS_SIZE = 81
-LIN_VEL_OBS_SCALE = 2.0
 BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visual geom)
 CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
 
@@ -136,7 +137,7 @@ class Go2Env:
     def __init__(self, config: EnvConfig, tables: ReferenceTables, mj_model: mujoco.MjModel | None = None):
         self.config = config
         self.tables = tables
-        self.actor_obs_terms = actor_obs_terms(config.reference_observation)
+        self.actor_obs_terms = actor_obs_terms(config.reference_observation, config.actor_base_lin_vel)
         self.actor_obs_size = sum(t.size for t in self.actor_obs_terms)
         m = mj_model if mj_model is not None else mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
         m.opt.iterations = config.solver.iterations
@@ -307,6 +308,12 @@ class Go2Env:
             x + n.level * s * jax.random.uniform(k, x.shape, minval=-1.0, maxval=1.0)
             for x, s, k in zip(clean, scales, keys, strict=True)
         ]
+        lin_vel_body = frames.base_linear_velocity(quat, qvel)
+        sensed_tail = tail
+        if cfg.actor_base_lin_vel:  # its own key: the other terms' noise stays what it is without it
+            k_lin = jax.random.fold_in(key, len(keys))
+            lin_noise = n.level * n.lin_vel * jax.random.uniform(k_lin, (3,), minval=-1.0, maxval=1.0)
+            sensed_tail = with_base_lin_vel(tail, lin_vel_body + lin_noise)
         ref = state.ref
         phase_index = ref.frame / jnp.maximum(t.num_frames[ref.gait] - 1, 1)
         reference = []
@@ -314,9 +321,7 @@ class Go2Env:
             feet = frame_of(t, "feet_heading", ref).reshape(-1)
             ref_features = motion_features(frame_of(t, "qpos", ref), frame_of(t, "qvel", ref), feet)
             reference = [ref_features, phase_index[None]]
-        actor = jnp.concatenate([*noisy, *tail, *reference])
-        rot = frames.quat_to_matrix(quat)
-        lin_vel_body = rot.T @ qvel[:3]
+        actor = jnp.concatenate([*noisy, *sensed_tail, *reference])
         critic = jnp.concatenate(
             [
                 *clean,

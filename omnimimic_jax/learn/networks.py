@@ -22,7 +22,7 @@ import jax.numpy as jnp
 
 from omnimimic_jax.core.observation import GAITS
 
-NUM_GAITS = len(GAITS)  # the gait code closes the observation (observation.GAIT_CODE)
+NUM_GAITS = len(GAITS)  # the gait code closes every actor observation (observation.actor_obs_terms)
 ACTION_SIZE = 12
 DENSE_WIDTHS = (512, 256, 128)
 SMP_SHARED_WIDTHS = (512, 160, 128)

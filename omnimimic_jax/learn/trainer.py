@@ -21,7 +21,7 @@ from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
 from omnimimic_jax.core import settings
-from omnimimic_jax.core.observation import GAIT_CODE, reflect_observation
+from omnimimic_jax.core.observation import reflect_observation, term_slice
 from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.env import batch as env_batch
 from omnimimic_jax.env import schedules
@@ -363,7 +363,7 @@ class Trainer:
         (as many as the PPO update). Returns (traj with the style reward replaced, state, metrics)."""
         cfg = self.config.ppo
         s, s_next = traj.motion_transition[..., 0, :], traj.motion_transition[..., 1, :]
-        code = traj.obs[..., GAIT_CODE]  # the gait one-hot
+        code = traj.obs[..., term_slice("gait_one_hot", self.env.actor_obs_terms)]  # the gait one-hot
         finite = 1.0 - traj.nonfinite
         score = amp.style_reward(self.amp.scores(amp_state, s, s_next, code))
         style = self.amp.config.reward_scale * self.env.config.control_dt * score * finite

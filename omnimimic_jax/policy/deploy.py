@@ -55,6 +55,8 @@ class NumpyPolicy:
         self.kp, self.kd = float(description["kp"]), float(description["kd"])
         self.effort_limit = np.asarray(description["effort_limit"])
         self.control_dt = float(description["control_dt"])
+        terms = [t["name"] for t in description["observation"]["terms"]]
+        self.sees_lin_vel = observation.BASE_LIN_VEL_TERM.name in terms
         kind = self.network["kind"]
         if kind not in ("smp", "dense"):
             raise export_format.ExportError(
@@ -78,8 +80,17 @@ class NumpyPolicy:
             raise ValueError(f"gait '{gait}': this policy knows {self.gaits}")
         return np.eye(len(GAITS))[GAITS.index(gait)]
 
-    def observation(self, ang_vel_body, quat_wxyz, joint_pos, joint_vel, last_action, command, gait):
-        """The raw [49] observation (before normalization) from sensor quantities; see the module doc."""
+    def observation(
+        self, ang_vel_body, quat_wxyz, joint_pos, joint_vel, last_action, command, gait, lin_vel_body=None
+    ):
+        """The raw [49] observation (before normalization) from sensor quantities; see the module doc. A
+        policy whose export lists ``base_lin_vel`` (``env.actor_base_lin_vel``) also needs the base
+        linear velocity ``lin_vel_body`` [3] (m/s, base frame: an estimator's on a robot) [52]."""
+        if self.sees_lin_vel and lin_vel_body is None:
+            raise ValueError(
+                f"{self.source}: its observation has the term 'base_lin_vel' (policy.json "
+                "'observation.terms'): pass lin_vel_body, the base linear velocity in the base frame (m/s)"
+            )
         terms = observation.actor_terms(
             np.asarray(ang_vel_body, np.float64),
             np.asarray(quat_wxyz, np.float64),
@@ -88,6 +99,7 @@ class NumpyPolicy:
             np.asarray(last_action, np.float64),
             np.asarray(command, np.float64),
             self.gait_one_hot(gait),
+            np.asarray(lin_vel_body, np.float64) if self.sees_lin_vel else None,
         )
         return np.concatenate(terms)
 

@@ -7,8 +7,9 @@ effort limits, the network structure and the training commit. The actor's input 
 
     o_norm = clip((o - obs_mean) / sqrt(obs_var + 1e-8), -5, 5)
 
-with ``o`` the 49-dim observation built as the layout says, and its output a [12] is turned into joint
-targets q* = q_default + action_scale * a and torques Kp (q* - q) - Kd qdot, clipped to the effort limits.
+with ``o`` the observation built as the layout says (49 entries; 52 where it lists ``base_lin_vel``), and
+its output a [12] is turned into joint targets q* = q_default + action_scale * a and torques
+Kp (q* - q) - Kd qdot, clipped to the effort limits.
 
 Both files are written atomically (temporary file, then rename), the JSON last, so a directory with a
 ``policy.json`` always holds a complete export. :func:`read_export` refuses a missing or corrupt one with
@@ -91,7 +92,9 @@ def network_description(actor: str, gamma_r: float) -> dict:
 def policy_description(experiment: dict, iteration: int, commit: str | None = None) -> dict:
     """The ``policy.json`` contents for an experiment config (as :func:`experiments.configs.to_dict`)."""
     env, learner = experiment["env"], experiment["learner"]
-    terms = observation.actor_obs_terms(env.get("reference_observation", False))
+    terms = observation.actor_obs_terms(
+        env.get("reference_observation", False), env.get("actor_base_lin_vel", False)
+    )
     size = sum(t.size for t in terms)
     return {
         "format": FORMAT,

@@ -55,8 +55,9 @@ class NativeSim:
 
     def observation(self, command, gait: str) -> np.ndarray:
         d = self.data
+        lin_vel_body = frames.base_linear_velocity(d.qpos[3:7], d.qvel)
         return self.policy.observation(
-            d.qvel[3:6], d.qpos[3:7], d.qpos[7:], d.qvel[6:], self.last_action, command, gait
+            d.qvel[3:6], d.qpos[3:7], d.qpos[7:], d.qvel[6:], self.last_action, command, gait, lin_vel_body
         )
 
     def control_step(self, command, gait: str) -> np.ndarray:
@@ -71,8 +72,7 @@ class NativeSim:
 
     def base_velocity(self) -> np.ndarray:
         """(vx, vy) in the base frame (m/s) and the yaw rate wz (rad/s): what commands specify."""
-        rot = frames.quat_to_matrix(self.data.qpos[3:7])
-        v = rot.T @ self.data.qvel[:3]
+        v = frames.base_linear_velocity(self.data.qpos[3:7], self.data.qvel)
         return np.array([v[0], v[1], self.data.qvel[5]])
 
     def fallen(self) -> bool:
