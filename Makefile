@@ -12,12 +12,16 @@ EXPERIMENT ?= trot_pace_canter_pronk
 # file's tests keep sharing the trainers they compiled in-process (the two-device test reuses the smoke test's).
 TEST_WORKERS ?= 2
 
-.PHONY: install test lint format labels train demo bench inspect clean
+.PHONY: install test lint format labels train demo bench inspect clean device-wheels
 
 install:  ## virtual environment in .venv with the package and its dev tools (CPU JAX)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 	$(BIN)/pip install -e ".[dev]"
+
+device-wheels:  ## the GPU machine's missing wheels in .whl/ (carry it), without what it never imports
+	bash ../shared/tools/device-wheels.sh
+	$(BIN)/python experiments/jobs/slim_wheels.py .whl
 
 test:  ## the test suite (CPU, small batches)
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile

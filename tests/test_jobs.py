@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tarfile
 import time
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -371,3 +372,41 @@ def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(SystemExit, match="unknown key"):
         sweep.main(["trot_pace_canter_pronk", "--vary", "env.no_such_key=1,2", "--dry-run"])
+
+
+def test_the_device_wheels_lose_only_their_test_data_and_still_install(tmp_path):
+    """``slim_wheels.py`` on a small stand-in of MJX's wheel: the test models go, from the archive and its
+    RECORD; the code stays byte for byte; pip installs the result; a second pass changes nothing."""
+    sys.path.insert(0, str(JOBS))
+    try:
+        import slim_wheels
+    finally:
+        sys.path.remove(str(JOBS))
+    wheel = tmp_path / "mujoco_mjx-3.17.0-py3-none-any.whl"
+    files = {
+        "mujoco/mjx/__init__.py": b"VALUE = 1\n",
+        "mujoco/mjx/_src/io.py": b"def put_model():\n    return 0\n",
+        "mujoco/mjx/test_data/humanoid.xml": b"<mujoco/>" * 5000,
+        "mujoco_mjx-3.17.0.dist-info/METADATA": b"Metadata-Version: 2.1\nName: mujoco-mjx\nVersion: 3.17.0\n",
+        "mujoco_mjx-3.17.0.dist-info/WHEEL": b"Wheel-Version: 1.0\nRoot-Is-Purelib: true\n"
+        b"Tag: py3-none-any\n",
+    }
+    record = "".join(f"{name},,\n" for name in files) + "mujoco_mjx-3.17.0.dist-info/RECORD,,\n"
+    with zipfile.ZipFile(wheel, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in files.items():
+            z.writestr(name, data)
+        z.writestr("mujoco_mjx-3.17.0.dist-info/RECORD", record)
+    assert slim_wheels.slim_wheel(wheel) > 0
+    with zipfile.ZipFile(wheel) as z:
+        names = z.namelist()
+        assert not [n for n in names if "test_data" in n]
+        assert "test_data" not in z.read("mujoco_mjx-3.17.0.dist-info/RECORD").decode()
+        assert z.read("mujoco/mjx/_src/io.py") == files["mujoco/mjx/_src/io.py"]
+    assert slim_wheels.slim_wheel(wheel) == 0  # nothing left to strip: untouched
+    target = tmp_path / "site"
+    pip = [sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-deps", "--no-compile"]
+    subprocess.run([*pip, "--target", str(target), str(wheel)], check=True)
+    assert (target / "mujoco" / "mjx" / "_src" / "io.py").is_file()
+    assert not (target / "mujoco" / "mjx" / "test_data").exists()
+    with pytest.raises(SystemExit, match="no wheels in"):
+        slim_wheels.main([str(tmp_path / "empty")])
