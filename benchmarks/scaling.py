@@ -45,7 +45,7 @@ import jax
 import numpy as np
 
 from benchmarks.train_throughput import timing_row
-from experiments import configs
+from experiments import cli, configs
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment.run import build_env
@@ -159,14 +159,7 @@ def main(argv=None) -> dict:
         choices=sorted(configs.EXPERIMENTS),
         help="named experiment to train",
     )
-    parser.add_argument("--bank", default=None, help="label-bank directory (default: the config's)")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a config field, as experiments.train --set",
-    )
+    cli.add_config_options(parser, "the timed runs")
     parser.add_argument("--seed", type=int, default=0, help="training seed")
     parser.add_argument(
         "--tolerance",

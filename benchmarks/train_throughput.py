@@ -35,7 +35,7 @@ import jax
 import numpy as np
 
 from benchmarks import brax_ppo, compile_guard
-from experiments import configs
+from experiments import cli, configs
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.env.state import Progress
@@ -235,18 +235,11 @@ def main(argv=None):
         action="store_true",
         help="skip timing rollout, advantage and update alone (3 compiles)",
     )
-    parser.add_argument("--bank", default=None, help="label-bank directory (default: the config's)")
     parser.add_argument(
         "--brax-iterations", type=int, default=30, help="Brax PPO iterations on the same env (0: skip Brax)"
     )
     parser.add_argument("--out", default=None, help="write the rows as JSON here")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a config field, as experiments.train --set",
-    )
+    cli.add_config_options(parser, "the timed runs")
     args = parser.parse_args(argv)
     if args.stack is not None and len(args.stack) < 2:
         parser.error(f"--stack: expected two or more experiment names, got {args.stack}")

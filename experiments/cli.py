@@ -38,6 +38,21 @@ def run(main: Callable[[], object]) -> None:
     sys.exit(result if isinstance(result, int) else 0)
 
 
+def add_config_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--set KEY=VALUE`` (repeatable; as ``experiments.train`` takes it) and ``--bank DIR`` for the
+    config of ``what`` ("the run", "every variant", "the timed runs")."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=f"override a config field of {what}: --set dotted.key=value (repeatable)",
+    )
+    parser.add_argument(
+        "--bank", default=None, help=f"label-bank directory of {what} (default: the config's bank_dir)"
+    )
+
+
 def add_run_options(parser: argparse.ArgumentParser, what: str, runs_layout: str, continue_help: str) -> None:
     """The options ``experiments.train`` and ``experiments.sweep`` share: the budget and seed of every
     run (``what`` names it: "the run", "every variant"), ``--set``, ``--bank``, ``--runs-dir`` (laid out
@@ -49,14 +64,7 @@ def add_run_options(parser: argparse.ArgumentParser, what: str, runs_layout: str
     )
     parser.add_argument("--num-envs", type=int, help=f"parallel envs of {what} (default: the config's)")
     parser.add_argument("--seed", type=int, help=f"training seed of {what}")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help=f"override a config field of {what}: --set dotted.key=value (repeatable)",
-    )
-    parser.add_argument("--bank", help=f"label-bank directory of {what} (default: the config's bank_dir)")
+    add_config_options(parser, what)
     parser.add_argument(
         "--runs-dir", type=Path, default=REPO_ROOT / "runs", help=f"runs directory; {runs_layout}"
     )
