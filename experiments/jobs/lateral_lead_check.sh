@@ -11,6 +11,11 @@
 #   3 task_only    no style group, no guidance, no physics reward, DOCE's curriculum kept: the same
 #                  commands, nothing competing with the task (the screening's task-only variant had the
 #                  full box from its first iteration and learned no linear velocity at all in 700)
+# With less device time (a refused start costs 90-180 s), the two variants that matter fit in about 300 s:
+#   experiments/jobs/sweep.sh 280 runs trot_pace_canter_pronk --num-envs 4096 --iterations 600 \
+#     --vary env.guidance.decay_base=0.998,0.99
+# Judge at p <= 0.3: the training error against the never-sideways line (curriculum_curve.py), the
+# qualitative lateral response, Grid-9^3's vy agreement against 44.4 % (never sideways).
 # Evaluate after: grid9 on the GPU (about 50 s a variant), qualitative and reference on the CPU from the
 # exports that come back (the GPU machines have no OpenGL for the filmstrips).
 #
