@@ -7,6 +7,7 @@ the real module."""
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import os
 import shutil
 import subprocess
@@ -410,3 +411,53 @@ def test_the_device_wheels_lose_only_their_test_data_and_still_install(tmp_path)
     assert not (target / "mujoco" / "mjx" / "test_data").exists()
     with pytest.raises(SystemExit, match="no wheels in"):
         slim_wheels.main([str(tmp_path / "empty")])
+
+
+def test_a_sweep_pack_unpacks_flat_into_a_new_folder(tmp_path):
+    """``experiments.runs unpack-sweep DEST PART...``: the pack sweep.sh splits (parts in order) becomes
+    DEST/sweep.json and DEST/VARIANT/..., the metrics gzipped and the grid's chunks left out; an existing
+    DEST, a missing part and parts out of order are refused by name, and nothing is written then."""
+    from experiments import runs as runs_cli
+
+    stamp = tmp_path / "runs" / "sweeps" / "trot_pace_canter_pronk" / "2026-12-21_18-43-02"
+    files = {
+        "sweep.json": b'{"variants": []}',
+        "sweep.md": b"# Sweep\n",
+        "v0_base/config.json": b"{}",
+        "v0_base/metrics.jsonl": b'{"iteration": 1.0}\n' * 500,
+        "v0_base/policy/policy.json": b"{}",
+        "v0_base/evaluation/results.json": b"{}",
+        "v0_base/evaluation/chunks/grid9_9x9x9_1602/grid9_0000_0_2916.npy": b"\0" * 100,
+        "v1_decay_base-0.99/portable.npz": b"state",  # an unfinished variant keeps its state
+    }
+    for name, data in files.items():
+        (stamp / name).parent.mkdir(parents=True, exist_ok=True)
+        (stamp / name).write_bytes(data)
+    pack = tmp_path / "pack.tgz"
+    with tarfile.open(pack, "w:gz") as tar:
+        tar.add(stamp, arcname=str(stamp.relative_to(tmp_path / "runs")))
+    data = pack.read_bytes()
+    parts = [tmp_path / "sweep.tgz.part00", tmp_path / "sweep.tgz.part01"]
+    parts[0].write_bytes(data[: len(data) // 2])
+    parts[1].write_bytes(data[len(data) // 2 :])
+    dest = tmp_path / "artifacts" / "screening"
+    assert runs_cli.main(["unpack-sweep", str(dest), *map(str, parts)]) == 0
+    got = {str(p.relative_to(dest)) for p in dest.rglob("*") if p.is_file()}
+    assert got == {
+        "sweep.json",
+        "sweep.md",
+        "v0_base/config.json",
+        "v0_base/metrics.jsonl.gz",
+        "v0_base/policy/policy.json",
+        "v0_base/evaluation/results.json",
+        "v1_decay_base-0.99/portable.npz",
+    }
+    metrics = gzip.decompress((dest / "v0_base" / "metrics.jsonl.gz").read_bytes())
+    assert metrics == files["v0_base/metrics.jsonl"]
+    with pytest.raises(SystemExit, match="exists"):
+        runs_cli.main(["unpack-sweep", str(dest), *map(str, parts)])
+    with pytest.raises(SystemExit, match="no such part"):
+        runs_cli.main(["unpack-sweep", str(tmp_path / "other"), str(tmp_path / "sweep.tgz.part02")])
+    with pytest.raises(SystemExit, match="not a gzipped tar in order"):
+        runs_cli.main(["unpack-sweep", str(tmp_path / "other"), *map(str, reversed(parts))])
+    assert not (tmp_path / "other").exists() and [p.name for p in dest.parent.iterdir()] == ["screening"]
