@@ -124,3 +124,21 @@ def test_the_named_experiment_trains_with_it_and_its_mirror_loss(bank_dir):
     state, metrics = trainer.train_iteration(state)
     assert int(state.iteration) == 1 and np.isfinite(float(metrics.mirror_loss))
     assert float(metrics.mirror_loss) > 0.0  # the reflected observations reach the actor
+
+
+def test_native_mujoco_gives_a_velocity_observing_policy_its_velocity(tmp_path):
+    """sim2sim / play: the native loop observes the base velocity in the base frame for such a policy."""
+    from omnimimic_jax.policy.native import NativeSim
+
+    cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), ["env.actor_base_lin_vel=true"])
+    desc = export_format.policy_description(configs.to_dict(cfg), iteration=1, commit="test")
+    params = networks.make_actor("smp").init(jax.random.PRNGKey(1), jnp.zeros((1, 52)))
+    export_format.write_export(tmp_path, params, np.zeros(52), np.ones(52), np.zeros(12), desc)
+    sim = NativeSim(NumpyPolicy.load(tmp_path))
+    sim.data.qvel[:3] = [0.3, -0.2, 0.0]  # world frame; the standing start faces +x, so base = world
+    obs = sim.observation([0.5, 0.0, 0.0], "trot")
+    assert obs.shape == (52,)
+    np.testing.assert_allclose(obs[45:48], [0.6, -0.4, 0.0], atol=1e-9)  # 2 x m/s
+    np.testing.assert_allclose(sim.base_velocity()[:2], [0.3, -0.2], atol=1e-9)
+    action = sim.control_step([0.5, 0.0, 0.0], "trot")
+    assert action.shape == (12,) and np.all(np.isfinite(action))
