@@ -184,8 +184,7 @@ def qvel_pin_to_mj(qpos: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def acceleration_offset(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     """The term ``c`` [18] in ``a_pin = T a_mj + c``: ``[-(w_body x v_body), 0, ...]``."""
-    rot = quat_to_matrix(qpos[3:7])
-    v_body = rot.T @ qvel[:3]
+    v_body = base_linear_velocity(qpos[3:7], qvel)
     w_body = qvel[3:6]
     c = np.zeros_like(qvel, dtype=np.float64)
     c[:3] = -np.cross(w_body, v_body)

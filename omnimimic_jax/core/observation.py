@@ -84,10 +84,16 @@ def actor_terms(
     return terms if lin_vel_body is None else with_base_lin_vel(terms, lin_vel_body)
 
 
+def _before_gait_code(items, item) -> list:
+    """``items`` laid out as :data:`ACTOR_OBS_TERMS` (terms or their values) with ``item`` inserted before
+    the closing gait code: where :data:`BASE_LIN_VEL_TERM` goes, in the layout and in the values alike."""
+    return [*items[:-1], item, items[-1]]
+
+
 def with_base_lin_vel(terms: list, lin_vel_body) -> list:
     """The actor terms ``terms`` (:data:`ACTOR_OBS_TERMS`' layout) with :data:`BASE_LIN_VEL_TERM` from
     ``lin_vel_body`` [3] (m/s, base frame) inserted before the closing gait code."""
-    return [*terms[:-1], lin_vel_body * LIN_VEL_OBS_SCALE, terms[-1]]
+    return _before_gait_code(terms, lin_vel_body * LIN_VEL_OBS_SCALE)
 
 
 # The AMP discriminator's motion features of one state (Escontrela et al. 2022's choice for legged
@@ -110,8 +116,7 @@ def motion_features(qpos, qvel, feet_heading):
     leading axes; NumPy or JAX arrays."""
     xp = frames._xp(qpos)
     quat = qpos[..., 3:7]
-    rot = frames.quat_to_matrix(quat)  # [..., 3, 3] body to world
-    lin_body = xp.einsum("...ji,...j->...i", rot, qvel[..., 0:3])
+    lin_body = frames.base_linear_velocity(quat, qvel)
     return xp.concatenate(
         [
             qpos[..., 7:19],
@@ -139,9 +144,7 @@ def actor_obs_terms(reference_observation: bool = False, base_lin_vel: bool = Fa
     """The actor observation's terms: :data:`ACTOR_OBS_TERMS` (with :data:`BASE_LIN_VEL_TERM` before the
     gait code if ``base_lin_vel``), plus :data:`REFERENCE_OBS_TERMS` for a reference-conditioned tracking
     policy."""
-    terms = (
-        (*ACTOR_OBS_TERMS[:-1], BASE_LIN_VEL_TERM, *ACTOR_OBS_TERMS[-1:]) if base_lin_vel else ACTOR_OBS_TERMS
-    )
+    terms = tuple(_before_gait_code(ACTOR_OBS_TERMS, BASE_LIN_VEL_TERM)) if base_lin_vel else ACTOR_OBS_TERMS
     return terms + (REFERENCE_OBS_TERMS if reference_observation else ())
 
 
