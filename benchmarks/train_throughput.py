@@ -20,8 +20,8 @@ trained as one vmapped program (:class:`~omnimimic_jax.learn.stacked.StackedTrai
 differ in a numeric setting (``env.guidance.decay_base`` spread below its value, as
 ``experiments.sweep`` trains them), ``--envs`` each, as one vmapped program; each row gives its
 iteration time over the single run's (``over_one``) measured in the same process, and, unless
-``--no-phases``, the sweep's rollout, advantage and update mapped over its variants and timed alone (where
-a variant's cost over a solo run goes).
+``--no-phases``, the sweep's rollout, advantage, update and the update's shuffles mapped over its
+variants and timed alone (where a variant's cost over a solo run goes).
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.env.state import Progress
 from omnimimic_jax.experiment.run import build_trainer
 from omnimimic_jax.learn.stacked import StackedTrainer
+from omnimimic_jax.learn.trainer import shuffle_minibatches
 
 
 def time_call(fn, *args, repeats=3):
@@ -122,18 +123,20 @@ def sweep_configs(experiment: str, k: int, num_envs: int, bank: str | None, over
     ]
 
 
-def measure_sweep(cfgs: list, iterations: int, phases: bool = False) -> dict:
+def measure_sweep(cfgs: list, iterations: int, phases: bool = False, share_common: bool = True) -> dict:
     """Time one iteration of the variants ``cfgs`` trained as one program (StackedTrainer); with
-    ``phases``, also their rollout, advantage and update, each mapped over the variants and timed alone."""
+    ``phases``, also their rollout, advantage and update, each mapped over the variants and timed alone.
+    ``share_common=False`` batches every setting, also those all variants share (how sweeps ran up to
+    commit 1f80ef6: a ``lax.cond`` on a shared setting then runs both branches)."""
     trainers = [build_trainer(cfg) for cfg in cfgs]
-    program = StackedTrainer(trainers)
+    program = StackedTrainer(trainers, share_common_settings=share_common)
     state = program.stack(
         [t.init(jax.random.PRNGKey(cfg.seed)) for t, cfg in zip(trainers, cfgs, strict=True)]
     )
     state, compile_s, per_iter = _time_iterations(program, state, iterations)
     k, num_envs = len(cfgs), cfgs[0].num_envs
     steps = k * num_envs * cfgs[0].learner.ppo.steps_per_env
-    extra = phase_times(program.base, state, program.run_params, batched=True) if phases else {}
+    extra = phase_times(program.base, state, program.run_params, program) if phases else {}
     return timing_row(
         num_envs,
         steps,
@@ -142,15 +145,17 @@ def measure_sweep(cfgs: list, iterations: int, phases: bool = False) -> dict:
         cfgs[0].iterations,
         variants=k,
         total_envs=k * num_envs,
+        **({} if share_common else {"settings": "all batched"}),
         **extra,
     )
 
 
-def phase_times(trainer, state, run, batched: bool) -> dict:
+def phase_times(trainer, state, run, program: StackedTrainer | None = None) -> dict:
     """The iteration's rollout, advantage (values, GAE of both groups, their combination, normalization)
     and PPO update, each jitted and timed alone on ``state`` with the run parameters ``run``, as
-    :meth:`Trainer.iteration` calls them (three more compiles); ``batched`` maps each over the policy
-    axis of a stacked state, as :class:`StackedTrainer` maps the iteration."""
+    :meth:`Trainer.iteration` calls them, and the update's shuffles alone (``shuffle_s``, part of
+    ``update_s``; four more compiles); with a stacked ``program``, each is mapped
+    over the policy axis of a stacked state as :meth:`StackedTrainer.over_policies` maps the iteration."""
 
     def rollout(s, r):
         progress = Progress.at(s.iteration, s.control_steps)
@@ -165,15 +170,32 @@ def phase_times(trainer, state, run, batched: bool) -> dict:
             s.params, s.opt_state, s.learning_rate, mb, s.params.log_std, key, r.learner.ppo
         )[0]
 
-    rollout, advantage, update = (
-        jax.jit(jax.vmap(f)) if batched else jax.jit(f) for f in (rollout, advantage, update)
-    )
+    def shuffles(mb, r):
+        """The update's ``epochs`` shuffles alone (a permutation and a gather of every sample field each)."""
+        cfg = r.learner.ppo
+        n = mb.action.shape[0]
+
+        def one(key):
+            perm = jax.random.permutation(key, n)
+            return shuffle_minibatches(mb, perm, cfg.minibatches, n // cfg.minibatches)
+
+        return jax.lax.map(one, jax.random.split(jax.random.PRNGKey(1), cfg.epochs))
+
+    if program is not None:
+        rollout, advantage, update, shuffles = (
+            program.over_policies(rollout),
+            program.over_policies(advantage, 2),
+            program.over_policies(update, 2),
+            program.over_policies(shuffles),
+        )
+    rollout, advantage, update, shuffles = (jax.jit(f) for f in (rollout, advantage, update, shuffles))
     t_rollout = time_call(rollout, state, run)
     traj = rollout(state, run)
     t_adv = time_call(advantage, state, traj, run)
     mb = advantage(state, traj, run)
     t_update = time_call(update, state, mb, run)
-    return {"rollout_s": t_rollout, "advantage_s": t_adv, "update_s": t_update}
+    t_shuffle = time_call(shuffles, mb, run)
+    return {"rollout_s": t_rollout, "advantage_s": t_adv, "update_s": t_update, "shuffle_s": t_shuffle}
 
 
 def measure(
@@ -191,7 +213,7 @@ def measure(
     state = trainer.init(jax.random.PRNGKey(0))
     state, compile_s, per_iter = _time_iterations(trainer, state, iterations)
     steps = num_envs * cfg.learner.ppo.steps_per_env
-    extra = phase_times(trainer, state, trainer.run_params(), batched=False) if phases else {}
+    extra = phase_times(trainer, state, trainer.run_params()) if phases else {}
     # the experiment's own budget (2400 iterations for the full method)
     return timing_row(num_envs, steps, per_iter, compile_s, cfg.iterations, **extra)
 
@@ -200,7 +222,9 @@ def _phases_text(row: dict) -> str:
     if "rollout_s" not in row:
         return ""
     return (
-        f" (rollout {row['rollout_s']:.3f}, advantage {row['advantage_s']:.4f}, update {row['update_s']:.3f})"
+        f" (rollout {row['rollout_s']:.3f}, advantage {row['advantage_s']:.4f}, update {row['update_s']:.3f}"
+        + (f", of it shuffles {row['shuffle_s']:.3f}" if "shuffle_s" in row else "")
+        + ")"
     )
 
 
@@ -231,9 +255,14 @@ def main(argv=None):
         help="after the single run, time K variants of --experiment as one program (--envs each)",
     )
     parser.add_argument(
+        "--sweep-all-batched",
+        action="store_true",
+        help="after each --sweep K row, time it again with every setting batched, also the shared ones",
+    )
+    parser.add_argument(
         "--no-phases",
         action="store_true",
-        help="skip timing rollout, advantage and update alone (3 compiles)",
+        help="skip timing rollout, advantage, update and its shuffles alone (4 compiles)",
     )
     parser.add_argument(
         "--brax-iterations", type=int, default=30, help="Brax PPO iterations on the same env (0: skip Brax)"
@@ -278,16 +307,18 @@ def main(argv=None):
         save()
         for k in args.sweep if not args.stack else ():
             variants = sweep_configs(args.experiment, k, n, args.bank, args.set)
-            s = measure_sweep(variants, args.iterations, phases=not args.no_phases)
-            s["over_one"] = s["iteration_s"] / r["iteration_s"]
-            print(
-                f"sweep {k} x {n} envs: {s['env_steps_per_s']:11,.0f} env steps/s (all variants) | "
-                f"iteration {s['iteration_s']:.3f} s = {s['over_one']:.2f} x one run{_phases_text(s)} | "
-                f"compile {s['compile_s']:.0f} s",
-                flush=True,
-            )
-            rows.append(s)
-            save()
+            for share in (True, False) if args.sweep_all_batched else (True,):
+                s = measure_sweep(variants, args.iterations, not args.no_phases, share_common=share)
+                s["over_one"] = s["iteration_s"] / r["iteration_s"]
+                print(
+                    f"sweep {k} x {n} envs{'' if share else ' (all settings batched)'}: "
+                    f"{s['env_steps_per_s']:11,.0f} env steps/s (all variants) | iteration "
+                    f"{s['iteration_s']:.3f} s = {s['over_one']:.2f} x one run{_phases_text(s)} | "
+                    f"compile {s['compile_s']:.0f} s",
+                    flush=True,
+                )
+                rows.append(s)
+                save()
         if args.brax_iterations > 0 and not args.stack:
             b = brax_ppo.measure(n, args.brax_iterations, args.bank, args.set, args.experiment)
             r.update(b)

@@ -17,7 +17,7 @@ from omnimimic_jax.core.observation import ACTOR_OBS_TERMS
 from omnimimic_jax.env import batch, config, go2
 from omnimimic_jax.env.state import DomainParams, EnvParams
 from omnimimic_jax.learn import ppo
-from omnimimic_jax.learn.trainer import _shuffle
+from omnimimic_jax.learn.trainer import shuffle_minibatches
 
 EPISODE = config.EpisodeConfig()  # base 0.005 m, hips 0.05 m, tilt cos -0.5
 
@@ -176,7 +176,7 @@ def test_the_shuffle_keeps_each_samples_fields_together():
         returns=jnp.stack([i * 8, i * 9]),
     )
     perm = jax.random.permutation(jax.random.PRNGKey(0), n)
-    mb = _shuffle(data, perm, minibatches, n // minibatches)
+    mb = shuffle_minibatches(data, perm, minibatches, n // minibatches)
     idx = np.asarray(mb.obs[..., 0])  # [M, size]: the original index of every sample
     assert sorted(idx.ravel().tolist()) == list(range(n))
     np.testing.assert_array_equal(np.asarray(mb.critic_obs[..., 3]), idx + 0.5)

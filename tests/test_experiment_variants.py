@@ -106,7 +106,9 @@ def test_data_variants_train_together_with_the_full_method(bank_dir):
         for n in names
     ]
     stacked = StackedTrainer([run_lib.build_trainer(cfg) for cfg in cfgs])
-    assert stacked.run_params.tables.qpos.shape[0] == 3
+    # One bank here, so one copy of its tables serves the three (with their own banks they are stacked [3]).
+    assert stacked.num_policies == 3 and stacked.run_axes.tables.qpos is None
+    assert stacked.run_params.tables.qpos.shape == stacked.trainers[0].env.tables.qpos.shape
     # An ablation changes the env's structure (its reference conditions): it does not stack.
     ablation = dataclasses.replace(cfgs[0], env=configs.get("ablation_c").env)
     with pytest.raises(

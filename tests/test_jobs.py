@@ -309,10 +309,10 @@ def test_an_evaluation_past_the_limit_is_stopped_and_the_sweep_still_packs(tmp_p
     assert "sweeps/trot_pace_canter_pronk/2026-12-21_00-00-00/v1/portable.npz" in packed_names(part)
 
 
-# The sweep job scripts (lateral_screening.sh, lateral_lead_check.sh): a mistake in one (a misspelt key,
-# values that do not line up) costs a scarce GPU call, so each runs with sweep.sh replaced by one that
-# records its arguments, and those go through experiments.sweep --dry-run, which builds every variant's
-# config without training.
+# The sweep job scripts (lateral_screening.sh, lateral_lead_check.sh, lateral_full_budget.sh): a mistake
+# in one (a misspelt key, values that do not line up) costs a scarce GPU call, so each runs with sweep.sh
+# replaced by one that records its arguments, and those go through experiments.sweep --dry-run, which
+# builds every variant's config without training.
 RECORDER = '#!/usr/bin/env bash\nprintf "%s\\0" "$@" > "$RECORD"\n'
 
 
@@ -364,6 +364,15 @@ def test_the_lead_check_repeats_the_decay_run_beside_its_controls(tmp_path):
     task_only = cfgs[3]
     assert task_only.learner.ppo.group_weights == (0.0, 1.0)
     assert not task_only.env.guidance.enabled and not task_only.env.physics_reward.enabled
+
+
+def test_the_full_budget_check_runs_the_decays_at_the_papers_budget(tmp_path):
+    cfgs = [v["config"] for v in sweep_of("lateral_full_budget.sh", tmp_path)]
+    assert [c.env.guidance.decay_base for c in cfgs] == [0.99, 0.98]
+    assert {(c.num_envs, c.iterations, c.env.command.curriculum_iterations) for c in cfgs} == {
+        (4096, 2400, 2000)
+    }
+    assert all(c.env.guidance.enabled and c.learner.ppo.group_weights == (0.5, 0.5) for c in cfgs)
 
 
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):

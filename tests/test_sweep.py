@@ -79,6 +79,56 @@ def test_settings_are_traced_leaves_and_structure_is_static():
         settings.stack([cfg, EnvConfig(episode=cfg.episode.__class__(conditions=(0, 1)))])
 
 
+def test_settings_shared_by_every_variant_enter_the_sweep_unbatched():
+    """A leaf equal in all variants keeps one copy and vmap axis None, so a ``lax.cond`` on it stays a
+    branch (batched, vmap computes both branches); the leaves that differ keep their variant axis."""
+    import jax
+    import jax.numpy as jnp
+
+    from omnimimic_jax.learn.stacked import common_leaves_unbatched
+
+    cfg = EnvConfig()
+    other = EnvConfig(guidance=cfg.guidance.__class__(decay_base=0.9))
+    params, axes = common_leaves_unbatched(settings.stack([cfg, other]))
+    assert axes.guidance.decay_base == 0 and params.guidance.decay_base.tolist() == pytest.approx(
+        [0.998, 0.9]
+    )
+    assert axes.rewards.joint_imitation is None and params.rewards.joint_imitation.shape == ()
+    assert float(params.rewards.joint_imitation) == 3.5 and params.gaits == cfg.gaits
+    assert sum(a == 0 for a in jax.tree.leaves(axes, is_leaf=lambda a: a is None)) == 1
+    nan = common_leaves_unbatched({"x": np.array([np.nan, np.nan]), "y": np.array([1, 2])})[1]
+    assert nan == {"x": None, "y": 0}  # NaN equals NaN here: one setting, not two
+
+    def branch(x, c):
+        return jax.lax.cond(c.rewards.joint_imitation > 0, lambda: 2.0 * x, lambda: x)
+
+    x = jnp.ones(2)
+    shared = str(jax.make_jaxpr(jax.vmap(branch, in_axes=(0, axes)))(x, params))
+    batched = str(jax.make_jaxpr(jax.vmap(branch))(x, settings.stack([cfg, other])))
+    assert "cond[" in shared and "cond[" not in batched  # batched: both branches, selected
+    np.testing.assert_allclose(jax.vmap(branch, in_axes=(0, axes))(x, params), [2.0, 2.0])
+
+
+def test_a_stacked_program_batches_only_what_its_variants_vary(bank_dir):
+    """StackedTrainer's run parameters: the swept setting and nothing else carries the variant axis (the
+    tables too are shared when the variants share their clips); ``share_common_settings=False`` (the
+    benchmark's comparison) batches every leaf."""
+    import jax
+
+    from benchmarks import train_throughput
+    from omnimimic_jax.experiment.run import build_trainer
+    from omnimimic_jax.learn.stacked import StackedTrainer
+
+    trainers = [build_trainer(c) for c in train_throughput.sweep_configs(NAME, 2, 4, str(bank_dir))]
+    program = StackedTrainer(trainers)
+    axes = jax.tree.leaves(program.run_axes, is_leaf=lambda a: a is None)
+    assert program.run_axes.env.guidance.decay_base == 0 and sum(a == 0 for a in axes) == 1
+    assert program.run_axes.tables.qpos is None and program.run_params.tables.qpos.ndim == 4
+    everything = StackedTrainer(trainers, share_common_settings=False)
+    assert set(jax.tree.leaves(everything.run_axes)) == {0}
+    assert everything.run_params.tables.qpos.shape[0] == 2
+
+
 def test_sweep_of_an_env_and_a_learner_setting_equal_solo_runs(env_sweep, tmp_path, bank_dir):
     runs, summary = env_sweep
     rows = summary["variants"]
@@ -117,7 +167,7 @@ def test_the_throughput_benchmark_times_a_sweep(env_sweep, bank_dir):
     assert (row["envs"], row["variants"], row["total_envs"]) == (4, 2, 8)
     assert row["env_steps_per_s"] == pytest.approx(8 * steps / row["iteration_s"]) and row["compile_s"] > 0
     # Where a sweep's iteration goes: its phases, each mapped over the variants and timed alone.
-    assert all(row[f"{phase}_s"] > 0 for phase in ("rollout", "advantage", "update"))
+    assert all(row[f"{phase}_s"] > 0 for phase in ("rollout", "advantage", "update", "shuffle"))
 
 
 def _sweep_stamp(runs_dir) -> str:

@@ -66,7 +66,7 @@ def test_single_experiment_row_has_its_phases(bank_dir, capsys):
     assert "     4 envs:" in capsys.readouterr().out
     cfg = configs.requested("tracking_trot", (), num_envs=4, bank_dir=str(bank_dir))
     assert row["env_steps_per_s"] == pytest.approx(4 * cfg.learner.ppo.steps_per_env / row["iteration_s"])
-    assert all(row[k] > 0 for k in ("rollout_s", "advantage_s", "update_s", "compile_s"))
+    assert all(row[k] > 0 for k in ("rollout_s", "advantage_s", "update_s", "shuffle_s", "compile_s"))
     assert "policies" not in row and "brax_env_steps_per_s" not in row
     # --sweep K's variants (timed end to end in tests/test_sweep.py): the prior decay spread below its own.
     decays = [c.env.guidance.decay_base for c in train_throughput.sweep_configs("tracking_trot", 3, 4, None)]

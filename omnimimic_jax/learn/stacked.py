@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from omnimimic_jax.core import settings
 from omnimimic_jax.env.reference import stack_tables
@@ -48,7 +49,7 @@ def _get(cfg, path: str):
 
 
 class StackedTrainer:
-    def __init__(self, trainers: Sequence[Trainer]):
+    def __init__(self, trainers: Sequence[Trainer], share_common_settings: bool = True):
         if len(trainers) < 2:
             raise ValueError(f"StackedTrainer: expected two or more trainers, got {len(trainers)}")
         # The program is traced with a trainer that computes the physical residual if any policy applies it.
@@ -74,11 +75,16 @@ class StackedTrainer:
         runs = [t.run_params() for t in trainers]
         # Which clips a policy follows is in its tables; the settings stack under the first run's gait names.
         envs = [dataclasses.replace(r.env, gaits=runs[0].env.gaits) for r in runs]
-        self.run_params = RunParams(
-            env=jax.device_put(settings.stack(envs)),
-            learner=jax.device_put(settings.stack([r.learner for r in runs])),
+        stacked = RunParams(
+            env=settings.stack(envs),
+            learner=settings.stack([r.learner for r in runs]),
             tables=stack_tables([r.tables for r in runs]),
         )
+        if share_common_settings:
+            self.run_params, self.run_axes = common_leaves_unbatched(stacked)
+        else:  # every leaf batched, even where all policies agree (a benchmark's comparison)
+            self.run_params, self.run_axes = stacked, jax.tree.map(lambda _: 0, stacked)
+        self.run_params = jax.device_put(self.run_params)
         self.devices = base.devices
         self._compiled = None
 
@@ -95,9 +101,28 @@ class StackedTrainer:
         """A stacked state (or metrics) as P single-policy ones."""
         return [jax.tree.map(lambda x, p=p: x[p], tree) for p in range(self.num_policies)]
 
+    def over_policies(self, f, batched_args: int = 1):
+        """``f(*batched, run)`` mapped over the policy axis: its first ``batched_args`` arguments carry the
+        axis [P], ``run`` is :attr:`run_params` (batched only where the policies differ)."""
+        return jax.vmap(f, in_axes=(0,) * batched_args + (self.run_axes,))
+
     def train_iteration(self, state: TrainState):
         """One iteration of every policy: ``(state, metrics)``, both with the leading axis [P];
         ``state``'s buffers are donated."""
         if self._compiled is None:
-            self._compiled = jax.jit(jax.vmap(self.base.iteration), donate_argnums=0)
+            self._compiled = jax.jit(self.over_policies(self.base.iteration), donate_argnums=0)
         return self._compiled(state, self.run_params)
+
+
+def common_leaves_unbatched(stacked: RunParams) -> tuple[RunParams, RunParams]:
+    """Stacked run parameters (leaves [P, ...]) as ``(params, in_axes)`` for ``vmap``: a leaf equal in
+    every policy keeps one copy and axis ``None``, the others keep their axis 0. Why: ``vmap`` turns a
+    ``lax.cond`` on a batched predicate into both branches (the mirror loss's second actor pass even where
+    every variant's ``mirror_coef`` is 0), and a shared table need not be held P times."""
+    leaves, treedef = jax.tree.flatten(stacked)
+    axes = [
+        None if np.array_equal(x, np.broadcast_to(x[:1], x.shape), equal_nan=True) else 0
+        for x in map(np.asarray, leaves)
+    ]
+    params = [x[0] if a is None else x for x, a in zip(leaves, axes, strict=True)]
+    return treedef.unflatten(params), treedef.unflatten(axes)

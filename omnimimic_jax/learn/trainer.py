@@ -411,22 +411,24 @@ class Trainer:
                     self.critic.apply(p.critic_task, mb.critic_obs),
                 ]
             )
-            return ppo.ppo_loss(mean, p.log_std, values, mb, cfg, mirror)
+            total, parts = ppo.ppo_loss(mean, p.log_std, values, mb, cfg, mirror)
+            return total, (parts, mean)
 
         def minibatch_step(carry, mb: ppo.Minibatch):
             p, o, rate = carry
-            # KL of the current policy from the rollout policy, before this step (rsl_rl's order).
-            mean_now = self.actor.apply(p.actor, mb.obs)
+            (_, (parts, mean_now)), grads = jax.value_and_grad(loss_fn, has_aux=True)(p, mb)
+            # KL of the current policy from the rollout policy, before this step (rsl_rl's order); the
+            # loss's own actor pass gives the current means (no second forward pass), and the rate only
+            # scales this step's update, so adapting it after the gradient changes nothing.
             kl = ppo.gaussian_kl(mb.mean, old_log_std, mean_now, p.log_std)
             rate = ppo.adapt_learning_rate(rate, kl, cfg)
-            (_, parts), grads = jax.value_and_grad(loss_fn, has_aux=True)(p, mb)
             updates, o = self.optimizer.update(grads, o, p)
             p = jax.tree.map(lambda w, u: w - rate * u, p, updates)
             return (p, o, rate), (parts, kl)
 
         def epoch(carry, k):
             perm = jax.random.permutation(k, n)
-            shuffled = _shuffle(data, perm, cfg.minibatches, size)
+            shuffled = shuffle_minibatches(data, perm, cfg.minibatches, size)
             return jax.lax.scan(minibatch_step, carry, shuffled)
 
         (params, opt_state, lr), (parts, kl) = jax.lax.scan(
@@ -436,7 +438,7 @@ class Trainer:
         return params, opt_state, lr, mean_parts, kl.mean()
 
 
-def _shuffle(data: ppo.Minibatch, perm, minibatches: int, size: int) -> ppo.Minibatch:
+def shuffle_minibatches(data: ppo.Minibatch, perm, minibatches: int, size: int) -> ppo.Minibatch:
     """Permute the samples and split them into [minibatches, size, ...] (values/returns [M, 2, size])."""
 
     def split_first(x):
