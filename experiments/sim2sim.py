@@ -85,16 +85,17 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--subset", default="2,4,6", help="indices (0-8) of each axis's nine grid values")
     parser.add_argument("--steps", type=int, default=grid.GRID_STEPS, help="control steps per rollout")
     parser.add_argument("--gaits", nargs="+", help="gaits to compare (default: all of the policy's)")
-    parser.add_argument("--out", type=Path, help="output directory (default: beside the export)")
+    parser.add_argument("--out", type=Path, help="write the report here as JSON, its table beside it as .md")
     args = parser.parse_args(argv)
-    cfg = configs.find_config(args.policy_dir)
-    description, arrays = export_format.read_export(args.policy_dir)
-    policy = NumpyPolicy(description, arrays, str(args.policy_dir))
+    policy_dir = export_format.export_dir(args.policy_dir)  # a run directory's policy/, or the export
+    cfg = configs.find_config(policy_dir)
+    description, arrays = export_format.read_export(policy_dir)
+    policy = NumpyPolicy(description, arrays, str(policy_dir))
     env = build_env(cfg, evaluation_config(cfg.env, start="standing"))
     actor = export_actor(description, arrays)
     commands = subset_commands([int(i) for i in args.subset.split(",")])
     result = {
-        "policy": str(args.policy_dir),
+        "policy": str(policy_dir),
         "policy_iteration": policy.description["iteration"],
         "policy_commit": policy.description["commit"],
         "commands": commands.tolist(),

@@ -1,7 +1,9 @@
 """Command-grid protocol: exact commands, terminal-velocity hold, pooled RMSE."""
 
 import ctypes.util
+import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -65,6 +67,26 @@ def test_sim2sim_markdown_table():
     text = markdown(result)
     assert "| trot | 0.5000 | 0.100 / 0.200 / 0.300 | 1 | 0.6000 |" in text
     assert "27 commands" in text and "| mean | 0.5000 | | | 0.6000 |" in text
+
+
+def test_sim2sim_reads_a_run_directory(tmp_path):
+    """``experiments.sim2sim RUN_DIR``: the run's ``policy/`` export and its ``config.json`` (as a sweep
+    variant's directory holds them), here one command of one gait for a few steps in both engines."""
+    import shutil
+
+    from experiments import sim2sim
+
+    shipped = Path(__file__).parents[1] / "assets" / "policies" / "trot_pace_canter_pronk"
+    run = tmp_path / "run"
+    (run / "policy").mkdir(parents=True)
+    shutil.copy(shipped / "config.json", run / "config.json")
+    for name in ("policy.json", "policy.npz"):
+        shutil.copy(shipped / name, run / "policy" / name)
+    out = tmp_path / "sim2sim.json"
+    result = sim2sim.main([str(run), "--gaits", "trot", "--subset", "4", "--steps", "60", "--out", str(out)])
+    assert result["policy"] == str(run / "policy") and result["commands"] == [[0.0, 0.0, 0.0]]
+    assert set(result["gaits"]) == {"trot"} and json.loads(out.read_text())["steps"] == 60
+    assert out.with_suffix(".md").is_file()
 
 
 def test_qualitative_success_by_hand():
