@@ -38,7 +38,6 @@ from benchmarks import brax_ppo, compile_guard
 from experiments import cli, configs
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
-from omnimimic_jax.env.state import Progress
 from omnimimic_jax.experiment.run import build_trainer
 from omnimimic_jax.learn.stacked import StackedTrainer
 from omnimimic_jax.learn.trainer import shuffle_minibatches
@@ -158,8 +157,7 @@ def phase_times(trainer, state, run, program: StackedTrainer | None = None) -> d
     over the policy axis of a stacked state as :meth:`StackedTrainer.over_policies` maps the iteration."""
 
     def rollout(s, r):
-        progress = Progress.at(s.iteration, s.control_steps)
-        return trainer.rollout(s, s.env_params.replace(progress=progress, settings=r.env, tables=r.tables))[2]
+        return trainer.rollout(s, trainer.rollout_params(s, r))[2]
 
     def advantage(s, traj, r):
         return trainer.minibatch_source(s, traj, r.learner.ppo)

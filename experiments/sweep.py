@@ -246,18 +246,8 @@ def summarize(sweep_dir: Path, name: str, spec: dict, variants_: list[Variant]) 
     """Write ``sweep.json`` and ``sweep.md`` (atomically) from the variants' run directories."""
     rows = []
     for v in variants_:
-        run = sweep_dir / v.label
-        rows.append(
-            {
-                "label": v.label,
-                "run_dir": str(run),
-                "values": v.values,
-                "iterations": v.cfg.iterations,
-                "done": trained_iteration(run) or 0,
-                "training": final_metrics(run),
-                "evaluation": evaluation_scores(run),
-            }
-        )
+        row = {"label": v.label, "values": v.values, "iterations": v.cfg.iterations}
+        rows.append(row | _run_state(sweep_dir / v.label))
     return _write_summary(sweep_dir, {"experiment": name, "spec": spec, "variants": rows})
 
 
@@ -274,9 +264,19 @@ def refresh_summary(sweep_dir: Path) -> dict:
         run = sweep_dir / row["label"]
         if not run.is_dir():
             raise SystemExit(f"{path}: variant {row['label']} has no run directory {run}")
-        fresh = {"done": trained_iteration(run) or 0, "training": final_metrics(run)}
-        rows.append(row | {"run_dir": str(run), "evaluation": evaluation_scores(run)} | fresh)
+        rows.append(row | _run_state(run))
     return _write_summary(sweep_dir, saved | {"variants": rows})
+
+
+def _run_state(run: Path) -> dict:
+    """A summary row's fields read from the variant's run directory as it stands: how far it trained, its
+    final training metrics and its evaluation scores."""
+    return {
+        "run_dir": str(run),
+        "done": trained_iteration(run) or 0,
+        "training": final_metrics(run),
+        "evaluation": evaluation_scores(run),
+    }
 
 
 def _write_summary(sweep_dir: Path, summary: dict) -> dict:

@@ -81,10 +81,10 @@ class StackedTrainer:
             tables=stack_tables([r.tables for r in runs]),
         )
         if share_common_settings:
-            self.run_params, self.run_axes = common_leaves_unbatched(stacked)
+            params, self.run_axes = common_leaves_unbatched(stacked)
         else:  # every leaf batched, even where all policies agree (a benchmark's comparison)
-            self.run_params, self.run_axes = stacked, jax.tree.map(lambda _: 0, stacked)
-        self.run_params = jax.device_put(self.run_params)
+            params, self.run_axes = stacked, jax.tree.map(lambda _: 0, stacked)
+        self.run_params = jax.device_put(params)
         self.devices = base.devices
         self._compiled = None
 

@@ -289,13 +289,19 @@ class Trainer:
         )
         return env_state, key, traj
 
+    @staticmethod
+    def rollout_params(state: TrainState, run: RunParams) -> EnvParams:
+        """The env parameters of this iteration's rollout: the state's envs at its progress (iteration and
+        control steps: the schedules and DOCE's range stand there), with the run's settings and tables."""
+        progress = Progress.at(state.iteration, state.control_steps)
+        return state.env_params.replace(progress=progress, settings=run.env, tables=run.tables)
+
     def iteration(self, state: TrainState, run: RunParams):
         """The pure iteration ``(state, run) -> (state, metrics)`` that :meth:`train_iteration` jits and
         :class:`~omnimimic_jax.learn.stacked.StackedTrainer` maps over runs."""
         cfg = run.learner.ppo
         env_cfg = run.env
-        progress = Progress.at(state.iteration, state.control_steps)
-        env_params = state.env_params.replace(progress=progress, settings=run.env, tables=run.tables)
+        env_params = self.rollout_params(state, run)
         env_state, key, traj = self.rollout(state, env_params)
         amp_state, amp_metrics = state.amp, None
         if self.amp is not None:
@@ -320,7 +326,7 @@ class Trainer:
             learning_rate=lr,
             amp=amp_state,
         )
-        sched = schedules.at(env_cfg, progress)
+        sched = schedules.at(env_cfg, env_params.progress)
         return new_state, _iteration_metrics(state, traj, sched, params, lr, loss_parts, kl, amp_metrics)
 
     def minibatch_source(self, state: TrainState, traj: Transition, cfg) -> ppo.Minibatch:
