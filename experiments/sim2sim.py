@@ -8,7 +8,9 @@ indices ``--subset`` of each axis (default 2,4,6: vx, vy in {-1, 0, 1} m/s, wz i
 standing, the first 50 steps not scored, the terminal velocity held after a fall; the score is the
 three-component RMSE. MJX runs our evaluation environment (its 2-iteration solver), native MuJoCo the
 same MJCF with a converged solver (:mod:`omnimimic_jax.policy.native`). The experiment config is read from
-``POLICY_DIR/config.json`` or the directory above it.
+``POLICY_DIR/config.json`` or the directory above it. The MJX side reads the common R3 labels, as
+``experiments.evaluate`` does (the run's own bank if it holds R3 labels, else ``motion_bank/labels``);
+``--bank DIR`` names another.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from experiments import cli, configs
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import grid
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
+from omnimimic_jax.experiment.config import common_reference_labels
 from omnimimic_jax.experiment.run import build_env
 from omnimimic_jax.policy import export_format
 from omnimimic_jax.policy.deploy import NumpyPolicy
@@ -86,9 +89,10 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--steps", type=int, default=grid.GRID_STEPS, help="control steps per rollout")
     parser.add_argument("--gaits", nargs="+", help="gaits to compare (default: all of the policy's)")
     parser.add_argument("--out", type=Path, help="write the report here as JSON, its table beside it as .md")
+    parser.add_argument("--bank", help="R3 label-bank directory (default: as experiments.evaluate's --bank)")
     args = parser.parse_args(argv)
     policy_dir = export_format.export_dir(args.policy_dir)  # a run directory's policy/, or the export
-    cfg = configs.find_config(policy_dir)
+    cfg = common_reference_labels(configs.find_config(policy_dir), args.bank)
     description, arrays = export_format.read_export(policy_dir)
     policy = NumpyPolicy(description, arrays, str(policy_dir))
     env = build_env(cfg, evaluation_config(cfg.env, start="standing"))

@@ -69,7 +69,7 @@ def test_sim2sim_markdown_table():
     assert "27 commands" in text and "| mean | 0.5000 | | | 0.6000 |" in text
 
 
-def test_sim2sim_reads_a_run_directory(tmp_path):
+def test_sim2sim_reads_a_run_directory(tmp_path, bank_dir):
     """``experiments.sim2sim RUN_DIR``: the run's ``policy/`` export and its ``config.json`` (as a sweep
     variant's directory holds them), here one command of one gait for a few steps in both engines."""
     import shutil
@@ -83,7 +83,8 @@ def test_sim2sim_reads_a_run_directory(tmp_path):
     for name in ("policy.json", "policy.npz"):
         shutil.copy(shipped / name, run / "policy" / name)
     out = tmp_path / "sim2sim.json"
-    result = sim2sim.main([str(run), "--gaits", "trot", "--subset", "4", "--steps", "60", "--out", str(out)])
+    args = [str(run), "--gaits", "trot", "--subset", "4", "--steps", "60", "--out", str(out)]
+    result = sim2sim.main([*args, "--bank", str(bank_dir)])
     assert result["policy"] == str(run / "policy") and result["commands"] == [[0.0, 0.0, 0.0]]
     assert set(result["gaits"]) == {"trot"} and json.loads(out.read_text())["steps"] == 60
     assert out.with_suffix(".md").is_file()
