@@ -149,12 +149,12 @@ def measure_sweep(cfgs: list, iterations: int, phases: bool = False, share_commo
     )
 
 
-def phase_times(trainer, state, run, program: StackedTrainer | None = None) -> dict:
-    """The iteration's rollout, advantage (values, GAE of both groups, their combination, normalization)
-    and PPO update, each jitted and timed alone on ``state`` with the run parameters ``run``, as
-    :meth:`Trainer.iteration` calls them, and the update's shuffles alone (``shuffle_s``, part of
-    ``update_s``; four more compiles); with a stacked ``program``, each is mapped
-    over the policy axis of a stacked state as :meth:`StackedTrainer.over_policies` maps the iteration."""
+def phase_functions(trainer) -> dict:
+    """The iteration's phases as functions of one policy, as :meth:`Trainer.iteration` calls them:
+    ``rollout(state, run) -> traj``, ``advantage(state, traj, run) -> samples`` (values, GAE of both
+    groups, their combination, normalization), ``update(state, samples, run) -> params`` (the PPO update)
+    and ``shuffles(samples, run)`` (the update's ``epochs`` shuffles alone: a permutation and a gather
+    of every sample field each)."""
 
     def rollout(s, r):
         return trainer.rollout(s, trainer.rollout_params(s, r))[2]
@@ -169,7 +169,6 @@ def phase_times(trainer, state, run, program: StackedTrainer | None = None) -> d
         )[0]
 
     def shuffles(mb, r):
-        """The update's ``epochs`` shuffles alone (a permutation and a gather of every sample field each)."""
         cfg = r.learner.ppo
         n = mb.action.shape[0]
 
@@ -179,6 +178,15 @@ def phase_times(trainer, state, run, program: StackedTrainer | None = None) -> d
 
         return jax.lax.map(one, jax.random.split(jax.random.PRNGKey(1), cfg.epochs))
 
+    return {"rollout": rollout, "advantage": advantage, "update": update, "shuffles": shuffles}
+
+
+def phase_times(trainer, state, run, program: StackedTrainer | None = None) -> dict:
+    """:func:`phase_functions` each jitted and timed alone on ``state`` with the run parameters ``run``
+    (four more compiles); with a stacked ``program``, each is mapped over the policy axis of a stacked
+    state as :meth:`StackedTrainer.over_policies` maps the iteration."""
+    f = phase_functions(trainer)
+    rollout, advantage, update, shuffles = f["rollout"], f["advantage"], f["update"], f["shuffles"]
     if program is not None:
         rollout, advantage, update, shuffles = (
             program.over_policies(rollout),
