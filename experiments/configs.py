@@ -1,8 +1,10 @@
 """Named experiments: one typed, frozen config each, saved as JSON beside every checkpoint.
 
-``trot_pace_canter_pronk`` is the full method (DOCE + SMP + DMA, 4096 envs, 2400 iterations); the
-baselines and ablations of the paper's Tables II-IV (``apex_baseline``, ``ablation_a`` .. ``ablation_d``,
-``data_r1`` .. ``data_r3``) change only the fields listed in ``VARIANT_CHANGES``. Override
+``trot_pace_canter_pronk`` is the full method (DOCE + SMP + DMA, 4096 envs, 2400 iterations): the paper's
+settings (Table I, the config types' defaults) with the ``PAPER_DEPARTURES`` our measurements chose;
+``paper_literal`` is the paper's settings alone. The baselines and ablations of the paper's Tables II-IV
+(``apex_baseline``, ``ablation_a`` .. ``ablation_d``, ``data_r1`` .. ``data_r3``) change only the fields
+listed in ``VARIANT_CHANGES`` from the full method, so they share its departures. Override
 any field from the command line with ``--set dotted.key=value`` (e.g. ``--set env.command.sampler=uniform``,
 ``--set learner.ppo.learning_rate=5e-4``); unknown keys and ill-typed values are refused with the valid keys.
 """
@@ -13,6 +15,7 @@ import dataclasses
 import json
 
 from omnimimic_jax.core.errors import InputError
+from omnimimic_jax.core.settings import field_at
 from omnimimic_jax.experiment.config import (  # noqa: F401 - the config type and its tools, re-exported
     ExperimentConfig,
     apply_overrides,
@@ -25,10 +28,20 @@ from omnimimic_jax.experiment.config import (  # noqa: F401 - the config type an
     valid_keys,
 )
 
+# Where the full method departs from the paper's literal settings: dotted key -> our value, each with
+# its measured effect here and in the README's "Departures from the paper" (issue #43). None so far:
+# the departures wait for a full-budget run that beats the paper's setting on the same commit.
+PAPER_DEPARTURES: dict = {}
+
+
+def paper_literal() -> ExperimentConfig:
+    """The paper's settings as its Table I (and Sec. IV where the table is silent) gives them."""
+    return ExperimentConfig(name="paper_literal")
+
 
 def full_method() -> ExperimentConfig:
-    """DOCE + SMP + DMA (the paper's variant D)."""
-    return ExperimentConfig()
+    """DOCE + SMP + DMA (the paper's variant D) with ``PAPER_DEPARTURES``."""
+    return replace_fields(ExperimentConfig(), **PAPER_DEPARTURES)
 
 
 # What each variant changes relative to the full method (tests compare the configs field by field).
@@ -77,6 +90,8 @@ VARIANT_CHANGES = {
     # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
     "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
     "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},
+    # The full method without its departures: the paper's value of each departed key.
+    "paper_literal": {key: field_at(paper_literal(), key) for key in PAPER_DEPARTURES},
 }
 
 

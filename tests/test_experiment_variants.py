@@ -128,3 +128,20 @@ def test_config_view_prints_the_resolved_config_and_the_differences(capsys):
     assert set(rows) == {"name", *configs.NO_DMA}
     assert rows["env.episode.conditions"] == ["[0,", "1,", "2,", "3]", "->", "[0,", "1]"]
     capsys.readouterr()
+
+
+def test_paper_literal_holds_table_one():
+    """``paper_literal`` is the paper's Table I, whatever the full method departs in (PAPER_DEPARTURES)."""
+    paper = configs.get("paper_literal")
+    g, doce, phys = paper.env.guidance, paper.env.command, paper.env.physics_reward
+    assert (g.decay_base, g.decay_per) == (0.998, 100.0)  # d_t = 0.998^(n_t / 100)
+    assert (g.w_v, g.w_tau, g.w_s, g.w_f, g.gamma_tau, g.alpha_stop) == (0.12, 0.016, 0.004, 0.03, 0.05, 2000)
+    assert phys.beta == (0.55, 0.08, 0.04, 0.08, 0.25, 0.02) and phys.lam == 0.2925
+    assert (phys.change_gait, phys.change_start, phys.change_stop) == ("canter", 1800, 2200)
+    assert (phys.rho_start, phys.rho_stop) == (700, 2000)
+    assert doce.c_max == (2.0, 2.0, 1.5) and doce.curriculum_iterations == 2000
+    assert paper.iterations - doce.curriculum_iterations == 400  # I_full
+    assert (paper.learner.gamma_r, paper.learner.ppo.group_weights) == (0.2, (0.5, 0.5))
+    assert (paper.num_envs, paper.iterations, configs.get("amp_baseline").iterations) == (4096, 2400, 10_000)
+    departed = {key for key, _, _ in configs.config_differences(paper, configs.full_method())}
+    assert departed == set(configs.PAPER_DEPARTURES) | {"name"}

@@ -44,6 +44,13 @@ def is_sweepable(obj) -> bool:
     return dataclasses.is_dataclass(obj) and hasattr(type(obj), "__static_fields__")
 
 
+def field_at(cfg, path: str):
+    """The field of a nested config at a dotted path: ``field_at(cfg, "env.guidance.decay_base")``."""
+    for name in path.split("."):
+        cfg = getattr(cfg, name)
+    return cfg
+
+
 def static_paths(cfg, prefix: str = "") -> list[str]:
     """Dotted paths of every structural field of ``cfg`` (nested configs included)."""
     out = []

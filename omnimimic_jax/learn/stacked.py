@@ -37,15 +37,9 @@ def _structure(trainer: Trainer) -> list[tuple[str, object]]:
             ("devices", tuple(trainer.devices)),
             ("env.gaits (count)", len(env.gaits)),
         ]
-        + [(f"env.{p}", _get(env, p)) for p in settings.static_paths(env) if p != "gaits"]
-        + [(f"learner.{p}", _get(learner, p)) for p in settings.static_paths(learner)]
+        + [(f"env.{p}", settings.field_at(env, p)) for p in settings.static_paths(env) if p != "gaits"]
+        + [(f"learner.{p}", settings.field_at(learner, p)) for p in settings.static_paths(learner)]
     )
-
-
-def _get(cfg, path: str):
-    for name in path.split("."):
-        cfg = getattr(cfg, name)
-    return cfg
 
 
 class StackedTrainer:
