@@ -25,7 +25,7 @@ from pathlib import Path
 
 import jax
 
-from benchmarks.train_throughput import phase_functions, sweep_configs
+from benchmarks.train_throughput import PHASE_BATCHED_ARGS, phase_functions, sweep_configs
 from experiments import cli, configs
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
@@ -48,14 +48,14 @@ def compiled_cost(fn, *args) -> dict:
     }
 
 
-def phase_inputs(phase: str, functions: dict, state, run, mapped=lambda f, n: f):
+def phase_inputs(phase: str, functions: dict, state, run):
     """Abstract inputs of ``phase`` (``state``, ``run`` abstract or concrete): the samples come from
-    the rollout and advantage phases evaluated on shapes only. ``mapped(f, batched_args)`` maps a phase
-    over a policy axis (a stacked program's ``over_policies``)."""
-    traj = jax.eval_shape(mapped(functions["rollout"], 1), state, run)
+    the rollout and advantage phases of ``functions`` (one policy's, or mapped over a policy axis)
+    evaluated on shapes only."""
+    traj = jax.eval_shape(functions["rollout"], state, run)
     if phase == "advantage":
         return state, traj, run
-    samples = jax.eval_shape(mapped(functions["advantage"], 2), state, traj, run)
+    samples = jax.eval_shape(functions["advantage"], state, traj, run)
     return (state, samples, run) if phase == "update" else (samples, run)
 
 
@@ -70,12 +70,14 @@ def single_cost(cfg, phase: str) -> dict:
 def sweep_cost(cfgs: list, phase: str, share_common: bool = True) -> dict:
     trainers = [build_trainer(cfg) for cfg in cfgs]
     program = StackedTrainer(trainers, share_common_settings=share_common)
-    functions = phase_functions(program.base)
+    functions = {
+        name: program.over_policies(fn, PHASE_BATCHED_ARGS[name])
+        for name, fn in phase_functions(program.base).items()
+    }
     keys = [jax.random.PRNGKey(c.seed) for c in cfgs]
     state = jax.eval_shape(lambda: program.stack([t.init(k) for t, k in zip(trainers, keys, strict=True)]))
-    batched = {"update": 2, "advantage": 2, "shuffles": 1}[phase]
-    inputs = phase_inputs(phase, functions, state, program.run_params, program.over_policies)
-    return compiled_cost(program.over_policies(functions[phase], batched), *inputs)
+    inputs = phase_inputs(phase, functions, state, program.run_params)
+    return compiled_cost(functions[phase], *inputs)
 
 
 def main(argv=None) -> dict:
@@ -108,7 +110,7 @@ def main(argv=None) -> dict:
 
     def report(row):
         print(
-            f"K = {row['variants']}{'' if row.get('settings') != 'all batched' else ' (all batched)'}: "
+            f"K = {row['variants']}{' (all batched)' if row.get('settings') == 'all batched' else ''}: "
             f"{row['flops'] / 1e9:9.2f} GFLOP, {row['bytes'] / 1e9:7.3f} GB; per variant over one run: "
             f"flops {row.get('flops_per_variant_over_one', 1.0):.4f}, bytes "
             f"{row.get('bytes_per_variant_over_one', 1.0):.4f} (compile {row['compile_s']:.0f} s)",

@@ -181,20 +181,20 @@ def phase_functions(trainer) -> dict:
     return {"rollout": rollout, "advantage": advantage, "update": update, "shuffles": shuffles}
 
 
+# How many leading arguments of each of phase_functions' phases carry a stacked program's policy axis
+# (the rest is the run parameters: StackedTrainer.over_policies's batched_args).
+PHASE_BATCHED_ARGS = {"rollout": 1, "advantage": 2, "update": 2, "shuffles": 1}
+
+
 def phase_times(trainer, state, run, program: StackedTrainer | None = None) -> dict:
     """:func:`phase_functions` each jitted and timed alone on ``state`` with the run parameters ``run``
     (four more compiles); with a stacked ``program``, each is mapped over the policy axis of a stacked
     state as :meth:`StackedTrainer.over_policies` maps the iteration."""
     f = phase_functions(trainer)
-    rollout, advantage, update, shuffles = f["rollout"], f["advantage"], f["update"], f["shuffles"]
     if program is not None:
-        rollout, advantage, update, shuffles = (
-            program.over_policies(rollout),
-            program.over_policies(advantage, 2),
-            program.over_policies(update, 2),
-            program.over_policies(shuffles),
-        )
-    rollout, advantage, update, shuffles = (jax.jit(f) for f in (rollout, advantage, update, shuffles))
+        f = {name: program.over_policies(fn, PHASE_BATCHED_ARGS[name]) for name, fn in f.items()}
+    phases = ("rollout", "advantage", "update", "shuffles")
+    rollout, advantage, update, shuffles = (jax.jit(f[name]) for name in phases)
     t_rollout = time_call(rollout, state, run)
     traj = rollout(state, run)
     t_adv = time_call(advantage, state, traj, run)
