@@ -192,6 +192,33 @@ def test_queue_with_no_protocols_trains_only_and_keeps_no_evaluation_time(queue,
     assert not list((tmp_path / "m/ablation_b/run0").glob("evaluation"))
 
 
+def test_queue_trains_a_group_as_one_program_and_packs_each(queue, tmp_path):
+    """EXPERIMENTS="data_r1+data_r2": one train command for both (one vmapped program), a pack and an
+    evaluation each, and a finished, evaluated group is skipped by the next call."""
+    common = {"TRACKING": "", "EXPERIMENTS": "data_r1+data_r2"}
+    out, packs = queue(1000, tmp_path / "m", **common)
+    assert "data_r1+data_r2 not finished: call again" in out
+    assert sorted(p.name for p in packs.glob("*.tgz")) == ["data_r1.tgz", "data_r2.tgz"]
+    assert "data_r2/run0/portable.npz" in packed_names(packs / "data_r2.tgz")
+    assert "logs/data_r1+data_r2.log" in packed_names(packs / "data_r1.tgz")
+    out, packs = queue(1000, tmp_path / "m", **common)
+    assert "queue done" in out
+    for name in ("data_r1", "data_r2"):
+        assert (tmp_path / f"m/{name}/run0/evaluation/results.json").is_file()
+        assert f"{name}/run0/evaluation/results.json" in packed_names(packs / f"{name}.tgz")
+    out, _ = queue(1000, tmp_path / "m", **common)
+    assert "queue done" in out and "train_and_evaluate" not in out
+    calls = queue.calls.read_text().splitlines()
+    trains = [c for c in calls if c.startswith("experiments.train")]
+    assert len(trains) == 2 and all(
+        c.startswith("experiments.train data_r1 data_r2 --runs-dir") for c in trains
+    )
+    # Each of the two keeps 170 s for its evaluation.
+    assert int(trains[0].split("--time-limit ")[1].split()[0]) <= 1000 - 2 * 170
+    evaluated = sorted(c.split()[1] for c in calls if c.startswith("experiments.evaluate"))
+    assert evaluated == [str(tmp_path / "m/data_r1/run0"), str(tmp_path / "m/data_r2/run0")]
+
+
 # Stands in for python3 in sweep.sh: -m experiments.runs is the real module; -m experiments.sweep NAME
 # --runs-dir RUNS ... continues the sweep it finds under RUNS/sweeps/NAME (saying so) or writes one of
 # FAKE_VARIANTS variants, each at iteration FAKE_DONE of 2 (its export's), with FAKE_STATE_MB of

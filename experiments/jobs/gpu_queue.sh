@@ -8,7 +8,9 @@
 # unpacked first, so a fresh machine picks up where a lost one stopped.
 #
 #   experiments/jobs/gpu_queue.sh BUDGET_S [RUNS_DIR=runs]
-#   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline", TRACKING=the four tracking_<gait>,
+#   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline" (an entry NAME+NAME, e.g.
+#   data_r1+data_r2, trains experiments that differ only in their banks as one program, packed one
+#   by one), TRACKING=the four tracking_<gait>,
 #   PYTHON=python3; TRAIN_ARGS are added to every train command, e.g. TRAIN_ARGS="--num-envs 8
 #   --iterations 2" for a CPU smoke run; PROTOCOLS="grid9 reference" are evaluated after training, and
 #   PROTOCOLS="" trains only, keeping no time for an evaluation: evaluate the packs' exports on the CPU)
@@ -60,18 +62,27 @@ if [ -n "$tracking" ] && ! finished $tracking; then
   log "tracking finished"
 fi
 export PROTOCOLS=${PROTOCOLS-grid9 reference}
-# 170 s: an evaluation (Grid-9^3 and the reference protocol, with their compiles) after the training;
-# 30 s without one: the last iteration, the final checkpoint and the pack.
+# 170 s per experiment: its evaluation (Grid-9^3 and the reference protocol, with their compiles) after
+# the training; 30 s without one: the last iteration, the final checkpoint and the pack.
 reserve=$([ -n "$PROTOCOLS" ] && echo 170 || echo 30)
-for name in ${EXPERIMENTS-apex_baseline}; do
-  if finished "$name" && { [ -z "$PROTOCOLS" ] || ls "$runs/$name"/*/evaluation/results.json >/dev/null 2>&1; }; then
+# evaluated NAME...: every NAME has a run with an evaluation (or none is asked for).
+evaluated() {
+  [ -z "$PROTOCOLS" ] && return 0
+  local name
+  for name in "$@"; do ls "$runs/$name"/*/evaluation/results.json >/dev/null 2>&1 || return 1; done
+}
+# An entry NAME+NAME... (data_r1+data_r2) trains its experiments together as one program.
+for group in ${EXPERIMENTS-apex_baseline}; do
+  read -r -a names <<< "${group//+/ }"
+  if finished "${names[@]}" && evaluated "${names[@]}"; then
     continue  # trained (and evaluated) by an earlier call
   fi
-  if [ "$(left)" -lt 240 ]; then log "$(left) s left: $name waits for the next call"; exit 0; fi
-  log "train_and_evaluate.sh $name $(($(left) - reserve))"
-  "$jobs/train_and_evaluate.sh" "$name" "$(($(left) - reserve))" "$runs" 2>&1 | tee -a "$runs/logs/$name.log" |
+  if [ "$(left)" -lt 240 ]; then log "$(left) s left: $group waits for the next call"; exit 0; fi
+  limit=$(($(left) - reserve * ${#names[@]}))
+  log "train_and_evaluate.sh $group $limit"
+  "$jobs/train_and_evaluate.sh" "$group" "$limit" "$runs" 2>&1 | tee -a "$runs/logs/$group.log" |
     awk '!/^it / || NR % 100 == 0' | tail -n 40
-  pack "$name" "$name"
-  finished "$name" || { log "$name not finished: call again"; exit 0; }
+  pack "$group" "${names[@]}"
+  finished "${names[@]}" || { log "$group not finished: call again"; exit 0; }
 done
 log "queue done"
