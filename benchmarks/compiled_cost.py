@@ -1,7 +1,7 @@
 """XLA's compiled cost of the PPO update, one run against K variants as one program (issue #44).
 
     python -m benchmarks.compiled_cost [--envs 4096] [--sweep 2 4] [--experiment NAME] [--out FILE]
-                                     [--phase update] [--set key=value ...]
+                                     [--phase update] [--by-kind N] [--set key=value ...]
 
 A sweep's update costs more than K solo updates on an H100 (``benchmarks/RESULTS.md``). This asks
 the compiler whether the vmapped program does more work, or the same work less efficiently: each
@@ -13,7 +13,9 @@ describe the traced computation, GPU numbers also the GPU's fusion). Per row, XL
 epochs x minibatches scan counts as one minibatch step) and both branches of a ``lax.cond``, so the
 ratios compare like with like, the absolute numbers are per loop step. The sweep's variants are
 ``benchmarks.train_throughput.sweep_configs`` (the prior decay spread), with the settings they share
-unbatched (``shared``) and, with ``--all-batched``, every setting batched as well.
+unbatched (``shared``) and, with ``--all-batched``, every setting batched as well. Each row also holds
+the optimized program's bytes by instruction kind (``benchmarks.hlo_bytes``: which kernels move the
+memory); ``--by-kind N`` prints, per K, the N kinds whose bytes exceed K x the single run's the most.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pathlib import Path
 
 import jax
 
+from benchmarks import hlo_bytes
 from benchmarks.train_throughput import PHASE_BATCHED_ARGS, phase_functions, sweep_configs
 from experiments import cli, configs
 from omnimimic_jax.core import provenance
@@ -39,13 +42,27 @@ def compiled_cost(fn, *args) -> dict:
     """``flops`` and ``bytes`` of ``jax.jit(fn)`` compiled for ``args`` (arrays or ShapeDtypeStructs),
     and the seconds the lowering and compile took."""
     t0 = time.perf_counter()
-    analysis = jax.jit(fn).lower(*args).compile().cost_analysis()
+    compiled = jax.jit(fn).lower(*args).compile()
+    seconds = time.perf_counter() - t0
+    analysis = compiled.cost_analysis()
     analysis = analysis[0] if isinstance(analysis, list) else analysis  # a list on older JAX
     return {
         "flops": float(analysis["flops"]),
         "bytes": float(analysis["bytes accessed"]),
-        "compile_s": time.perf_counter() - t0,
+        "compile_s": seconds,
+        "bytes_by_kind": hlo_bytes.bytes_by_kind(compiled.as_text()),
     }
+
+
+def excess_by_kind(row: dict, one: dict, k: int) -> list[tuple[str, int, int, int]]:
+    """``(kind, bytes of the K-variant program, K x the single run's, count)`` per instruction kind,
+    largest excess first (a kind the single run lacks counts 0 there)."""
+    rows = []
+    for kind in set(row["bytes_by_kind"]) | set(one["bytes_by_kind"]):
+        mine = row["bytes_by_kind"].get(kind, {"count": 0, "bytes": 0})
+        solo = one["bytes_by_kind"].get(kind, {"bytes": 0})
+        rows.append((kind, mine["bytes"], k * solo["bytes"], mine["count"]))
+    return sorted(rows, key=lambda r: -(r[1] - r[2]))
 
 
 def phase_inputs(phase: str, functions: dict, state, run):
@@ -89,6 +106,9 @@ def main(argv=None) -> dict:
         "--all-batched", action="store_true", help="also each K with every setting batched, shared ones too"
     )
     parser.add_argument("--experiment", default="trot_pace_canter_pronk", choices=sorted(configs.EXPERIMENTS))
+    parser.add_argument(
+        "--by-kind", type=int, default=0, metavar="N", help="print the N kinds of most excess bytes"
+    )
     parser.add_argument("--out", type=Path, help="write the rows as JSON here")
     cli.add_config_options(parser, "the compiled runs")
     args = parser.parse_args(argv)
@@ -116,6 +136,12 @@ def main(argv=None) -> dict:
             f"{row.get('bytes_per_variant_over_one', 1.0):.4f} (compile {row['compile_s']:.0f} s)",
             flush=True,
         )
+        k = row["variants"]
+        for kind, mine, solo, count in excess_by_kind(row, one, k)[: args.by_kind if k > 1 else 0]:
+            print(
+                f"    {kind:40s} {mine / 1e9:8.3f} GB against {k} x one run {solo / 1e9:8.3f} GB"
+                f" ({count} instructions)"
+            )
         if args.out:
             write_atomic(args.out, lambda fh: fh.write(json.dumps(result, indent=1).encode()))
 

@@ -18,7 +18,7 @@ def test_compiled_cost_counts_a_matmul_by_hand():
 
 def test_a_sweep_update_does_k_times_one_runs_work(tmp_path, bank_dir, capsys):
     out = tmp_path / "cost.json"
-    args = ["--experiment", "tracking_trot", "--envs", "4", "--sweep", "2", "--all-batched"]
+    args = ["--experiment", "tracking_trot", "--envs", "4", "--sweep", "2", "--all-batched", "--by-kind", "3"]
     result = compiled_cost.main([*args, "--bank", str(bank_dir), "--out", str(out)])
     one, shared, batched = result["rows"]
     assert (one["variants"], shared["variants"], shared["settings"], batched["settings"]) == (
@@ -31,4 +31,32 @@ def test_a_sweep_update_does_k_times_one_runs_work(tmp_path, bank_dir, capsys):
     np.testing.assert_allclose(shared["flops"], 2 * one["flops"], rtol=0.01)
     np.testing.assert_allclose(shared["flops_per_variant_over_one"], shared["flops"] / (2 * one["flops"]))
     assert json.loads(out.read_text())["rows"][2] == batched
-    assert "K = 2 (all batched)" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "K = 2 (all batched)" in printed
+    # by kind: the instructions' bytes of the program, and per K the kinds that exceed K x one run's
+    solo_total = sum(t["bytes"] for t in one["bytes_by_kind"].values())
+    assert solo_total > 0 and sum(t["bytes"] for t in shared["bytes_by_kind"].values()) > solo_total
+    assert printed.count("x one run") >= 3  # three kinds under each K = 2 row
+
+
+def test_hlo_bytes_counts_a_matmul_and_a_loop_body_by_hand():
+    import jax
+
+    from benchmarks import hlo_bytes
+
+    assert hlo_bytes.shape_bytes("(f32[4,3]{1,0}, s32[], pred[2])") == 48 + 4 + 2
+    compiled = jax.jit(lambda a, b: jnp.tanh(a @ b)).lower(jnp.ones((64, 32)), jnp.ones((32, 16))).compile()
+    kinds = [(ins.kind, ins.bytes) for ins in hlo_bytes.instructions(compiled.as_text())]
+    # the product reads a [64, 32] and b [32, 16] and writes [64, 16], f32, whether or not tanh fuses into it
+    assert max(b for _, b in kinds) >= 4 * (64 * 32 + 32 * 16 + 64 * 16)
+    assert sum(b for _, b in kinds) <= 4 * (64 * 32 + 32 * 16 + 3 * 64 * 16)  # at most one tanh pass more
+
+    def loop(x):
+        return jax.lax.fori_loop(0, 3, lambda i, y: jnp.sin(y) @ y, x)
+
+    body = hlo_bytes.instructions(jax.jit(loop).lower(jnp.ones((8, 8))).compile().as_text())
+    # the body's product counts once (as cost_analysis counts a loop body): 3 x [8, 8] f32 at most per op
+    products = [ins for ins in body if "dot_general" in ins.op_name]
+    assert products and all(ins.bytes <= 3 * 4 * 64 for ins in products)
+    totals = hlo_bytes.bytes_by_kind(jax.jit(loop).lower(jnp.ones((8, 8))).compile().as_text())
+    assert sum(t["bytes"] for t in totals.values()) == sum(ins.bytes for ins in body)
