@@ -174,6 +174,12 @@ def test_schedules():
     assert schedules.half_cosine_ramp(1350.0, 700.0, 2000.0) == pytest.approx(0.5)
     assert schedules.half_cosine_ramp(2100.0, 700.0, 2000.0) == 1.0
     assert schedules.exponential_decay(100.0 * 200.0) == pytest.approx(0.998**200, rel=1e-5)
+    # a floor of 0.3 under a 0.99 decay: 0.3 + 0.7 x 0.99^240 at 24,000 control steps; 1 at the start
+    assert schedules.exponential_decay(24_000.0, 0.99, 100.0, 0.3) == pytest.approx(
+        0.3 + 0.7 * 0.99**240, rel=1e-5
+    )
+    assert schedules.exponential_decay(0.0, 0.99, 100.0, 0.3) == pytest.approx(1.0)
+    assert schedules.exponential_decay(1e7, 0.99, 100.0, 0.3) == pytest.approx(0.3)
     assert schedules.linear_progress(3000.0, 2000.0) == 1.0
 
 

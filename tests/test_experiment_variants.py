@@ -134,7 +134,7 @@ def test_paper_literal_holds_table_one():
     """``paper_literal`` is the paper's Table I, whatever the full method departs in (PAPER_DEPARTURES)."""
     paper = configs.get("paper_literal")
     g, doce, phys = paper.env.guidance, paper.env.command, paper.env.physics_reward
-    assert (g.decay_base, g.decay_per) == (0.998, 100.0)  # d_t = 0.998^(n_t / 100)
+    assert (g.decay_base, g.decay_per, g.decay_floor) == (0.998, 100.0, 0.0)  # d_t = 0.998^(n_t / 100)
     assert (g.w_v, g.w_tau, g.w_s, g.w_f, g.gamma_tau, g.alpha_stop) == (0.12, 0.016, 0.004, 0.03, 0.05, 2000)
     assert phys.beta == (0.55, 0.08, 0.04, 0.08, 0.25, 0.02) and phys.lam == 0.2925
     assert (phys.change_gait, phys.change_start, phys.change_stop) == ("canter", 1800, 2200)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from experiments import sweep
+from experiments import configs, sweep
 
 REPO = Path(__file__).resolve().parents[1]
 JOBS = REPO / "experiments" / "jobs"
@@ -393,13 +393,25 @@ def test_the_lead_check_repeats_the_decay_run_beside_its_controls(tmp_path):
     assert not task_only.env.guidance.enabled and not task_only.env.physics_reward.enabled
 
 
-def test_the_full_budget_check_runs_the_decays_at_the_papers_budget(tmp_path):
-    cfgs = [v["config"] for v in sweep_of("lateral_full_budget.sh", tmp_path)]
-    assert [c.env.guidance.decay_base for c in cfgs] == [0.99, 0.98]
+def test_the_full_budget_check_changes_one_thing_each_from_the_decay_099_run(tmp_path):
+    variants = sweep_of("lateral_full_budget.sh", tmp_path)
+    cfgs = [v["config"] for v in variants]
+    assert {c.env.guidance.decay_base for c in cfgs} == {0.99} and {c.seed for c in cfgs} == {0}
+    assert [c.env.sigmas.lin_vel_tracking_wide for c in cfgs] == [1.0, 0.0]  # two-scale task kernel
+    assert [c.env.guidance.decay_floor for c in cfgs] == [0.0, 0.3]  # the prior's floor
     assert {(c.num_envs, c.iterations, c.env.command.curriculum_iterations) for c in cfgs} == {
         (4096, 2400, 2000)
     }
     assert all(c.env.guidance.enabled and c.learner.ppo.group_weights == (0.5, 0.5) for c in cfgs)
+    # Against the decay-0.99 run (the full method with that one override), each differs in one field.
+    base = configs.requested("trot_pace_canter_pronk", ["env.guidance.decay_base=0.99"], num_envs=4096)
+    for cfg, changed in zip(cfgs, ("sigmas", "guidance"), strict=True):
+        assert cfg.learner == base.learner
+        assert [
+            f.name
+            for f in dataclasses.fields(cfg.env)
+            if getattr(cfg.env, f.name) != getattr(base.env, f.name)
+        ] == [changed]
 
 
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):

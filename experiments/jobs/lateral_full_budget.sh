@@ -1,17 +1,22 @@
 #!/usr/bin/env bash
-# Issue #43: the lead check's winner at the paper's full budget. At 600 of 2,400 iterations (p = 0.30,
-# artifacts/diagnostics/lateral/lead_check/) the paper's setting stepped sideways in part (0.33 m/s for
-# +-1 m/s lateral commands) and lost it by iteration 2,400 (the shipped policy); APEX's prior decay 0.99
-# kept the most (5 of 8 qualitative, 0.56 m/s). Does it keep stepping sideways while DOCE's box grows to
-# p = 1? Two variants as one program, the paper's envs, I_c and budget:
-#   0 decay_0.99   the lead
-#   1 decay_0.98   the trend one step further (0.998 > 0.995 > 0.99 held at p = 0.30)
+# Issue #43, after the full-budget decay-0.99 run (artifacts/diagnostics/lateral/full_budget_decay_099/,
+# H100, e49292c): trot, pace and canter follow the whole box (fine-grid agreement 89-96 % on every axis,
+# qualitative 8/8, Grid-9^3 0.13-0.15 a gait); pronk is the gap that is left. Its forward clip never
+# steps sideways (v_y / c_y 0.03 at every magnitude: the flat tail of the sigma 0.25 lin-vel kernel, where
+# a case at v_y = 0 gets no gradient), and it hops 4 % faster than the clip (0.48 s against 0.50 s), so
+# the reference protocol's time-aligned q / h / x_ee double (pronk_height_probe.json: same height and
+# amplitude, correlation with the clip -0.13 to -0.31 against the shipped policy's +0.57 to +0.79, whose
+# prior, 0.32 at the end, never left). Two variants of the decay-0.99 run, one change each, seed 0 as
+# that run, as one program at the paper's envs, I_c and budget:
+#   0 lin_vel_tracking_wide 1.0   two-scale task kernel: a 1 m/s error keeps a gradient (exp(-1) = 0.37)
+#   1 decay_floor 0.3             the prior falls as fast but stays at 0.3 (the paper's end value)
 # 2 x 4,096 envs cost 1.71 x one run (0.361 s an iteration on one H100, benchmarks/RESULTS.md): 2,400
-# iterations in about 14.5 min plus compile, so two or three chained calls of the same command (each
-# resumes the sweep it finds, `--continue`); the last with `--evaluate grid9`. The paper's setting at
-# this budget is the shipped run (artifacts/trot_pace_canter_pronk, same config but the decay).
-# Judge: qualitative lateral response and successes, Grid-9^3 and its vy agreement (paper 0.288, 86.2 %),
-# q / h / x_ee against the paper's; the training error against the never-sideways line (curriculum_curve.py).
+# iterations in about 14.5 min plus compile, so two chained calls of the same command (each resumes the
+# sweep it finds, `--continue`; a fresh machine needs STATE_DIR with the first call's parts), the last
+# with `--evaluate grid9`, then each variant's reference, qualitative and fine protocols.
+# Judge against the decay-0.99 run: pronk's forward lateral response (lateral_magnitude_probe.py), its
+# hop period and h (pronk_height_probe.py), Grid-9^3 and vy agreement (paper 0.288, 86.2 %), q / h / x_ee
+# against the paper's, and that trot, pace and canter keep what they have.
 #
 #   experiments/jobs/lateral_full_budget.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 set -u
@@ -19,5 +24,7 @@ limit=${1:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 shift 2
 exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
-  --vary 'env.guidance.decay_base=0.99,0.98' \
+  --set env.guidance.decay_base=0.99 \
+  --vary 'env.sigmas.lin_vel_tracking_wide=1.0,0.0' \
+  --vary 'env.guidance.decay_floor=0.0,0.3' \
   "$@"

@@ -60,6 +60,9 @@ class GuidanceConfig:
     physical_residual: bool = True  # False: APEX's kinematic prior only
     decay_base: float = 0.998  # d_t = base^(n_t / decay_per)
     decay_per: float = 100.0
+    # d_t = floor + (1 - floor) base^(n_t / decay_per): 0 is the paper. A fast decay (0.99) with a floor
+    # keeps part of the prior while DOCE's box grows, for gaits (pronk) that lose their style without it.
+    decay_floor: float = 0.0
     alpha_stop: float = 2000.0  # alpha(i): half-cosine 1 -> 0 over [0, alpha_stop]
     w_v: float = 0.12
     w_tau: float = 0.016

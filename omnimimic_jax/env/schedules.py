@@ -20,9 +20,10 @@ def half_cosine_decay(i, start: float, stop: float):
     return 1.0 - half_cosine_ramp(i, start, stop)
 
 
-def exponential_decay(n_steps, base: float = 0.998, per: float = 100.0):
-    """``base ** (n_steps / per)`` over accumulated training control steps: d_t = 0.998^(n_t / 100)."""
-    return jnp.power(base, n_steps / per)
+def exponential_decay(n_steps, base: float = 0.998, per: float = 100.0, floor: float = 0.0):
+    """``floor + (1 - floor) base ** (n_steps / per)`` over accumulated training control steps: the
+    paper's d_t = 0.998^(n_t / 100) with ``floor`` 0; it falls from 1 toward ``floor``, never below."""
+    return floor + (1.0 - floor) * jnp.power(base, n_steps / per)
 
 
 def linear_progress(i, horizon: float):
@@ -36,7 +37,9 @@ class Schedules:
     logs them: one computation for both)."""
 
     curriculum_p: jnp.ndarray  # DOCE's p = min(i / I_c, 1)
-    d_t: jnp.ndarray  # the prior's decay 0.998^(n_t / 100) as applied: 0 where guidance is off
+    d_t: (
+        jnp.ndarray
+    )  # the prior's decay 0.998^(n_t / 100) (above its floor) as applied: 0 where guidance is off
     alpha: jnp.ndarray  # alpha(i): the physical residual's half-cosine decay
     rho: jnp.ndarray  # rho(i): the physics reward's half-cosine ramp
     change_weight: jnp.ndarray  # beta_change(i) / beta_change: the signed-contact-change ramp (canter)
@@ -48,7 +51,7 @@ def at(config, progress) -> Schedules:
     g, pr, i = config.guidance, config.physics_reward, progress.iteration
     return Schedules(
         curriculum_p=linear_progress(i, config.command.curriculum_iterations),
-        d_t=exponential_decay(progress.control_steps, g.decay_base, g.decay_per)
+        d_t=exponential_decay(progress.control_steps, g.decay_base, g.decay_per, g.decay_floor)
         * jnp.asarray(g.enabled, jnp.float32),
         alpha=half_cosine_decay(i, 0.0, g.alpha_stop),
         rho=half_cosine_ramp(i, pr.rho_start, pr.rho_stop),
