@@ -3,12 +3,13 @@
 ``Compiled.cost_analysis()`` gives one "bytes accessed" total; a sweep's update moves 11 % more of it per
 variant than a solo run's on an H100 (``benchmarks/RESULTS.md``), and the total cannot say which
 instructions do. This reads ``Compiled.as_text()``: every instruction of the entry computation and of the
-computations it runs as control flow (while bodies and conditions, conditional branches), not those fused
-into a fusion or applied by a reduction, with the bytes of its result and of its operands (each once per
-instruction, as a kernel reads its inputs and writes its output; a loop body counts once, as in
-``cost_analysis``). Views that move nothing (parameters, constants, tuples, bitcasts, get-tuple-element)
-and the control-flow instructions themselves count 0. Grouped by kind (the opcode; a fusion by its kind
-and, for a library call, its target) so that two programs can be compared kind by kind.
+computations it runs as control flow (while bodies and conditions, conditional branches, called
+computations such as the GPU's command buffers), not those fused into a fusion or applied by a
+reduction, with the bytes of its result and of its operands (each once per instruction, as a kernel
+reads its inputs and writes its output; a loop body counts once, as in ``cost_analysis``). Views that
+move nothing (parameters, constants, tuples, bitcasts, get-tuple-element) and the control-flow
+instructions themselves count 0. Grouped by kind (the opcode; a fusion by its kind and, for a custom
+fusion or a library call, its name or target) so that two programs can be compared kind by kind.
 """
 
 from __future__ import annotations
@@ -27,13 +28,15 @@ _HEADER = re.compile(r"^(ENTRY\s+)?%?([\w.\-]+)\s*\(.*\)\s*->.*\{\s*$")
 _INSTRUCTION = re.compile(r"^\s*(ROOT\s+)?%?([\w.\-]+)\s*=\s*(.+?)\s+([\w\-]+)\((.*)$")
 _CONTROL = re.compile(r"\b(?:body|condition|true_computation|false_computation)=%?([\w.\-]+)")
 _BRANCHES = re.compile(r"branch_computations=\{([^}]*)\}")
+_TO_APPLY = re.compile(r"\bto_apply=%?([\w.\-]+)")
 _TARGET = re.compile(r'custom_call_target="([^"]+)"')
+_FUSION_NAME = re.compile(r'"kind":"(__[\w$]+)"')  # a custom fusion's own kind: __triton_gemm, __cublas...
 _OP_NAME = re.compile(r'op_name="([^"]+)"')
 
 
 class Instruction(NamedTuple):
     name: str
-    kind: str  # opcode; "fusion:kLoop", "custom-call:__cublas$gemm", ...
+    kind: str  # opcode; "fusion:kLoop", "fusion:kCustom:__triton_gemm", "custom-call:__cublas$gemm", ...
     bytes: int  # its result's and its operands' bytes
     op_name: str  # the JAX operation it came from (metadata), "" if none
 
@@ -89,6 +92,8 @@ def instructions(hlo_text: str) -> list[Instruction]:
         for m in parsed[comp]:
             name, result, opcode, rest = m.group(2), m.group(3), m.group(4), m.group(5)
             todo += _CONTROL.findall(rest)
+            if opcode == "call":  # a called computation runs its own kernels (the GPU's command buffers)
+                todo += _TO_APPLY.findall(rest)
             for branches in _BRANCHES.findall(rest):
                 todo += [b.strip().lstrip("%") for b in branches.split(",") if b.strip()]
             if opcode in FREE:
@@ -100,6 +105,8 @@ def instructions(hlo_text: str) -> list[Instruction]:
             kind = opcode
             if opcode == "fusion":
                 kind = "fusion:" + (re.search(r"kind=(\w+)", rest) or [None, "?"])[1]
+                custom = _FUSION_NAME.search(rest)
+                kind += f":{custom.group(1)}" if custom else ""
             target = _TARGET.search(rest)
             if target:
                 kind = f"{opcode}:{target.group(1)}"

@@ -60,3 +60,26 @@ def test_hlo_bytes_counts_a_matmul_and_a_loop_body_by_hand():
     assert products and all(ins.bytes <= 3 * 4 * 64 for ins in products)
     totals = hlo_bytes.bytes_by_kind(jax.jit(loop).lower(jnp.ones((8, 8))).compile().as_text())
     assert sum(t["bytes"] for t in totals.values()) == sum(ins.bytes for ins in body)
+
+
+def test_hlo_bytes_follows_calls_and_skips_what_is_fused():
+    from benchmarks import hlo_bytes
+
+    text = """HloModule m
+%fused (q: f32[4]) -> f32[4] {
+  %q = f32[4]{0} parameter(0)
+  ROOT %n = f32[4]{0} negate(%q)
+}
+%buffer (p: f32[4]) -> f32[4] {
+  %p = f32[4]{0} parameter(0)
+  %e = f32[4]{0} exponential(%p)
+  ROOT %f = f32[4]{0} fusion(%e), kind=kLoop, calls=%fused
+}
+ENTRY %main (a: f32[4]) -> f32[4] {
+  %a = f32[4]{0} parameter(0)
+  ROOT %c = f32[4]{0} call(%a), to_apply=%buffer
+}
+"""
+    found = {(ins.name, ins.kind, ins.bytes) for ins in hlo_bytes.instructions(text)}
+    # the called computation's two kernels, 16 bytes in and 16 out each; the fused negate is the fusion's
+    assert found == {("e", "exponential", 32), ("f", "fusion:kLoop", 32)}
