@@ -83,3 +83,14 @@ ENTRY %main (a: f32[4]) -> f32[4] {
     found = {(ins.name, ins.kind, ins.bytes) for ins in hlo_bytes.instructions(text)}
     # the called computation's two kernels, 16 bytes in and 16 out each; the fused negate is the fusion's
     assert found == {("e", "exponential", 32), ("f", "fusion:kLoop", 32)}
+
+
+def test_a_sweep_update_moves_no_more_memory_a_variant_than_a_solo_run(bank_dir):
+    """At the paper's 4,096 envs (compiled on abstract arrays, never run): each minibatch step gathers
+    its own samples (``trainer.minibatch_at``), so the policy axis of a sweep needs no transpose of the
+    sample set before the minibatch scan. With one shuffled [M, size, ...] copy an epoch, K = 2 moved
+    1.016 x a solo run's bytes a variant on this CPU (benchmarks/RESULTS.md); now about 1.000."""
+    result = compiled_cost.main(["--envs", "4096", "--sweep", "2", "--bank", str(bank_dir)])
+    one, two = result["rows"]
+    assert two["bytes_per_variant_over_one"] < 1.005
+    np.testing.assert_allclose(two["flops"], 2 * one["flops"], rtol=0.001)

@@ -433,9 +433,11 @@ class Trainer:
             return (p, o, rate), (parts, kl)
 
         def epoch(carry, k):
-            perm = jax.random.permutation(k, n)
-            shuffled = shuffle_minibatches(data, perm, cfg.minibatches, size)
-            return jax.lax.scan(minibatch_step, carry, shuffled)
+            # Each step gathers its own samples: a shuffled copy of the whole set, split [M, size, ...]
+            # and scanned, would sit behind a sweep's policy axis ([K, M, ...]) and cost a transpose of
+            # every sample field an epoch before the scan could take it (benchmarks/RESULTS.md, #44).
+            perm = jax.random.permutation(k, n).reshape(cfg.minibatches, size)
+            return jax.lax.scan(lambda c, idx: minibatch_step(c, minibatch_at(data, idx)), carry, perm)
 
         (params, opt_state, lr), (parts, kl) = jax.lax.scan(
             epoch, (params, opt_state, lr), jax.random.split(key, cfg.epochs)
@@ -444,26 +446,32 @@ class Trainer:
         return params, opt_state, lr, mean_parts, kl.mean()
 
 
-def shuffle_minibatches(data: ppo.Minibatch, perm, minibatches: int, size: int) -> ppo.Minibatch:
-    """Permute the samples and split them into [minibatches, size, ...] (values/returns [M, 2, size])."""
+def minibatch_at(data: ppo.Minibatch, idx) -> ppo.Minibatch:
+    """The samples ``idx`` [size] of ``data`` [n, ...] (values/returns [2, n] -> [2, size])."""
 
-    def split_first(x):
-        return jnp.take(x, perm, axis=0).reshape(minibatches, size, *x.shape[1:])
+    def samples(x):
+        return jnp.take(x, idx, axis=0)
 
-    def split_groups(x):
-        return jnp.take(x, perm, axis=1).reshape(2, minibatches, size).swapaxes(0, 1)
+    def group_samples(x):
+        return jnp.take(x, idx, axis=1)
 
     return data.replace(
-        obs=split_first(data.obs),
-        mirrored_obs=split_first(data.mirrored_obs),
-        critic_obs=split_first(data.critic_obs),
-        action=split_first(data.action),
-        log_prob=split_first(data.log_prob),
-        mean=split_first(data.mean),
-        advantage=split_first(data.advantage),
-        values=split_groups(data.values),
-        returns=split_groups(data.returns),
+        obs=samples(data.obs),
+        mirrored_obs=samples(data.mirrored_obs),
+        critic_obs=samples(data.critic_obs),
+        action=samples(data.action),
+        log_prob=samples(data.log_prob),
+        mean=samples(data.mean),
+        advantage=samples(data.advantage),
+        values=group_samples(data.values),
+        returns=group_samples(data.returns),
     )
+
+
+def shuffle_minibatches(data: ppo.Minibatch, perm, minibatches: int, size: int) -> ppo.Minibatch:
+    """Permute the samples and split them into [minibatches, size, ...] (values/returns [M, 2, size]):
+    every minibatch an epoch of :meth:`Trainer.update` takes, at once (``perm`` [n])."""
+    return jax.vmap(lambda idx: minibatch_at(data, idx))(perm.reshape(minibatches, size))
 
 
 def _iteration_metrics(
