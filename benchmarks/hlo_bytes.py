@@ -30,6 +30,7 @@ _CONTROL = re.compile(r"\b(?:body|condition|true_computation|false_computation)=
 _BRANCHES = re.compile(r"branch_computations=\{([^}]*)\}")
 _TO_APPLY = re.compile(r"\bto_apply=%?([\w.\-]+)")
 _TARGET = re.compile(r'custom_call_target="([^"]+)"')
+_FUSION_KIND = re.compile(r"\bkind=(\w+)")
 _FUSION_NAME = re.compile(r'"kind":"(__[\w$]+)"')  # a custom fusion's own kind: __triton_gemm, __cublas...
 _OP_NAME = re.compile(r'op_name="([^"]+)"')
 
@@ -104,8 +105,8 @@ def instructions(hlo_text: str) -> list[Instruction]:
             )
             kind = opcode
             if opcode == "fusion":
-                kind = "fusion:" + (re.search(r"kind=(\w+)", rest) or [None, "?"])[1]
-                custom = _FUSION_NAME.search(rest)
+                fusion_kind, custom = _FUSION_KIND.search(rest), _FUSION_NAME.search(rest)
+                kind = f"fusion:{fusion_kind.group(1) if fusion_kind else '?'}"
                 kind += f":{custom.group(1)}" if custom else ""
             target = _TARGET.search(rest)
             if target:
@@ -122,8 +123,3 @@ def bytes_by_kind(hlo_text: str) -> dict[str, dict]:
         totals[ins.kind]["count"] += 1
         totals[ins.kind]["bytes"] += ins.bytes
     return dict(sorted(totals.items(), key=lambda kv: -kv[1]["bytes"]))
-
-
-def largest(hlo_text: str, n: int = 10) -> list[Instruction]:
-    """The ``n`` instructions that move the most bytes."""
-    return sorted(instructions(hlo_text), key=lambda ins: -ins.bytes)[:n]

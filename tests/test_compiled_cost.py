@@ -54,11 +54,12 @@ def test_hlo_bytes_counts_a_matmul_and_a_loop_body_by_hand():
     def loop(x):
         return jax.lax.fori_loop(0, 3, lambda i, y: jnp.sin(y) @ y, x)
 
-    body = hlo_bytes.instructions(jax.jit(loop).lower(jnp.ones((8, 8))).compile().as_text())
+    loop_text = jax.jit(loop).lower(jnp.ones((8, 8))).compile().as_text()
+    body = hlo_bytes.instructions(loop_text)
     # the body's product counts once (as cost_analysis counts a loop body): 3 x [8, 8] f32 at most per op
     products = [ins for ins in body if "dot_general" in ins.op_name]
     assert products and all(ins.bytes <= 3 * 4 * 64 for ins in products)
-    totals = hlo_bytes.bytes_by_kind(jax.jit(loop).lower(jnp.ones((8, 8))).compile().as_text())
+    totals = hlo_bytes.bytes_by_kind(loop_text)
     assert sum(t["bytes"] for t in totals.values()) == sum(ins.bytes for ins in body)
 
 

@@ -37,9 +37,7 @@ class Schedules:
     logs them: one computation for both)."""
 
     curriculum_p: jnp.ndarray  # DOCE's p = min(i / I_c, 1)
-    d_t: (
-        jnp.ndarray
-    )  # the prior's decay 0.998^(n_t / 100) (above its floor) as applied: 0 where guidance is off
+    d_t: jnp.ndarray  # the prior's decay (floor + (1 - floor) 0.998^(n_t / 100)): 0 where guidance is off
     alpha: jnp.ndarray  # alpha(i): the physical residual's half-cosine decay
     rho: jnp.ndarray  # rho(i): the physics reward's half-cosine ramp
     change_weight: jnp.ndarray  # beta_change(i) / beta_change: the signed-contact-change ramp (canter)

@@ -22,13 +22,11 @@ import json
 import jax
 import jax.numpy as jnp
 import numpy as np
+import shipped
 
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.reference_protocol import reference_tracking_config, start_frames
-from omnimimic_jax.evaluation.rollout import export_actor, rollout
-from omnimimic_jax.experiment.config import find_config
-from omnimimic_jax.experiment.run import build_env
-from omnimimic_jax.policy import export_format
+from omnimimic_jax.evaluation.rollout import rollout
 
 TRAJECTORIES = 16
 
@@ -51,16 +49,14 @@ def hop_period(h: np.ndarray, dt: float) -> float:
 def probe(source: str, prior: float | None = None) -> list[dict]:
     """Rows of the pronk rollouts of the export in ``source``: guidance off (the protocol), or with the
     kinematic prior held at d_t = ``prior`` (the decay's floor, reached past the schedules' end)."""
-    policy_dir = export_format.export_dir(source)
-    description, arrays = export_format.read_export(policy_dir)
-    cfg = find_config(policy_dir)
-    ev = reference_tracking_config(cfg.env)
-    if prior is not None:
-        guidance = dataclasses.replace(ev.guidance, enabled=True, decay_floor=prior)
-        ev = dataclasses.replace(ev, guidance=guidance)
-    env = build_env(dataclasses.replace(cfg, env=ev))
-    actor = export_actor(description, arrays)
-    gait = list(cfg.env.gaits).index("pronk")
+
+    def tracking_env(env_config):
+        ev = reference_tracking_config(env_config)
+        return dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, decay_floor=prior or 0.0))
+
+    probed = shipped.load(guidance=prior is not None, source=source, env_config=tracking_env)
+    env, actor = probed.env, probed.actor
+    gait = list(probed.env_config.gaits).index("pronk")
     frames = int(env.tables.num_frames[gait])
     rows = []
     for condition, clip in ((0, "forward"), (1, "reversed")):

@@ -43,13 +43,14 @@ def source_argument() -> str:
     return sys.argv[2] if len(sys.argv) > 2 else SOURCE
 
 
-def load(guidance: bool, source: str | Path = SOURCE) -> Probed:
+def load(guidance: bool, source: str | Path = SOURCE, env_config=evaluation_config) -> Probed:
     """The export in ``source`` (an export or a run directory) with the env of the config saved beside it
-    (its own reward settings), the guidance torque on or off."""
+    (its own reward settings) as ``env_config`` makes it (default: the evaluation env), the guidance
+    torque on or off."""
     policy_dir = export_format.export_dir(source)
     description, arrays = export_format.read_export(policy_dir)
     cfg = find_config(policy_dir)
-    ev = evaluation_config(cfg.env)
+    ev = env_config(cfg.env)
     ev = dataclasses.replace(ev, guidance=dataclasses.replace(ev.guidance, enabled=guidance))
     env = build_env(dataclasses.replace(cfg, env=ev))
     actor = export_actor(description, arrays)
