@@ -509,3 +509,30 @@ def test_a_sweep_pack_unpacks_flat_into_a_new_folder(tmp_path):
     with pytest.raises(SystemExit, match="not a gzipped tar in order"):
         runs_cli.main(["unpack-sweep", str(tmp_path / "other"), *map(str, reversed(parts))])
     assert not (tmp_path / "other").exists() and [p.name for p in dest.parent.iterdir()] == ["screening"]
+
+
+def test_artifacts_go_aside_for_a_device_call_and_come_back_whole(tmp_path):
+    """aside.sh moves artifacts/ into the ignored .aside/ and back, byte for byte, and refuses to move
+    it twice or to overwrite a restored one (the second copy would be lost)."""
+    (tmp_path / "experiments" / "jobs").mkdir(parents=True)
+    script = tmp_path / "experiments" / "jobs" / "aside.sh"
+    shutil.copy(JOBS / "aside.sh", script)
+    (tmp_path / "artifacts" / "run").mkdir(parents=True)
+    (tmp_path / "artifacts" / "run" / "policy.npz").write_bytes(b"\x00weights")
+
+    def aside(verb):
+        return subprocess.run(["bash", str(script), verb], capture_output=True, text=True)
+
+    assert aside("out").returncode == 0
+    assert not (tmp_path / "artifacts").exists()
+    assert (tmp_path / ".aside" / "artifacts" / "run" / "policy.npz").read_bytes() == b"\x00weights"
+    twice = aside("out")
+    assert twice.returncode == 1 and "already aside" in twice.stderr
+    assert aside("back").returncode == 0
+    assert (tmp_path / "artifacts" / "run" / "policy.npz").read_bytes() == b"\x00weights"
+    assert not (tmp_path / ".aside").exists()
+    (tmp_path / ".aside" / "artifacts").mkdir(parents=True)
+    clash = aside("back")
+    assert clash.returncode == 1 and "artifacts/ exists" in clash.stderr
+    assert (tmp_path / "artifacts" / "run" / "policy.npz").exists()
+    assert aside("sideways").returncode == 2

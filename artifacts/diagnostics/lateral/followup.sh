@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The CPU half of a #43 full-budget run, after the GPU has trained it (and run grid9, and fine where time
+# allowed): for each RUN (a run directory or an unpacked sweep variant), the protocols the GPU left undone
+# among reference and qualitative (experiments.evaluate merges them into RUN/evaluation), then the lateral
+# diagnostics this README's tables are made of, each written into RUN:
+#   lateral_magnitude_probe.json  v_y / c_y per gait and clip at 0.25-1.5 m/s (all RUNs in one process)
+#   pronk_height_probe.json       pronk's height offset, amplitude, correlation and hop period
+#   command_sensitivity.json      the action's response to each command entry
+#   advantage_probe.json          each reward group's slope in v_y at +1 m/s lateral
+#   sim2sim.json / .md            MJX against native MuJoCo, Grid-9^3 commands
+#   learning_report.json, curves.png, contact_patterns.png
+# About 6 min a RUN on 2 cores, plus 4-6 min for each protocol left undone.
+#
+#   artifacts/diagnostics/lateral/followup.sh RUN [RUN ...]
+set -eu
+[ "$#" -ge 1 ] || { echo "usage: followup.sh RUN [RUN ...]" >&2; exit 2; }
+here=$(cd "$(dirname "$0")" && pwd)
+python=${PYTHON:-python}
+runs=()
+for run in "$@"; do
+  [ -f "$run/config.json" ] || { echo "followup.sh: $run/config.json not found (a run directory?)" >&2; exit 2; }
+  runs+=("$(cd "$run" && pwd)")
+done
+for run in "${runs[@]}"; do
+  missing=$("$python" - "$run/evaluation/results.json" <<'EOF'
+import json, sys
+try:
+    done = json.load(open(sys.argv[1]))
+except FileNotFoundError:
+    done = {}
+print(" ".join(p for p in ("reference", "qualitative") if p not in done))
+EOF
+)
+  if [ -n "$missing" ]; then
+    # shellcheck disable=SC2086  # one word a protocol
+    "$python" -m experiments.evaluate "$run" --protocols $missing --out "$run/evaluation"
+  fi
+done
+cd "$here"
+"$python" lateral_magnitude_probe.py "${runs[0]}/lateral_magnitude_probe.json" "${runs[@]}"
+for run in "${runs[@]}"; do
+  if [ "${#runs[@]}" -gt 1 ] && [ "$run" != "${runs[0]}" ]; then
+    cp "${runs[0]}/lateral_magnitude_probe.json" "$run/lateral_magnitude_probe.json"
+  fi
+  "$python" pronk_height_probe.py "$run/pronk_height_probe.json" "$run"
+  "$python" command_sensitivity_probe.py "$run/command_sensitivity.json" "$run"
+  "$python" advantage_probe.py "$run/advantage_probe.json" "$run"
+  (cd "$here/../../.." && "$python" -m experiments.sim2sim "$run" --out "$run/sim2sim.json" &&
+    "$python" -m experiments.learning_report "$run")
+done
