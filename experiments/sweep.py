@@ -171,11 +171,15 @@ def variants(
 
 
 def _spec(args: argparse.Namespace) -> dict:
+    """What identifies a sweep for ``--continue``: its options, less the ``--set`` of fields that change
+    what a run keeps, not what it trains (``policy_history_every``: one may be added to a sweep under
+    way)."""
+    trains = [item for item in args.set if item.split("=", 1)[0] not in runs_lib.KEEPING_ONLY]
     return {
         "vary": args.vary,
         "product": args.product,
         "seeds": args.seeds,
-        "set": args.set,
+        "set": trains,
         "num_envs": args.num_envs,
         "seed": args.seed,
         "bank": args.bank,

@@ -41,6 +41,7 @@ from pathlib import Path
 from experiments import cli, configs
 from omnimimic_jax.experiment.progress import trained_iteration
 from omnimimic_jax.experiment.run import (
+    KEEPING_ONLY,
     RESUME_MAY_CHANGE,
     check_continued_config,
     new_run_dir,
@@ -132,7 +133,9 @@ def _plan(name: str, args: argparse.Namespace) -> _Plan:
         check_continued_config(resume_dir, saved, requested)
     elif args.set or args.num_envs or args.seed is not None:
         raise SystemExit("--resume continues a run as it was: only --iterations (and --bank) may change")
-    changes = {k: updates[k] for k in RESUME_MAY_CHANGE if updates[k] is not None}
+    changes = {k: updates[k] for k in RESUME_MAY_CHANGE if updates.get(k) is not None}
+    if requested is not None:  # --continue: what the run keeps may change with it (policy_history_every)
+        changes |= {k: getattr(requested, k) for k in KEEPING_ONLY}
     cfg = dataclasses.replace(cfg, **changes)
     if done >= cfg.iterations:
         # A run that has ended (a job's --continue line repeated): nothing to build or compile.

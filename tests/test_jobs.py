@@ -403,6 +403,7 @@ def test_the_full_budget_check_changes_one_thing_each_from_the_decay_099_run(tmp
         (4096, 2400, 2000)
     }
     assert all(c.env.guidance.enabled and c.learner.ppo.group_weights == (0.5, 0.5) for c in cfgs)
+    assert {c.policy_history_every for c in cfgs} == {400}  # what it keeps, not what it trains
     # Against the decay-0.99 run (the full method with that one override), each differs in one field.
     base = configs.requested("trot_pace_canter_pronk", ["env.guidance.decay_base=0.99"], num_envs=4096)
     for cfg, changed in zip(cfgs, ("sigmas", "guidance"), strict=True):

@@ -7,6 +7,7 @@ continues exactly from its checkpoint; the summary holds each variant's values, 
 
 from __future__ import annotations
 
+import argparse
 import gzip
 import json
 import math
@@ -343,3 +344,24 @@ def test_a_moved_sweep_is_summarized_from_its_run_directories(env_sweep, tmp_pat
     assert "0.7000 | 80.0 | 44.4 | 90.0 |" in (moved / "sweep.md").read_text()
     with pytest.raises(SystemExit, match=r"no sweep\.json there"):
         sweep.main(["--summarize", str(tmp_path)])
+
+
+def test_a_setting_of_what_runs_keep_does_not_make_another_sweep():
+    """--continue finds a sweep by its options; policy_history_every changes only what its runs keep, so
+    a sweep under way may be continued with it (each run's --continue accepts it too)."""
+
+    def spec(*settings):
+        args = argparse.Namespace(
+            vary=["env.guidance.decay_floor=0.0,0.3"],
+            product=False,
+            seeds=1,
+            set=list(settings),
+            num_envs=4096,
+            seed=None,
+            bank=None,
+        )
+        return sweep._spec(args)
+
+    base = spec("env.guidance.decay_base=0.99")
+    assert spec("env.guidance.decay_base=0.99", "policy_history_every=400") == base
+    assert spec("env.guidance.decay_base=0.995") != base

@@ -148,6 +148,32 @@ def test_time_limit_stops_with_a_checkpoint_and_continue_chains_it(tmp_path, ban
     assert latest_run(tmp_path / "nothing_here") is None
 
 
+def test_a_run_keeps_its_policy_every_n_iterations_and_may_start_keeping_on_continue(tmp_path, bank_dir):
+    """policy_history_every = N keeps the export of every N-th iteration beside the latest one; it changes
+    what a run keeps, not what it trains, so --continue may set it on a run begun without it."""
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path), "--continue"]
+    train.main(["trot_pace_canter_pronk", *common, "--iterations", "2"])  # no history
+    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    assert not (run / run_lib.HISTORY_DIR).exists()
+    train.main(["trot_pace_canter_pronk", *common, "--iterations", "5", "--set", "policy_history_every=2"])
+    assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]  # continued, not a new run
+    history = sorted(p.name for p in (run / run_lib.HISTORY_DIR).iterdir())
+    assert history == ["iteration_00004"]  # 3 and 5 are not multiples of 2; 2 was trained without it
+    kept, kept_arrays = export_format.read_export(run / run_lib.HISTORY_DIR / "iteration_00004")
+    latest, latest_arrays = export_format.read_export(run / "policy")
+    assert kept["iteration"] == 4 and latest["iteration"] == 5
+    assert json.loads((run / "config.json").read_text())["policy_history_every"] == 2
+    changed = [k for k in kept_arrays if not np.array_equal(kept_arrays[k], latest_arrays[k])]
+    assert any(k.startswith("actor/") for k in changed)  # iteration 5's update moved the actor
+    # Counts below their least value are refused before anything is built, naming the field.
+    for bad, expected in (("policy_history_every=-1", ">= 0"), ("checkpoint_every=0", ">= 1")):
+        with pytest.raises(InputError, match=rf"{bad.split('=')[0]} = -?\d+; expected an integer {expected}"):
+            train.main(["trot_pace_canter_pronk", *common[:-1], "--iterations", "1", "--set", bad])
+    with pytest.raises(InputError, match=r"num_envs = 0; expected an integer >= 1 \(envs\)"):
+        train.main(["trot_pace_canter_pronk", *common[2:-1], "--num-envs", "0", "--iterations", "1"])
+    assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]  # nothing written for them
+
+
 def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, capsys):
     """Only config, logs and portable.npz travel: --resume continues from them (fresh env states)."""
     import shutil

@@ -16,7 +16,9 @@
 # with `--evaluate grid9`, then each variant's reference, qualitative and fine protocols.
 # Judge against the decay-0.99 run: pronk's forward lateral response (lateral_magnitude_probe.py), its
 # hop period and h (pronk_height_probe.py), Grid-9^3 and vy agreement (paper 0.288, 86.2 %), q / h / x_ee
-# against the paper's, and that trot, pace and canter keep what they have.
+# against the paper's, and that trot, pace and canter keep what they have. Each variant keeps its export
+# every 400 iterations (policy_history/; added at iteration 1,173, so from 1,200), to find when a gait
+# loses its lateral response (decay 0.99's forward pronk had it at 600 and not at 2,400).
 #
 #   experiments/jobs/lateral_full_budget.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 set -u
@@ -24,7 +26,7 @@ limit=${1:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 shift 2
 exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
-  --set env.guidance.decay_base=0.99 \
+  --set env.guidance.decay_base=0.99 --set policy_history_every=400 \
   --vary 'env.sigmas.lin_vel_tracking_wide=1.0,0.0' \
   --vary 'env.guidance.decay_floor=0.0,0.3' \
   "$@"

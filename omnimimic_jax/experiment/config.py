@@ -42,6 +42,9 @@ class ExperimentConfig:
     seed: int = 0
     checkpoint_every: int = 100  # iterations
     keep_checkpoints: int = 3
+    # Every N iterations a copy of the policy export is kept under ``policy_history/iteration_NNNNN/``
+    # (0: none), so that a finished run can be probed at its earlier iterations (legged_gym's model_N.pt).
+    policy_history_every: int = 0
     env: EnvConfig = dataclasses.field(default_factory=EnvConfig)
     learner: LearnerConfig = dataclasses.field(default_factory=LearnerConfig)
 
@@ -152,6 +155,26 @@ def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentCo
             raise ConfigError(f"--set {key}: unknown key; valid keys:\n  " + "\n  ".join(valid_keys()))
         cfg = _replace_text(cfg, key.split("."), text, key)
     return cfg
+
+
+# A run's counts and the least each may be (checked before anything is built or written).
+RUN_COUNTS = {
+    "num_envs": (1, "envs"),
+    "iterations": (1, "iterations"),
+    "checkpoint_every": (1, "iterations between checkpoints"),
+    "keep_checkpoints": (1, "checkpoints kept"),
+    "policy_history_every": (0, "iterations between kept exports, 0 for none"),
+}
+
+
+def check_run_counts(cfg: ExperimentConfig, source: str = "the config") -> None:
+    """Refuse a count of ``cfg`` below its least value (:data:`RUN_COUNTS`), naming ``source`` (a file or
+    the command line), the field and what was expected: 0 envs would fail deep inside the trainer, a
+    negative checkpoint interval would never save."""
+    for key, (least, meaning) in RUN_COUNTS.items():
+        value = getattr(cfg, key)
+        if not isinstance(value, int) or isinstance(value, bool) or value < least:
+            raise ConfigError(f"{source}: {key} = {value!r}; expected an integer >= {least} ({meaning})")
 
 
 def replace_fields(cfg, **changes):

@@ -4,7 +4,8 @@ benchmarks and the job scripts).
 
 A run directory holds ``config.json`` (written once the run can start), ``metrics.jsonl`` (one line per
 iteration), TensorBoard events under ``tb/``, Orbax checkpoints under ``checkpoints/``, the latest
-checkpoint's actor as an export under ``policy/``, ``portable.npz`` (the learner's state without env
+checkpoint's actor as an export under ``policy/`` (and, with ``policy_history_every``, the actor every N
+iterations under ``policy_history/iteration_NNNNN/``), ``portable.npz`` (the learner's state without env
 states, to continue on another machine) and ``sessions.jsonl`` (commit, device and iterations of every
 invocation). :func:`train_together` trains one or several such runs as one program: runs that differ
 only in numeric settings or tables are vmapped (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`),
@@ -29,7 +30,13 @@ from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
-from omnimimic_jax.experiment.config import ExperimentConfig, config_differences, from_dict, to_dict
+from omnimimic_jax.experiment.config import (
+    ExperimentConfig,
+    check_run_counts,
+    config_differences,
+    from_dict,
+    to_dict,
+)
 from omnimimic_jax.labels import io as label_io
 from omnimimic_jax.learn.checkpoint import (
     PORTABLE_FILE,
@@ -42,6 +49,8 @@ from omnimimic_jax.learn.stacked import StackedTrainer
 from omnimimic_jax.learn.trainer import Trainer
 from omnimimic_jax.motion.sources import REPO_ROOT, load_motion_set
 from omnimimic_jax.policy import export_format
+
+HISTORY_DIR = "policy_history"  # a run's kept exports, one folder an iteration (policy_history_every)
 
 
 class RunError(InputError):
@@ -289,6 +298,16 @@ class _Run:
             export_policy(state, self.cfg, self.dir / "policy", self.session["commit"])
             write_portable(self.portable, state)
 
+    def history_due(self, iteration: int) -> bool:
+        every = self.cfg.policy_history_every
+        return every > 0 and iteration % every == 0
+
+    def keep_history(self, iteration: int, state) -> None:
+        """A copy of the policy export at ``iteration`` under ``policy_history/`` (the run's own export,
+        ``policy/``, holds the latest checkpoint's)."""
+        where = self.dir / HISTORY_DIR / f"iteration_{iteration:05d}"
+        export_policy(state, self.cfg, where, self.session["commit"])
+
     def close(self) -> None:
         self.checkpoints.close()  # a save still in flight completes
         if self._writer is not None:
@@ -318,6 +337,8 @@ def train_together(
     the run it would make alone. They advance in lockstep, so a continued set must stand at one
     iteration. Returns each run's last metrics."""
     started = time.perf_counter()
+    for cfg, run_dir in zip(cfgs, run_dirs, strict=True):
+        check_run_counts(cfg, f"the settings of {run_dir}")
     runs = [_Run(cfg, run_dir) for cfg, run_dir in zip(cfgs, run_dirs, strict=True)]
     try:
         return _train_runs(runs, resume, started, time_limit)
@@ -393,6 +414,10 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
             if force or any(run.checkpoints.due(it + 1) for run in runs):
                 for run, single in zip(runs, split(state), strict=True):
                     run.save(it + 1, single, force)
+            if any(run.history_due(it + 1) for run in runs):
+                for run, single in zip(runs, split(state), strict=True):
+                    if run.history_due(it + 1):
+                        run.keep_history(it + 1, single)
             if stop.stop or out_of_time:
                 break
     return last
@@ -444,8 +469,11 @@ def new_run_dir(experiment_dir: Path) -> Path:
     return path
 
 
-# Fields a resumed or continued run may change: the total iterations and where the bank is read from.
-RESUME_MAY_CHANGE = ("iterations", "bank_dir")
+# Fields that change what a run keeps, not what it trains (a sweep asked with another value is the same
+# sweep), and the fields a resumed or continued run may change: those, the total iterations and where the
+# bank is read from.
+KEEPING_ONLY = ("policy_history_every",)
+RESUME_MAY_CHANGE = ("iterations", "bank_dir", *KEEPING_ONLY)
 
 
 def check_continued_config(run_dir: Path, saved: dict, requested: ExperimentConfig) -> None:

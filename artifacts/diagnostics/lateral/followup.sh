@@ -9,7 +9,9 @@
 #   advantage_probe.json          each reward group's slope in v_y at +1 m/s lateral
 #   sim2sim.json / .md            MJX against native MuJoCo, Grid-9^3 commands
 #   learning_report.json, curves.png, contact_patterns.png
-# About 6 min a RUN on 2 cores, plus 4-6 min for each protocol left undone.
+# and, where the run kept its exports (policy_history_every), the lateral-magnitude and pronk-height
+# probes of each kept iteration: lateral_magnitude_history.json, pronk_height_history.json.
+# About 6 min a RUN on 2 cores, plus 4-6 min for each protocol left undone and 80 s a kept export.
 #
 #   artifacts/diagnostics/lateral/followup.sh RUN [RUN ...]
 set -eu
@@ -47,4 +49,9 @@ for run in "${runs[@]}"; do
   "$python" advantage_probe.py "$run/advantage_probe.json" "$run"
   (cd "$here/../../.." && "$python" -m experiments.sim2sim "$run" --out "$run/sim2sim.json" &&
     "$python" -m experiments.learning_report "$run")
+  kept=("$run"/policy_history/iteration_*)
+  if [ -d "${kept[0]}" ]; then
+    "$python" lateral_magnitude_probe.py "$run/lateral_magnitude_history.json" "${kept[@]}"
+    "$python" pronk_height_probe.py "$run/pronk_height_history.json" "${kept[@]}"
+  fi
 done
