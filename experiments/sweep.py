@@ -48,6 +48,7 @@ from experiments import cli, configs
 from omnimimic_jax.core import settings
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment import run as runs_lib
+from omnimimic_jax.experiment.config import check_settings
 from omnimimic_jax.experiment.progress import trained_iteration
 from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, saved_iteration
 
@@ -396,6 +397,8 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit(
             f"sweep: {len(todo)} variant; a sweep trains two or more (use experiments.train for one)"
         )
+    for v in todo:  # before a dry run's list too: it is there to check a sweep before a GPU call
+        check_settings(v.cfg, f"variant {v.label}")
     if args.dry_run:
         for v in todo:
             print(f"{v.label}: {v.values}", flush=True)

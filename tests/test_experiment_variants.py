@@ -13,7 +13,7 @@ from experiments import configs
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env import batch, config, go2
 from omnimimic_jax.experiment import run as run_lib
-from omnimimic_jax.experiment.config import common_reference_labels
+from omnimimic_jax.experiment.config import check_settings, common_reference_labels
 
 
 def _flat(tree, prefix=""):
@@ -145,3 +145,49 @@ def test_paper_literal_holds_table_one():
     assert (paper.num_envs, paper.iterations, configs.get("amp_baseline").iterations) == (4096, 2400, 10_000)
     departed = {key for key, _, _ in configs.config_differences(paper, configs.full_method())}
     assert departed == set(configs.PAPER_DEPARTURES) | {"name"}
+
+
+@pytest.mark.parametrize("name", sorted(configs.EXPERIMENTS))
+def test_every_named_experiment_is_inside_the_setting_ranges(name):
+    check_settings(configs.get(name), name)
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        (
+            "env.sigmas.joint_imitation=-0.01",
+            r"env\.sigmas\.joint_imitation = -0\.01; expected in \(0, inf\)",
+        ),
+        (
+            "env.sigmas.lin_vel_tracking_wide=-1",
+            r"env\.sigmas\.lin_vel_tracking_wide = -1\.0; expected in \[0, inf\)",
+        ),
+        ("env.guidance.decay_base=1.5", r"env\.guidance\.decay_base = 1\.5; expected in \(0, 1\]"),
+        ("env.guidance.decay_floor=-0.1", r"env\.guidance\.decay_floor = -0\.1; expected in \[0, 1\]"),
+        (
+            "env.command.c_max=2,0,1.5",
+            r"env\.command\.c_max = \(2\.0, 0\.0, 1\.5\); expected each entry in \(0, inf\)",
+        ),
+        (
+            "env.domain.friction=1.25,0.3",
+            r"env\.domain\.friction = \(1\.25, 0\.3\); expected \(low, high\) with low <= high",
+        ),
+        ("learner.ppo.gamma=0", r"learner\.ppo\.gamma = 0\.0; expected in \(0, 1\]"),
+        (
+            "learner.ppo.lr_min=0.1",
+            r"learner\.ppo\.lr_min = 0\.1; expected <= learner\.ppo\.lr_max \(0\.01\)",
+        ),
+    ],
+)
+def test_a_setting_outside_its_range_is_refused_with_its_name_and_range(override, message):
+    cfg = configs.requested("trot_pace_canter_pronk", [override])
+    with pytest.raises(InputError, match=rf"^the settings of run0: {message}$"):
+        check_settings(cfg, "the settings of run0")
+    # Its edge is inside: 1 is a decay base (no decay), 0 a floor (the paper) and a wide kernel (none).
+    for edge in (
+        "env.guidance.decay_base=1",
+        "env.guidance.decay_floor=0",
+        "env.sigmas.lin_vel_tracking_wide=0",
+    ):
+        check_settings(configs.requested("trot_pace_canter_pronk", [edge]))

@@ -21,6 +21,7 @@ import pytest
 from experiments import configs, sweep, train
 from experiments import runs as runs_cli
 from omnimimic_jax.core import settings
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.learn.checkpoint import latest_run
 from omnimimic_jax.policy import export_format
@@ -365,3 +366,11 @@ def test_a_setting_of_what_runs_keep_does_not_make_another_sweep():
     base = spec("env.guidance.decay_base=0.99")
     assert spec("env.guidance.decay_base=0.99", "policy_history_every=400") == base
     assert spec("env.guidance.decay_base=0.995") != base
+
+
+def test_a_dry_run_refuses_a_variant_outside_a_settings_range(tmp_path):
+    """--dry-run is there to check a sweep before a GPU call: a value outside its range is named there."""
+    vary = ["--vary", "env.guidance.decay_floor=0.3,1.3", "--runs-dir", str(tmp_path), "--dry-run"]
+    with pytest.raises(InputError, match=r"variant v1_decay_floor-1\.3: env\.guidance\.decay_floor = 1\.3"):
+        sweep.main(["trot_pace_canter_pronk", *vary])
+    assert not list(tmp_path.iterdir())

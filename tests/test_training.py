@@ -166,10 +166,10 @@ def test_a_run_keeps_its_policy_every_n_iterations_and_may_start_keeping_on_cont
     changed = [k for k in kept_arrays if not np.array_equal(kept_arrays[k], latest_arrays[k])]
     assert any(k.startswith("actor/") for k in changed)  # iteration 5's update moved the actor
     # Counts below their least value are refused before anything is built, naming the field.
-    for bad, expected in (("policy_history_every=-1", ">= 0"), ("checkpoint_every=0", ">= 1")):
-        with pytest.raises(InputError, match=rf"{bad.split('=')[0]} = -?\d+; expected an integer {expected}"):
+    for bad, expected in (("policy_history_every=-1", r"\[0, inf\)"), ("checkpoint_every=0", r"\[1, inf\)")):
+        with pytest.raises(InputError, match=rf"{bad.split('=')[0]} = -?\d+; expected in {expected}"):
             train.main(["trot_pace_canter_pronk", *common[:-1], "--iterations", "1", "--set", bad])
-    with pytest.raises(InputError, match=r"num_envs = 0; expected an integer >= 1 \(envs\)"):
+    with pytest.raises(InputError, match=r"num_envs = 0; expected in \[1, inf\)"):
         train.main(["trot_pace_canter_pronk", *common[2:-1], "--num-envs", "0", "--iterations", "1"])
     assert list((tmp_path / "trot_pace_canter_pronk").iterdir()) == [run]  # nothing written for them
 

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from omnimimic_jax.core.errors import InputError
+from omnimimic_jax.core.settings import field_at
 from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.labels.io import COMPLETED_VARIANT
 from omnimimic_jax.learn.trainer import LearnerConfig
@@ -157,24 +158,96 @@ def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentCo
     return cfg
 
 
-# A run's counts and the least each may be (checked before anything is built or written).
-RUN_COUNTS = {
-    "num_envs": (1, "envs"),
-    "iterations": (1, "iterations"),
-    "checkpoint_every": (1, "iterations between checkpoints"),
-    "keep_checkpoints": (1, "checkpoints kept"),
-    "policy_history_every": (0, "iterations between kept exports, 0 for none"),
+# The range of each setting that would otherwise fail late (0 envs deep in the trainer, a NaN reward
+# after a compile) or silently (a kernel of negative width rewards errors, a checkpoint interval below 1
+# never saves); a tuple's every entry, and a (low, high) pair's order where ORDERED says so, are checked.
+# Intervals as written in math: "[1, inf)" includes 1, "(0, 1]" excludes 0.
+SETTING_RANGES = {
+    "num_envs": "[1, inf)",
+    "iterations": "[1, inf)",
+    "checkpoint_every": "[1, inf)",
+    "keep_checkpoints": "[1, inf)",
+    "policy_history_every": "[0, inf)",  # 0: none kept
+    "env.kp": "(0, inf)",
+    "env.kd": "[0, inf)",
+    "env.action_scale": "(0, inf)",
+    "env.episode.max_steps": "[1, inf)",
+    "env.episode.phase_bins": "[1, inf)",
+    "env.command.c_max": "(0, inf)",
+    "env.command.resample_steps": "[1, inf)",
+    "env.command.curriculum_iterations": "(0, inf)",
+    "env.command.stand_threshold": "[0, inf)",
+    "env.command.tolerance": "(0, inf)",
+    "env.guidance.decay_base": "(0, 1]",
+    "env.guidance.decay_per": "(0, inf)",
+    "env.guidance.decay_floor": "[0, 1]",
+    "env.guidance.alpha_stop": "(0, inf)",
+    "env.guidance.command_gate": "[0, 1]",
+    "env.imitation_command_gate": "[0, 1]",
+    "env.physics_reward.sigma": "(0, inf)",
+    "env.physics_reward.beta": "[0, inf)",
+    "env.physics_reward.lam": "[0, inf)",
+    "env.sigmas.joint_imitation": "(0, inf)",
+    "env.sigmas.feet_imitation": "(0, inf)",
+    "env.sigmas.orientation_imitation": "(0, inf)",
+    "env.sigmas.lin_vel_tracking": "(0, inf)",
+    "env.sigmas.ang_vel_tracking": "(0, inf)",
+    "env.sigmas.lin_vel_tracking_wide": "[0, inf)",  # 0: the paper's single kernel
+    "env.noise.level": "[0, inf)",
+    "env.domain.friction": "(0, inf)",
+    "env.domain.kp_factor": "(0, inf)",
+    "env.domain.kd_factor": "[0, inf)",
+    "env.domain.push_interval": "[0, inf)",  # 0: no pushes
+    "learner.ppo.steps_per_env": "[1, inf)",
+    "learner.ppo.epochs": "[1, inf)",
+    "learner.ppo.minibatches": "[1, inf)",
+    "learner.ppo.gamma": "(0, 1]",
+    "learner.ppo.lam": "[0, 1]",
+    "learner.ppo.clip": "(0, inf)",
+    "learner.ppo.value_clip": "(0, inf)",
+    "learner.ppo.entropy_coef": "[0, inf)",
+    "learner.ppo.learning_rate": "(0, inf)",
+    "learner.ppo.lr_min": "(0, inf)",
+    "learner.ppo.lr_max": "(0, inf)",
+    "learner.ppo.desired_kl": "(0, inf)",
+    "learner.ppo.group_weights": "[0, inf)",
+    "learner.ppo.init_std": "(0, inf)",
+    "learner.ppo.mirror_coef": "[0, inf)",
 }
+ORDERED = ("env.domain.friction", "env.domain.added_mass", "env.domain.kp_factor", "env.domain.kd_factor")
+INTEGER_SETTINGS = ("num_envs", "iterations", "checkpoint_every", "keep_checkpoints", "policy_history_every")
 
 
-def check_run_counts(cfg: ExperimentConfig, source: str = "the config") -> None:
-    """Refuse a count of ``cfg`` below its least value (:data:`RUN_COUNTS`), naming ``source`` (a file or
-    the command line), the field and what was expected: 0 envs would fail deep inside the trainer, a
-    negative checkpoint interval would never save."""
-    for key, (least, meaning) in RUN_COUNTS.items():
-        value = getattr(cfg, key)
-        if not isinstance(value, int) or isinstance(value, bool) or value < least:
-            raise ConfigError(f"{source}: {key} = {value!r}; expected an integer >= {least} ({meaning})")
+def _inside(value: float, interval: str) -> bool:
+    low, high = (float(x) for x in interval[1:-1].split(","))
+    above = value > low if interval[0] == "(" else value >= low
+    below = value < high if interval[-1] == ")" else value <= high
+    return above and below
+
+
+def check_settings(cfg: ExperimentConfig, source: str = "the config") -> None:
+    """Refuse a setting of ``cfg`` outside its range (:data:`SETTING_RANGES`, :data:`ORDERED`), naming
+    ``source`` (a file or the run directory it is for), the field, its value and what was expected."""
+
+    def refuse(key, value, expected):
+        raise ConfigError(f"{source}: {key} = {value!r}; expected {expected}")
+
+    for key in INTEGER_SETTINGS:
+        value = field_at(cfg, key)
+        if not isinstance(value, int) or isinstance(value, bool):
+            refuse(key, value, "an integer")
+    for key, interval in SETTING_RANGES.items():
+        value = field_at(cfg, key)
+        entries = value if isinstance(value, tuple) else (value,)
+        if not all(_inside(float(x), interval) for x in entries):
+            refuse(key, value, f"{'each entry ' if isinstance(value, tuple) else ''}in {interval}")
+    for key in ORDERED:
+        low, high = field_at(cfg, key)
+        if low > high:
+            refuse(key, (low, high), "(low, high) with low <= high")
+    ppo = cfg.learner.ppo
+    if ppo.lr_min > ppo.lr_max:
+        refuse("learner.ppo.lr_min", ppo.lr_min, f"<= learner.ppo.lr_max ({ppo.lr_max!r})")
 
 
 def replace_fields(cfg, **changes):

@@ -32,7 +32,7 @@ from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
 from omnimimic_jax.experiment.config import (
     ExperimentConfig,
-    check_run_counts,
+    check_settings,
     config_differences,
     from_dict,
     to_dict,
@@ -338,7 +338,7 @@ def train_together(
     iteration. Returns each run's last metrics."""
     started = time.perf_counter()
     for cfg, run_dir in zip(cfgs, run_dirs, strict=True):
-        check_run_counts(cfg, f"the settings of {run_dir}")
+        check_settings(cfg, f"the settings of {run_dir}")
     runs = [_Run(cfg, run_dir) for cfg, run_dir in zip(cfgs, run_dirs, strict=True)]
     try:
         return _train_runs(runs, resume, started, time_limit)
