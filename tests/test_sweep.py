@@ -218,12 +218,16 @@ def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, 
         (out / "results.json").write_text(json.dumps({"grid9": grid9}))
 
     monkeypatch.setattr(sweep, "evaluate_run", fake_evaluate)
-    summary = sweep.main([*args, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
-    stamp = _sweep_stamp(tmp_path)
+    # Keeping exports from here on changes what the runs keep, not what they train: the same sweep goes on.
+    keep = ["--set", "policy_history_every=2"]
+    summary = sweep.main([*args, *keep, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
+    stamp = _sweep_stamp(tmp_path)  # one sweep: continued, not started again
     for row in summary["variants"]:
         continued = _policy(tmp_path / "sweeps" / NAME / stamp / row["label"])
         in_one_go = _policy(runs / "sweeps" / NAME / _sweep_stamp(runs) / row["label"])
         assert _close(continued, in_one_go, atol=1e-6)
+        kept = tmp_path / "sweeps" / NAME / stamp / row["label"] / "policy_history" / "iteration_00002"
+        assert _close(export_format.read_export(kept)[1], continued, atol=0.0)  # each variant's own
         assert row["evaluation"]["agreement"] == [90.0, 60.0, 85.0] and row["evaluation"]["grid9"] == 0.5
     assert len(evaluated) == 2
     table = (tmp_path / "sweeps" / NAME / stamp / "sweep.md").read_text()
@@ -232,7 +236,7 @@ def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, 
         and "| v0_base | 0.998 |" in table
     )
     assert "0.5000 | 90.0 | 60.0 | 85.0 |" in table
-    sweep.main([*args, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
+    sweep.main([*args, *keep, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
     assert len(evaluated) == 2  # finished and evaluated: nothing runs again
 
 
