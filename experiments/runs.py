@@ -12,6 +12,8 @@
     python -m experiments.runs unpack-sweep DEST PART [PART ...]   unpack a sweep pack (sweep.sh's
                                                                    OUT/sweep_NAME.tgz.partNN) into DEST,
                                                                    flat and ready to commit
+    python -m experiments.runs best SWEEP_DIR                      print the run directory of the sweep's
+                                                                   variant with the lowest Grid-9^3
 
 The first two answer as :func:`omnimimic_jax.experiment.progress.finished` and ``latest_run`` do (the latest
 run has the newest ``config.json``). The third lists what a pack of a sweep may leave behind: a finished
@@ -20,7 +22,10 @@ state is what makes a variant's pack 7 MB instead of 1. The fourth turns what a 
 into a folder of the repository: the sweep's ``sweep.json`` / ``sweep.md`` and one directory per variant
 (config, sessions, policy export, evaluation results, the metrics gzipped, and an unfinished variant's
 portable state), without the evaluation's per-chunk rollouts; ``experiments.sweep --summarize DEST`` then
-points the summary at its new place. The module imports no MJX, so a question costs about a second.
+points the summary at its new place. The fifth picks, among the variants of a sweep directory that hold
+a Grid-9^3 score (``evaluation/results.json``), the lowest: what a warm GPU machine evaluates next on the
+fine grid (``experiments/jobs/sweep_fine.sh``) without a person choosing in between. The module imports no
+MJX, so a question costs about a second.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from __future__ import annotations
 import argparse
 import gzip
 import io
+import json
 import shutil
 import sys
 import tarfile
@@ -49,6 +55,24 @@ def finished_states(directory: Path) -> list[Path]:
         if (run / PORTABLE_FILE).is_file() and (exported_iteration(run) or 0) >= target_iterations(run):
             out.append(run / PORTABLE_FILE)
     return out
+
+
+def best_variant(sweep_dir: Path) -> Path:
+    """The run directory in ``sweep_dir`` whose ``evaluation/results.json`` holds the lowest Grid-9^3 mean
+    (``grid9.mean``); ties go to the first in name order. Refuses a folder without evaluated variants."""
+    scored = []
+    for results in sorted(sweep_dir.glob("*/evaluation/results.json")):
+        try:
+            mean = json.loads(results.read_text())["grid9"]["mean"]
+        except (json.JSONDecodeError, KeyError, TypeError):
+            continue  # a variant not (yet) scored on Grid-9^3 is not a candidate
+        scored.append((float(mean), results.parent.parent.name, results.parent.parent))
+    if not scored:
+        raise SystemExit(
+            f"best: no variant in {sweep_dir} holds a Grid-9^3 score (*/evaluation/results.json, field "
+            "grid9.mean); evaluate them first (experiments.sweep --continue --evaluate grid9)"
+        )
+    return min(scored)[2]
 
 
 SKIPPED_IN_UNPACK = ("evaluation/chunks",)  # per-chunk grid rollouts: results.json holds their scores
@@ -115,7 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     ask_unpack = questions.add_parser("unpack-sweep", help="unpack a sweep pack into a new folder, flat")
     ask_unpack.add_argument("dest", type=Path, help="the new folder to write")
     ask_unpack.add_argument("parts", type=Path, nargs="+", help="OUT/sweep_NAME.tgz.part00 ..., in order")
+    ask_best = questions.add_parser("best", help="print the variant with the lowest Grid-9^3")
+    ask_best.add_argument("sweep_dir", type=Path, help="a sweep's directory (RUNS/sweeps/NAME/STAMP)")
     args = parser.parse_args(argv)
+    if args.question == "best":
+        print(best_variant(args.sweep_dir))
+        return 0
     if args.question == "unpack-sweep":
         dest = unpack_sweep(args.dest, args.parts)
         variants = sorted(p.parent.name for p in dest.glob("*/config.json"))

@@ -1,13 +1,14 @@
 """The GPU job scripts of ``experiments/jobs`` (the queue that one time-limited device call runs): their
 sequencing, resumes and packs, with a stand-in interpreter whose ``experiments.train`` advances each run
 by a fixed number of iterations and whose ``experiments.evaluate`` writes a results file. The questions
-the scripts ask of their runs (``experiments.runs finished``, ``latest`` and ``finished-states``) go to
-the real module."""
+the scripts ask of their runs (``experiments.runs finished``, ``latest``, ``finished-states`` and
+``best``) go to the real module."""
 
 from __future__ import annotations
 
 import dataclasses
 import gzip
+import json
 import os
 import shutil
 import subprocess
@@ -537,3 +538,89 @@ def test_artifacts_go_aside_for_a_device_call_and_come_back_whole(tmp_path):
     assert clash.returncode == 1 and "artifacts/ exists" in clash.stderr
     assert (tmp_path / "artifacts" / "run" / "policy.npz").exists()
     assert aside("sideways").returncode == 2
+
+
+# Stands in for python3 in sweep_fine.sh: -m experiments.runs is the real module; -m experiments.evaluate
+# RUN --protocols fine --out DIR merges a fine entry into DIR/results.json (as the real one keeps what it
+# finds there) and writes a chunk and the fine grid's plots, after FAKE_EVALUATION_S seconds if set.
+FAKE_FINE_PYTHON = f"""#!{sys.executable}
+import json, os, sys, time
+from pathlib import Path
+
+args = sys.argv[1:]
+if args[1] == "experiments.runs":
+    from experiments.runs import main
+    sys.exit(main(args[2:]))
+assert args[1] == "experiments.evaluate" and args[3:6] == ["--protocols", "fine", "--out"], args
+out = Path(args[6])
+(out / "chunks" / "fine").mkdir(parents=True, exist_ok=True)
+(out / "chunks" / "fine" / "0000.npy").write_bytes(b"chunk")
+time.sleep(float(os.environ.get("FAKE_EVALUATION_S", "0")))
+results = json.loads((out / "results.json").read_text()) if (out / "results.json").is_file() else {{}}
+results["fine"] = {{"all_gaits_agreement": [90.0, 86.0, 80.0], "run": Path(args[2]).name}}
+(out / "results.json").write_text(json.dumps(results))
+(out / "marginals.png").write_bytes(b"png")
+"""
+
+
+def _fine_call(tmp_path, runs, *variant, limit=60, **extra_env):
+    fake = tmp_path / "python"
+    fake.write_text(FAKE_FINE_PYTHON)
+    fake.chmod(0o755)
+    env = dict(os.environ, PYTHON=str(fake), PYTHONPATH=str(REPO), OUT=str(tmp_path / "out"), **extra_env)
+    script = [str(JOBS / "sweep_fine.sh"), str(limit), str(runs), "trot_pace_canter_pronk", *variant]
+    return subprocess.run(["bash", *script], env=env, capture_output=True, text=True, timeout=120)
+
+
+def _scored_sweep(runs: Path, scores: dict) -> Path:
+    """A sweep folder whose variants hold the given Grid-9^3 means (None: not evaluated)."""
+    sweep_dir = runs / "sweeps" / "trot_pace_canter_pronk" / "2026-12-24_00-00-00"
+    for label, mean in scores.items():
+        (sweep_dir / label / "evaluation").mkdir(parents=True)
+        (sweep_dir / label / "config.json").write_text("{}")
+        if mean is not None:
+            results = {"grid9": {"mean": mean, "per_gait": {}}}
+            (sweep_dir / label / "evaluation" / "results.json").write_text(json.dumps(results))
+    return sweep_dir
+
+
+def test_the_best_variant_is_the_lowest_grid9_of_those_scored(tmp_path):
+    """``experiments.runs best``: the lowest grid9.mean wins, a variant without the score is no candidate,
+    a tie goes to the first name; a sweep with no score is refused, naming the file and field."""
+    from experiments import runs as runs_cli
+
+    sweep_dir = _scored_sweep(tmp_path, {"v0_a": 0.31, "v1_b": 0.27, "v2_c": None, "v3_d": 0.27})
+    assert runs_cli.best_variant(sweep_dir) == sweep_dir / "v1_b"
+    empty = _scored_sweep(tmp_path / "other", {"v0_a": None})
+    with pytest.raises(SystemExit, match=r"results.json, field grid9.mean"):
+        runs_cli.best_variant(empty)
+
+
+def test_the_fine_grid_runs_on_the_best_variant_and_comes_back_as_one_file(tmp_path):
+    """sweep_fine.sh evaluates the variant with the lowest Grid-9^3 (or the one named) and packs its
+    evaluation/ without the chunks into OUT/fine_VARIANT.tgz, the grid9 entry kept beside the fine one;
+    stopped at LIMIT_S it still packs and says how to continue; no sweep, no scored variant and an
+    unknown variant are refused."""
+    runs = tmp_path / "runs"
+    sweep_dir = _scored_sweep(runs, {"v0_wide": 0.27, "v1_floor": 0.25})
+    done = _fine_call(tmp_path, runs)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "fine grid for v1_floor" in done.stdout
+    pack = tmp_path / "out" / "fine_v1_floor.tgz"
+    assert packed_names(pack) == {"evaluation", "evaluation/results.json", "evaluation/marginals.png"}
+    with tarfile.open(pack) as tar:
+        results = json.loads(tar.extractfile("evaluation/results.json").read())
+    assert results["grid9"]["mean"] == 0.25 and results["fine"]["run"] == "v1_floor"
+
+    named = _fine_call(tmp_path, runs, "v0_wide")
+    assert named.returncode == 0 and (tmp_path / "out" / "fine_v0_wide.tgz").is_file()
+
+    stopped = _fine_call(tmp_path, runs, "v0_wide", limit=1, FAKE_EVALUATION_S="30")
+    assert stopped.returncode == 124 and "the same command on this machine continues" in stopped.stdout
+    assert (sweep_dir / "v0_wide" / "evaluation" / "chunks" / "fine" / "0000.npy").is_file()
+
+    assert "no such variant" in _fine_call(tmp_path, runs, "v9_none").stderr
+    assert "no sweep of trot_pace_canter_pronk" in _fine_call(tmp_path, tmp_path / "nothing").stderr
+    _scored_sweep(tmp_path / "unscored", {"v0_a": None})
+    refused = _fine_call(tmp_path, tmp_path / "unscored")
+    assert refused.returncode != 0 and "holds a Grid-9^3 score" in refused.stderr

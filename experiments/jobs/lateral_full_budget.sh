@@ -20,6 +20,14 @@
 # every 400 iterations (policy_history/; added at iteration 1,173, so from 1,200), to find when a gait
 # loses its lateral response (decay 0.99's forward pronk had it at 600 and not at 2,400).
 #
+# The calls that finish it from the committed state (1,173 iterations; about 1,227 x 0.33 s = 405 s of
+# training plus a 58 s compile are left), each on the machine the one before left warm (30 s idle):
+#   1  STATE_DIR=.device_carry/state GRACE_S=35 OUT=$OUT lateral_full_budget.sh 520 runs --evaluate grid9
+#      (training stops by 520 s; grid9 runs in what is left, and is stopped at 555 s, packed either way)
+#   2  GRACE_S=150 OUT=$OUT lateral_full_budget.sh 30 runs --evaluate grid9;
+#      OUT=$OUT experiments/jobs/sweep_fine.sh 360 runs trot_pace_canter_pronk
+#      (grid9 for what call 1 left, then the fine grid for the variant with the lower Grid-9^3)
+#
 #   experiments/jobs/lateral_full_budget.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 set -u
 limit=${1:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
