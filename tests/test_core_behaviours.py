@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from omnimimic_jax.core import frames, settings
+from omnimimic_jax.core import frames, robot, settings
 from omnimimic_jax.core.observation import ACTOR_OBS_TERMS
 from omnimimic_jax.env import batch, config, go2
 from omnimimic_jax.env.state import DomainParams, EnvParams
@@ -43,6 +43,18 @@ def _rot_x(angle: float) -> jnp.ndarray:
 def test_each_failure_alone(base_z, rot, hips, expected):
     flags = go2.failure_flags(jnp.asarray(base_z), rot, jnp.asarray(hips), EPISODE)
     assert tuple(bool(f) for f in flags) == expected
+    # The same function on NumPy arrays (native MuJoCo's loop), at EpisodeConfig's default thresholds.
+    flags = robot.failure_flags(np.float64(base_z), np.asarray(rot), np.asarray(hips))
+    assert tuple(bool(f) for f in flags) == expected and isinstance(flags[0], np.bool_)
+
+
+def test_a_deep_crouch_that_clears_the_floor_is_not_a_fall():
+    # The shipped canter's launch from standing (native MuJoCo, command (1, 0, 0)): base origin 0.101 m,
+    # level, hips at 0.074 m: lowest corner 0.101 - 0.057 = 0.044 m > 0.005, hips > 0.05: no failure
+    # (native MuJoCo's old check, base origin below 0.12 m, counted it as a fall).
+    flags = robot.failure_flags(np.float64(0.101), np.eye(3), np.full(4, 0.074))
+    assert not any(flags)
+    assert EPISODE.base_height_min == robot.BASE_CONTACT_HEIGHT and EPISODE.tilt_cos_max == robot.TILT_COS_MAX
 
 
 def test_failure_corners_follow_the_rotation():

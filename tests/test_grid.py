@@ -67,6 +67,26 @@ def test_sim2sim_markdown_table():
     text = markdown(result)
     assert "| trot | 0.5000 | 0.100 / 0.200 / 0.300 | 1 | 0.6000 |" in text
     assert "27 commands" in text and "| mean | 0.5000 | | | 0.6000 |" in text
+    # A report from before --native-solver ran the converged setting, and says so.
+    assert "native solver 100 iterations, 50 line-search iterations (converged)" in text
+    mjx_like = markdown(result | {"native_solver": {"iterations": 2, "ls_iterations": 4}})
+    assert "native solver 2 iterations, 4 line-search iterations." in mjx_like
+
+
+def test_sim2sim_score_names_each_fall_and_the_solver_option_is_checked():
+    import argparse
+
+    from experiments.sim2sim import score, solver_setting
+
+    # Three commands, 60 steps; the second ends at step 55, the third runs out: one fall, at step 55.
+    commands = np.array([[0.0, 0.0, 0.0], [1.0, -1.0, 0.75], [0.0, 1.0, 0.0]])
+    velocity = np.zeros((60, 3, 3))
+    result = score(velocity, np.array([60, 55, 60]), commands)
+    assert result["falls"] == 1 and result["fallen"] == [{"command": [1.0, -1.0, 0.75], "step": 55}]
+    assert solver_setting("2,4") == (2, 4)
+    for bad in ("2", "2,4,8", "0,4", "a,b"):
+        with pytest.raises(argparse.ArgumentTypeError, match="ITERATIONS,LS_ITERATIONS"):
+            solver_setting(bad)
 
 
 def test_sim2sim_reads_a_run_directory(tmp_path, bank_dir):
@@ -84,8 +104,9 @@ def test_sim2sim_reads_a_run_directory(tmp_path, bank_dir):
         shutil.copy(shipped / name, run / "policy" / name)
     out = tmp_path / "sim2sim.json"
     args = [str(run), "--gaits", "trot", "--subset", "4", "--steps", "60", "--out", str(out)]
-    result = sim2sim.main([*args, "--bank", str(bank_dir)])
+    result = sim2sim.main([*args, "--bank", str(bank_dir), "--native-solver", "2,4"])
     assert result["policy"] == str(run / "policy") and result["commands"] == [[0.0, 0.0, 0.0]]
+    assert result["native_solver"] == {"iterations": 2, "ls_iterations": 4}
     assert set(result["gaits"]) == {"trot"} and json.loads(out.read_text())["steps"] == 60
     assert out.with_suffix(".md").is_file()
 

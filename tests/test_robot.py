@@ -69,6 +69,20 @@ def test_only_foot_spheres_collide_with_the_floor(scene):
     assert m.site(robot.IMU_SITE).id >= 0
 
 
+def test_failure_geometry_is_the_models(scene):
+    """The base box of robot.BASE_HALF_EXTENTS is the base body's box geom, and each hip body exists: the
+    failure check (robot.failure_flags) measures these, since only the feet collide with the floor."""
+    m = scene
+    base = m.body(robot.BASE_BODY).id
+    boxes = [
+        g for g in range(m.ngeom) if m.geom_bodyid[g] == base and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+    ]
+    assert len(boxes) == 1
+    np.testing.assert_allclose(m.geom_size[boxes[0]], robot.BASE_HALF_EXTENTS)
+    np.testing.assert_allclose(m.geom_pos[boxes[0]], 0.0)
+    assert [m.body(name).name for name in robot.HIP_BODIES] == ["FL_hip", "FR_hip", "RL_hip", "RR_hip"]
+
+
 def test_model_is_exactly_mirror_symmetric(scene):
     m = scene
     base = m.body(robot.BASE_BODY)

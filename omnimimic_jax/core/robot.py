@@ -50,6 +50,34 @@ SUBSTEPS = 4  # physics steps per control step
 
 FOOT_RADIUS = 0.022  # m, foot collision sphere
 GRAVITY = 9.81  # m/s^2, magnitude (MuJoCo default)
+BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visual geom)
+HIP_BODIES = tuple(f"{leg}_hip" for leg in LEGS)
+
+# What a fall is, in training (the env's episode end) and in native MuJoCo alike (EpisodeConfig's defaults).
+BASE_CONTACT_HEIGHT = 0.005  # m: the base box's lowest corner below this = base contact
+HIP_CONTACT_HEIGHT = 0.05  # m: a hip body below this = hip contact
+TILT_COS_MAX = -0.5  # projected gravity z above this = tilted beyond 60 degrees
+_BASE_CORNERS = np.array(np.meshgrid(*[[-1, 1]] * 3)).reshape(3, -1) * np.asarray(BASE_HALF_EXTENTS)[:, None]
+
+
+def failure_flags(
+    base_z,
+    rot,
+    hip_z,
+    base_height_min: float = BASE_CONTACT_HEIGHT,
+    hip_height_min: float = HIP_CONTACT_HEIGHT,
+    tilt_cos_max: float = TILT_COS_MAX,
+):
+    """The three failures that end an episode, each alone: (base contact, hip contact, tilt).
+
+    ``base_z`` (m) the base origin's height, ``rot`` [3, 3] the base-to-world rotation, ``hip_z`` [4] (m)
+    the hip bodies' heights, NumPy or JAX arrays (the flags are of the same kind, so the jitted env and
+    the native-MuJoCo loop share this). Base contact: the lowest of the base box's 8 corners (half
+    extents ``BASE_HALF_EXTENTS``) below ``base_height_min``; hip contact: a hip below
+    ``hip_height_min``; tilt: projected gravity's z (= -R[2, 2]) above ``tilt_cos_max`` (-0.5: tilted
+    beyond 60 degrees). A deep crouch whose base clears the floor is not a fall."""
+    base_lowest = (base_z + rot[2, :] @ _BASE_CORNERS).min()
+    return base_lowest < base_height_min, hip_z.min() < hip_height_min, -rot[2, 2] > tilt_cos_max
 
 
 def standing_base_height(model, data) -> float:

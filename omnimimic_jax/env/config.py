@@ -36,9 +36,10 @@ class EpisodeConfig:
     conditions: tuple[int, ...] = (0, 1, 2, 3)
     joint_noise: float = 0.05  # rad, uniform, on reference-state init
     standing_noise: float = 1.0  # scale of APEX's standing perturbation (0: exact default pose at rest)
-    base_height_min: float = 0.005  # m: lowest base-box corner below this = base contact (terminates)
-    hip_height_min: float = 0.05  # m: hip body below this = hip contact (terminates)
-    tilt_cos_max: float = -0.5  # terminate when projected gravity z exceeds this (tilt beyond 60 deg)
+    # Failures that terminate (robot.failure_flags; native MuJoCo's sim-to-sim counts falls by the defaults).
+    base_height_min: float = robot.BASE_CONTACT_HEIGHT  # m: lowest base-box corner below this = base contact
+    hip_height_min: float = robot.HIP_CONTACT_HEIGHT  # m: hip body below this = hip contact
+    tilt_cos_max: float = robot.TILT_COS_MAX  # projected gravity z above this: tilted beyond 60 deg
 
 
 @sweepable("sampler", "follow_reference")

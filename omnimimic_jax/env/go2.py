@@ -50,7 +50,6 @@ from omnimimic_jax.labels.events import LOADED_FRACTION
 from omnimimic_jax.motion.sources import GAITS
 
 CRITIC_OBS_SIZE = 81
-BASE_HALF_EXTENTS = (0.1881, 0.04675, 0.057)  # m, the base box of the Go2 (visual geom)
 CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
 
 
@@ -110,19 +109,9 @@ def load_shares(fz, total_fz, total_mass: float):
 
 
 def failure_flags(base_z, rot, hip_z, episode):
-    """The three failures that end an episode, each alone: (base contact, hip contact, tilt).
-
-    ``base_z`` (m) the base origin's height, ``rot`` [3, 3] the base-to-world rotation, ``hip_z`` [4] (m)
-    the hip bodies' heights. Base contact: the lowest corner of the base box (half extents
-    ``BASE_HALF_EXTENTS``) below ``episode.base_height_min``; hip contact: a hip below
-    ``episode.hip_height_min``; tilt: projected gravity's z (= -R[2, 2]) above ``episode.tilt_cos_max``
-    (-0.5: tilted beyond 60 degrees)."""
-    corners = np.array(np.meshgrid(*[[-1, 1]] * 3)).reshape(3, -1).T * np.asarray(BASE_HALF_EXTENTS)  # [8, 3]
-    base_lowest = jnp.min(base_z + jnp.asarray(corners) @ rot[2, :])
-    return (
-        base_lowest < episode.base_height_min,
-        jnp.min(hip_z) < episode.hip_height_min,
-        -rot[2, 2] > episode.tilt_cos_max,
+    """:func:`omnimimic_jax.core.robot.failure_flags` at the thresholds of ``episode`` (EpisodeConfig)."""
+    return robot.failure_flags(
+        base_z, rot, hip_z, episode.base_height_min, episode.hip_height_min, episode.tilt_cos_max
     )
 
 
@@ -149,7 +138,7 @@ class Go2Env:
         self.foot_sites = np.array([m.site(s).id for s in robot.FOOT_SITES])
         self.foot_bodies = np.array([m.site_bodyid[i] for i in self.foot_sites])
         self.base_body = m.body(robot.BASE_BODY).id
-        self.hip_bodies = np.array([m.body(f"{leg}_hip").id for leg in robot.LEGS])
+        self.hip_bodies = np.array([m.body(name).id for name in robot.HIP_BODIES])
         d = mujoco.MjData(m)
         mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
         mujoco.mj_forward(m, d)

@@ -20,8 +20,6 @@ from omnimimic_jax.policy.deploy import NumpyPolicy
 
 CONVERGED_ITERATIONS = 100
 CONVERGED_LS_ITERATIONS = 50
-TILT_COS_MAX = -0.5  # as the env: projected gravity z above this (tilt beyond 60 deg) is a fall
-BASE_HEIGHT_MIN = 0.12  # m: base origin below this is a fall (the env checks base/hip contact)
 
 
 @dataclasses.dataclass
@@ -37,6 +35,7 @@ class NativeSim:
         self.model.opt.iterations = self.iterations
         self.model.opt.ls_iterations = self.ls_iterations
         self.data = mujoco.MjData(self.model)
+        self.hip_bodies = np.array([self.model.body(name).id for name in robot.HIP_BODIES])
         if not np.isclose(self.model.opt.timestep, self.policy.control_dt / robot.SUBSTEPS):
             raise ValueError(
                 f"{robot.SCENE_XML}: timestep {self.model.opt.timestep} s, but the policy "
@@ -76,5 +75,9 @@ class NativeSim:
         return np.array([v[0], v[1], self.data.qvel[5]])
 
     def fallen(self) -> bool:
-        gravity_z = frames.projected_gravity(self.data.qpos[3:7])[2]
-        return bool(gravity_z > TILT_COS_MAX or self.data.qpos[2] < BASE_HEIGHT_MIN)
+        """A failure as training counts it (:func:`omnimimic_jax.core.robot.failure_flags` at the env's
+        default thresholds): base box or a hip at the floor, or tilted beyond 60 degrees. Only the feet
+        collide with the floor in this model, so the check is geometric in both engines."""
+        rot = frames.quat_to_matrix(self.data.qpos[3:7])  # as the env measures it
+        hip_z = self.data.xpos[self.hip_bodies, 2]
+        return bool(any(robot.failure_flags(self.data.qpos[2], rot, hip_z)))
