@@ -27,9 +27,12 @@ adds its scores to the summary; a variant already evaluated is not evaluated aga
 needs no state: a sweep carried from another machine without its variants' checkpoints and portable
 states (``experiments/jobs/sweep.sh`` packs a finished variant so) is finished by its policy exports,
 and is summarised and evaluated as it stands. ``--dry-run`` lists the variants it would train, with
-their values, and stops (check a job script's sweep before spending a GPU call on it). ``--summarize
-SWEEP_DIR`` rewrites a sweep's summary from its variants' directories as they stand (after evaluating
-them one by one, or after moving the sweep: its variants' ``metrics.jsonl.gz`` are read too).
+their values, and stops (check a job script's sweep before spending a GPU call on it); with
+``--continue`` it also finds the sweep that would be continued and checks each variant's saved config
+against this code's, as the real continuation does, saying where each stands (a sweep state carried to
+a GPU machine is checked on the CPU first, so a change that breaks its continuation costs no call).
+``--summarize SWEEP_DIR`` rewrites a sweep's summary from its variants' directories as they stand (after
+evaluating them one by one, or after moving the sweep: its variants' ``metrics.jsonl.gz`` are read too).
 """
 
 from __future__ import annotations
@@ -399,13 +402,15 @@ def main(argv: list[str] | None = None) -> dict:
         )
     for v in todo:  # before a dry run's list too: it is there to check a sweep before a GPU call
         check_settings(v.cfg, f"variant {v.label}")
-    if args.dry_run:
-        for v in todo:
-            print(f"{v.label}: {v.values}", flush=True)
-        return {"name": args.name, "variants": [{"label": v.label, "config": v.cfg} for v in todo]}
     spec = _spec(args)
     sweeps_dir = args.runs_dir / "sweeps" / args.name
     sweep_dir = latest_sweep(sweeps_dir, spec) if args.continue_latest else None
+    if args.dry_run:
+        for v in todo:
+            print(f"{v.label}: {v.values}", flush=True)
+        return {"name": args.name, "variants": [{"label": v.label, "config": v.cfg} for v in todo]} | (
+            _dry_continuation(sweep_dir, sweeps_dir, todo) if args.continue_latest else {}
+        )
     if sweep_dir is None:
         sweep_dir = runs_lib.new_run_dir(sweeps_dir)
     else:
@@ -474,6 +479,31 @@ def evaluate_run(run_dir: Path, protocols: list[str]) -> None:
     """``python -m experiments.evaluate RUN --protocols ... --out RUN/evaluation`` in its own process."""
     argv = [sys.executable, "-m", "experiments.evaluate", str(run_dir), "--protocols", *protocols]
     subprocess.run([*argv, "--out", str(run_dir / "evaluation")], check=True)
+
+
+def _dry_continuation(sweep_dir: Path | None, sweeps_dir: Path, todo: list[Variant]) -> dict:
+    """What ``--continue`` would do, checked as it would be and printed: the sweep it continues (each
+    variant's config against this code's, its iteration and whether its state is there) or a new one."""
+    if sweep_dir is None:
+        print(f"--continue: no sweep asked so under {sweeps_dir}: a new one would start", flush=True)
+        return {"continues": None}
+    print(f"--continue: would continue {sweep_dir}", flush=True)
+    standing = {}
+    for v in todo:
+        run = sweep_dir / v.label
+        _continued(run, v)
+        done = trained_iteration(run) or 0
+        if done >= v.cfg.iterations:
+            state = "finished"
+        elif saved_iteration(run) is not None:
+            state = "its state is here"
+        else:
+            state = "not started" if done == 0 else "NO STATE to resume from"
+        print(f"  {v.label}: iteration {done} of {v.cfg.iterations}, {state}; its config matches", flush=True)
+        standing[v.label] = done
+    runs = [sweep_dir / v.label for v in todo]
+    _refuse_lost_states(runs, [standing[v.label] for v in todo])
+    return {"continues": sweep_dir, "iterations": standing}
 
 
 def _continued(run_dir: Path, v: Variant) -> Variant:

@@ -307,6 +307,46 @@ def test_sweep_packs_in_parts_that_come_back_and_restore_on_another_machine(tmp_
     assert "over what a device call brings back" in out
 
 
+def test_a_dry_run_restores_the_state_and_asks_the_continuation_only(tmp_path):
+    """DRY_RUN=1: the parts of STATE_DIR are unpacked as for a call, then experiments.sweep is asked
+    --continue --dry-run with the job's options; nothing trains, nothing is packed."""
+    _sweep_call(tmp_path, tmp_path / "m1", tmp_path / "packs", variants=2, state_mb=0.1)
+    fake = tmp_path / "python"
+    recorder = f"#!{sys.executable}\nimport sys\nprint('asked', *sys.argv[1:])\n"
+    fake.write_text(recorder)
+    env = dict(os.environ, PYTHON=str(fake), OUT=str(tmp_path / "out"), STATE_DIR=str(tmp_path / "packs"))
+    env["DRY_RUN"] = "1"
+    script = [str(JOBS / "sweep.sh"), "60", str(tmp_path / "m2"), "trot_pace_canter_pronk", "--vary", "k=1,2"]
+    done = subprocess.run(["bash", *script], env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "restored 1 part(s) of sweep_trot_pace_canter_pronk.tgz" in done.stdout
+    runs = tmp_path / "m2"
+    assert (
+        f"asked -m experiments.sweep trot_pace_canter_pronk --runs-dir {runs} --continue --dry-run"
+        in done.stdout
+    )
+    assert (runs / "sweeps/trot_pace_canter_pronk/2026-12-21_00-00-00/v1/portable.npz").is_file()
+    assert not (tmp_path / "out").exists()
+
+
+COMMITTED_STATES = sorted((REPO / "artifacts").glob("**/state/sweep_trot_pace_canter_pronk.tgz.part00"))
+
+
+@pytest.mark.parametrize("part", COMMITTED_STATES, ids=lambda p: p.parent.parent.name)
+def test_a_committed_sweep_state_still_continues_with_this_code(part, tmp_path):
+    """A sweep state committed for the next GPU call (lateral_full_budget.sh's) continues with this code:
+    its variants' saved configs are the ones the job asks for, each with its state (a change to a
+    default that the run's config did not hold would be refused there, after a machine's start)."""
+    env = dict(os.environ, STATE_DIR=str(part.parent), DRY_RUN="1", PYTHON=sys.executable)
+    env["PYTHONPATH"] = str(REPO)
+    script = [str(JOBS / "lateral_full_budget.sh"), "520", str(tmp_path / "runs")]
+    done = subprocess.run(["bash", *script], env=env, capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "--continue: would continue" in done.stdout
+    standing = [line for line in done.stdout.splitlines() if "its config matches" in line]
+    assert len(standing) == 2 and all("its state is here" in line or "finished" in line for line in standing)
+
+
 def test_a_finished_sweep_packs_its_exports_without_the_states(tmp_path):
     """Twelve finished variants of 7.4 MB state (89 MB, more than a call brings back): their portable
     states stay behind, so the pack is one small part with every export, and nothing is refused."""

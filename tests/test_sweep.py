@@ -23,6 +23,7 @@ from experiments import runs as runs_cli
 from omnimimic_jax.core import settings
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.config import EnvConfig
+from omnimimic_jax.experiment.run import RunError
 from omnimimic_jax.learn.checkpoint import latest_run
 from omnimimic_jax.policy import export_format
 
@@ -269,6 +270,34 @@ def test_a_sweep_carried_without_its_states_is_finished_by_its_exports(
     ) as err:
         sweep.main(args)  # the variants train in lockstep: every one needs its state
     assert "entropy_coef-0.05 (exported at iteration 1)" in str(err.value)
+
+
+def test_a_dry_run_checks_the_sweep_it_would_continue(env_sweep, tmp_path, bank_dir, capsys):
+    """``--dry-run --continue`` names the sweep it would continue and where each variant stands, checks
+    each saved config against this code's as the continuation would (a mismatch is refused by field) and
+    writes nothing; with no such sweep it says a new one would start."""
+    runs, _ = env_sweep
+    stamp = _sweep_stamp(runs)
+    carried = tmp_path / "sweeps" / NAME / stamp
+    shutil.copytree(runs / "sweeps" / NAME / stamp, carried)
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    args = [NAME, *VARY, "--continue", "--dry-run", *_common(bank_dir, tmp_path, iterations=3)]
+    planned = sweep.main(args)
+    assert planned["continues"] == carried
+    assert planned["iterations"] == {"v0_base": 2, "v1_decay_base-0.9_entropy_coef-0.05": 2}
+    out = capsys.readouterr().out
+    assert f"--continue: would continue {carried}" in out
+    assert "v0_base: iteration 2 of 3, its state is here; its config matches" in out
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before  # nothing written
+    saved = carried / "v0_base" / "config.json"
+    config = json.loads(saved.read_text())
+    config["env"]["sigmas"]["joint_imitation"] = 0.5  # as if this code's default had moved
+    saved.write_text(json.dumps(config))
+    with pytest.raises(RunError, match=r"env.sigmas.joint_imitation \(run: 0.5, asked: 0.01\)"):
+        sweep.main(args)
+    fresh = sweep.main([NAME, *VARY, "--continue", "--dry-run", *_common(bank_dir, tmp_path / "none")])
+    assert fresh["continues"] is None and "a new one would start" in capsys.readouterr().out
+    assert not (tmp_path / "none").exists()
 
 
 def test_the_summary_reads_every_protocol_it_finds(tmp_path):

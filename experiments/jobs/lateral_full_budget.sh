@@ -22,6 +22,8 @@
 #
 # The calls that finish it from the committed state (1,173 iterations; about 1,227 x 0.33 s = 405 s of
 # training plus a 58 s compile are left), each on the machine the one before left warm (30 s idle):
+#   0  on the CPU first: DRY_RUN=1 STATE_DIR=.device_carry/state lateral_full_budget.sh 520 /tmp/check
+#      (the sweep it would continue, each variant's iteration, its config checked against this code's)
 #   1  STATE_DIR=.device_carry/state GRACE_S=35 OUT=$OUT lateral_full_budget.sh 520 runs --evaluate grid9
 #      (training stops by 520 s; grid9 runs in what is left, and is stopped at 555 s, packed either way)
 #   2  GRACE_S=150 OUT=$OUT lateral_full_budget.sh 30 runs --evaluate grid9;

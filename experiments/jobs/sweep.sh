@@ -19,8 +19,12 @@
 # call killed before the pack brings nothing back. Size the call's timeout to LIMIT_S + GRACE_S + about
 # 30 s (install, pack).
 #
+# DRY_RUN=1 restores STATE_DIR's parts the same way and asks experiments.sweep --continue --dry-run
+# instead: on the CPU before a call, it names the sweep the call would continue, where each variant
+# stands, and refuses a saved config this code would refuse, so such a mismatch costs no device time.
+#
 #   experiments/jobs/sweep.sh LIMIT_S RUNS_DIR NAME [experiments.sweep options: --vary ... --num-envs ...]
-#   (OUT=RUNS_DIR/packed, STATE_DIR unset, PYTHON=python3, GRACE_S=45)
+#   (OUT=RUNS_DIR/packed, STATE_DIR unset, PYTHON=python3, GRACE_S=45, DRY_RUN unset)
 set -u
 limit=${1:?usage: sweep.sh LIMIT_S RUNS_DIR NAME [sweep options]}
 runs=${2:?usage: sweep.sh LIMIT_S RUNS_DIR NAME [sweep options]}
@@ -30,10 +34,14 @@ out=${OUT:-$runs/packed}
 python=${PYTHON:-python3}
 export PYTHONUNBUFFERED=1
 export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
-mkdir -p "$runs" "$out"
+mkdir -p "$runs"
+[ -n "${DRY_RUN:-}" ] || mkdir -p "$out"
 parts=("${STATE_DIR:-/nonexistent}/sweep_$name.tgz.part"*)
 if [ -f "${parts[0]}" ]; then
   cat "${parts[@]}" | tar xzf - -C "$runs" && echo "restored ${#parts[@]} part(s) of sweep_$name.tgz"
+fi
+if [ -n "${DRY_RUN:-}" ]; then
+  exec "$python" -m experiments.sweep "$name" --runs-dir "$runs" --continue --dry-run "$@"
 fi
 log="$out/sweep_$name.log"
 grace=${GRACE_S:-45}
