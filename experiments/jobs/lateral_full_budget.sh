@@ -27,7 +27,7 @@
 #   1  STATE_DIR=.device_carry/state GRACE_S=35 OUT=$OUT lateral_full_budget.sh 520 runs --evaluate grid9
 #      (training stops by 520 s; grid9 runs in what is left, and is stopped at 555 s, packed either way)
 #   2  GRACE_S=150 OUT=$OUT lateral_full_budget.sh 30 runs --evaluate grid9;
-#      OUT=$OUT experiments/jobs/sweep_fine.sh 360 runs trot_pace_canter_pronk
+#      OUT=$OUT experiments/jobs/sweep_fine.sh 380 runs trot_pace_canter_pronk
 #      (grid9 for what call 1 left, then the fine grid for the variant with the lower Grid-9^3)
 #
 #   experiments/jobs/lateral_full_budget.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
