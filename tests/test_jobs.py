@@ -456,6 +456,37 @@ def test_the_full_budget_check_changes_one_thing_each_from_the_decay_099_run(tmp
         ] == [changed]
 
 
+@pytest.mark.parametrize(
+    "plan, expected",
+    [  # (lin_vel_tracking_wide, decay_floor, seed) of v0 and v1, as the pair's rule gives them
+        ("wide", [(1.0, 0.0, 1), (1.0, 0.3, 0)]),
+        ("floor", [(0.0, 0.3, 1), (1.0, 0.3, 0)]),
+        ("both", [(1.0, 0.3, 0), (1.0, 0.3, 1)]),
+    ],
+)
+def test_the_next_pair_builds_the_branch_its_plan_names(tmp_path, plan, expected):
+    """lateral_next_pair.sh PLAN: the decay-0.99 run with the pair's changes and seeds of that branch,
+    otherwise the pair's settings (envs, budget, I_c, kept exports); an unknown PLAN is refused."""
+    cfgs = [v["config"] for v in sweep_of("lateral_next_pair.sh", tmp_path, plan)]
+    got = [(c.env.sigmas.lin_vel_tracking_wide, c.env.guidance.decay_floor, c.seed) for c in cfgs]
+    assert got == expected
+    assert {c.env.guidance.decay_base for c in cfgs} == {0.99} and {c.policy_history_every for c in cfgs} == {
+        400
+    }
+    assert {(c.num_envs, c.iterations, c.env.command.curriculum_iterations) for c in cfgs} == {
+        (4096, 2400, 2000)
+    }
+    base = configs.requested("trot_pace_canter_pronk", ["env.guidance.decay_base=0.99"], num_envs=4096)
+    assert all(c.learner == base.learner for c in cfgs)
+
+
+def test_the_next_pair_refuses_a_plan_outside_the_rule(tmp_path):
+    done = subprocess.run(
+        ["bash", str(JOBS / "lateral_next_pair.sh"), "470", "runs", "gallop"], capture_output=True, text=True
+    )
+    assert done.returncode == 2 and "PLAN must be wide, floor or both" in done.stderr
+
+
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):
     vary = ["--vary", "env.guidance.decay_base=0.998,0.99", "--runs-dir", str(tmp_path), "--dry-run"]
     listed = sweep.main(["trot_pace_canter_pronk", *vary])["variants"]
