@@ -44,6 +44,7 @@ import numpy as np
 from experiments import cli
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import filmstrip, grid, metrics, paper, plots
 from omnimimic_jax.evaluation.qualitative import command_tracking
@@ -181,6 +182,24 @@ def default_protocols(backend: str) -> list[str]:
     return [p for p in PROTOCOLS if backend == "gpu" or p != "fine"]
 
 
+def earlier_results(path: Path) -> dict:
+    """What ``path`` (an OUT/results.json) holds from an earlier evaluation, or {} when there is none;
+    a file that is not a JSON object is refused by name (it is never merged over or overwritten)."""
+    if not path.is_file():
+        return {}
+    try:
+        saved = json.loads(path.read_text())
+        found = f"a JSON {type(saved).__name__}"
+    except json.JSONDecodeError as err:
+        saved, found = None, f"no JSON ({err})"
+    if not isinstance(saved, dict):
+        raise InputError(
+            f"{path}: not an experiments.evaluate results file: expected a JSON object of protocols, found "
+            f"{found}; move it aside and evaluate again (the grids' finished chunks beside it are reused)"
+        )
+    return saved
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0],
@@ -243,17 +262,16 @@ def main(argv: list[str] | None = None) -> dict:
         "num_envs": cfg.num_envs,
     }
     results_path = out / "results.json"
-    if results_path.is_file():  # keep what an earlier (partial) evaluation measured
-        results = json.loads(results_path.read_text()) | results
+    results = earlier_results(results_path) | results  # keep what an earlier (partial) evaluation measured
     timings = results.setdefault("seconds", {})
     # Each protocol's own commit and device: a results.json may merge evaluations of several calls.
     evaluated_at = results.setdefault("evaluated_at", {})
     for name in args.protocols:
         evaluated_at[name] = f"{results['commit']} on {results['device']}"
 
-    def save():
-        results_path.write_text(json.dumps(results, indent=1))
-        (out / "table.md").write_text(table_markdown(results))
+    def save():  # atomically: a call stopped mid-write (sweep.sh's TERM) leaves the last whole file
+        write_atomic(results_path, lambda fh: fh.write(json.dumps(results, indent=1).encode()))
+        write_atomic(out / "table.md", lambda fh: fh.write(table_markdown(results).encode()))
 
     if "reference" in args.protocols:
         t0 = time.perf_counter()

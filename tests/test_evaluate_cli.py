@@ -4,9 +4,11 @@ import dataclasses
 import json
 
 import numpy as np
+import pytest
 
 from experiments import configs, evaluate
 from omnimimic_jax.core import robot
+from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.experiment.config import common_reference_labels
 
 SHIPPED = robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk"
@@ -51,6 +53,21 @@ def test_grid_evaluation_writes_results_and_resumes(tmp_path, bank_dir, capsys):
     assert len(timing["chunks"]) == 2 and timing == g9["chunk_seconds"]
     assert timing["total"] == sum(c["seconds"] for c in timing["chunks"].values()) > 0
     assert json.loads((tmp_path / "results.json").read_text())["grid9"]["mean"] == g9["mean"]
+
+
+def test_a_results_file_that_is_not_one_is_refused_by_name(tmp_path, bank_dir):
+    """An OUT/results.json cut short (a call killed mid-write before writes were atomic) or of another
+    shape is refused, naming it, before anything runs; it is neither merged over nor overwritten."""
+    args = [str(SHIPPED), "--protocols", "grid9", "--grid9-values", "1", "1", "1", "--steps", "10"]
+    args += ["--out", str(tmp_path), "--bank", str(bank_dir)]
+    for text, found in (('{"grid9": {"mean"', "found no JSON"), ("[1, 2]", "found a JSON list")):
+        (tmp_path / "results.json").write_text(text)
+        with pytest.raises(
+            InputError, match=rf"results.json: not an experiments.evaluate results file.*{found}"
+        ):
+            evaluate.main(args)
+        assert (tmp_path / "results.json").read_text() == text
+    assert not (tmp_path / "chunks").exists()
 
 
 def test_fine_grid_writes_agreement_and_figures(tmp_path, bank_dir):
