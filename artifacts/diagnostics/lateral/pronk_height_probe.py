@@ -1,6 +1,6 @@
-"""python artifacts/diagnostics/lateral/pronk_height_probe.py OUT.json POLICY [...] [--prior D] (CPU).
+"""python artifacts/diagnostics/lateral/pronk_height_probe.py OUT.json POLICY [...] [--prior D] [--gait G]
 
-About 40 s a policy and setting.
+On the CPU, about 40 s a policy and setting.
 
 Why does a policy's pronk score a large base-height RMSE (h) in the reference protocol? Each policy runs
 the protocol's pronk rollouts (the evaluation env following the clip's own command, 16 start frames over
@@ -13,7 +13,10 @@ correlation with matching amplitude and period.
 ``--prior D`` runs the same rollouts again with the kinematic prior d_t Kp (q_ref - q) held at d_t = D
 (the guidance on, past every schedule's end, so alpha = 0: no physical residual), which the evaluation
 protocols leave off: does the prior, at a strength training could keep (the paper's schedule ends at
-0.32), pull a drifting hop back onto the clip's clock?"""
+0.32), pull a drifting hop back onto the clip's clock?
+
+``--gait canter`` (or any gait of the policy) asks the same of another gait's clips: its base height
+rises and falls once a stride, so a cadence that drifts from the clip's shows the same way."""
 
 import argparse
 import dataclasses
@@ -46,9 +49,9 @@ def hop_period(h: np.ndarray, dt: float) -> float:
     return round(float(peaks[0] * dt), 3) if peaks else float("nan")
 
 
-def probe(source: str, prior: float | None = None) -> list[dict]:
-    """Rows of the pronk rollouts of the export in ``source``: guidance off (the protocol), or with the
-    kinematic prior held at d_t = ``prior`` (the decay's floor, reached past the schedules' end)."""
+def probe(source: str, prior: float | None = None, gait_name: str = "pronk") -> list[dict]:
+    """Rows of the ``gait_name`` rollouts of the export in ``source``: guidance off (the protocol), or with
+    the kinematic prior held at d_t = ``prior`` (the decay's floor, reached past the schedules' end)."""
 
     def tracking_env(env_config):
         ev = reference_tracking_config(env_config)
@@ -56,7 +59,7 @@ def probe(source: str, prior: float | None = None) -> list[dict]:
 
     probed = shipped.load(guidance=prior is not None, source=source, env_config=tracking_env)
     env, actor = probed.env, probed.actor
-    gait = list(probed.env_config.gaits).index("pronk")
+    gait = list(probed.env_config.gaits).index(gait_name)
     frames = int(env.tables.num_frames[gait])
     rows = []
     for condition, clip in ((0, "forward"), (1, "reversed")):
@@ -73,6 +76,7 @@ def probe(source: str, prior: float | None = None) -> list[dict]:
         rows.append(
             {
                 "policy": source,
+                "gait": gait_name,
                 "prior_d_t": prior or 0.0,
                 "clip": clip,
                 "alive_fraction": round(float(alive.mean()), 3),
@@ -97,7 +101,15 @@ if __name__ == "__main__":
     parser.add_argument("out")
     parser.add_argument("policies", nargs="+")
     parser.add_argument("--prior", type=float, action="append", default=[], help="also with the prior at d_t")
+    parser.add_argument("--gait", default="pronk", help="the gait whose clips are probed (default pronk)")
     args = parser.parse_args()
-    rows = [row for source in args.policies for prior in (None, *args.prior) for row in probe(source, prior)]
+    rows = [
+        row
+        for source in args.policies
+        for prior in (None, *args.prior)
+        for row in probe(source, prior, args.gait)
+    ]
     with open(args.out, "w") as fh:
-        json.dump({"trajectories": TRAJECTORIES, "prior": args.prior, "rows": rows}, fh, indent=1)
+        json.dump(
+            {"trajectories": TRAJECTORIES, "gait": args.gait, "prior": args.prior, "rows": rows}, fh, indent=1
+        )
