@@ -5,13 +5,14 @@
 # diagnostics this README's tables are made of, each written into RUN:
 #   lateral_magnitude_probe.json  v_y / c_y per gait and clip at 0.25-1.5 m/s (all RUNs in one process)
 #   pronk_height_probe.json       pronk's height offset, amplitude, correlation and hop period
+#   canter_height_probe.json      the same for canter (its forward clip's phase lock, the x_ee bar)
 #   command_sensitivity.json      the action's response to each command entry
 #   advantage_probe.json          each reward group's slope in v_y at +1 m/s lateral
 #   sim2sim.json / .md            MJX against native MuJoCo, Grid-9^3 commands
 #   learning_report.json, curves.png, contact_patterns.png
 # and, where the run kept its exports (policy_history_every), the lateral-magnitude and pronk-height
 # probes of each kept iteration: lateral_magnitude_history.json, pronk_height_history.json.
-# About 6 min a RUN on 2 cores, plus 4-6 min for each protocol left undone and 80 s a kept export.
+# About 7 min a RUN on 2 cores, plus 4-6 min for each protocol left undone and 80 s a kept export.
 #
 #   artifacts/diagnostics/lateral/followup.sh RUN [RUN ...]
 set -eu
@@ -45,6 +46,7 @@ for run in "${runs[@]}"; do
     cp "${runs[0]}/lateral_magnitude_probe.json" "$run/lateral_magnitude_probe.json"
   fi
   "$python" pronk_height_probe.py "$run/pronk_height_probe.json" "$run"
+  "$python" pronk_height_probe.py "$run/canter_height_probe.json" "$run" --gait canter
   "$python" command_sensitivity_probe.py "$run/command_sensitivity.json" "$run"
   "$python" advantage_probe.py "$run/advantage_probe.json" "$run"
   (cd "$here/../../.." && "$python" -m experiments.sim2sim "$run" --out "$run/sim2sim.json" &&
