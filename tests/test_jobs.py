@@ -445,6 +445,7 @@ def test_the_full_budget_check_changes_one_thing_each_from_the_decay_099_run(tmp
     }
     assert all(c.env.guidance.enabled and c.learner.ppo.group_weights == (0.5, 0.5) for c in cfgs)
     assert {c.policy_history_every for c in cfgs} == {400}  # what it keeps, not what it trains
+    assert {c.checkpoint_every for c in cfgs} == {200}  # the same: half the saves a call pays for
     # Against the decay-0.99 run (the full method with that one override), each differs in one field.
     base = configs.requested("trot_pace_canter_pronk", ["env.guidance.decay_base=0.99"], num_envs=4096)
     for cfg, changed in zip(cfgs, ("sigmas", "guidance"), strict=True):
@@ -470,9 +471,8 @@ def test_the_next_pair_builds_the_branch_its_plan_names(tmp_path, plan, expected
     cfgs = [v["config"] for v in sweep_of("lateral_next_pair.sh", tmp_path, plan)]
     got = [(c.env.sigmas.lin_vel_tracking_wide, c.env.guidance.decay_floor, c.seed) for c in cfgs]
     assert got == expected
-    assert {c.env.guidance.decay_base for c in cfgs} == {0.99} and {c.policy_history_every for c in cfgs} == {
-        400
-    }
+    assert {c.env.guidance.decay_base for c in cfgs} == {0.99}
+    assert {(c.policy_history_every, c.checkpoint_every) for c in cfgs} == {(400, 200)}
     assert {(c.num_envs, c.iterations, c.env.command.curriculum_iterations) for c in cfgs} == {
         (4096, 2400, 2000)
     }

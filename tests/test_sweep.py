@@ -219,8 +219,9 @@ def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, 
         (out / "results.json").write_text(json.dumps({"grid9": grid9}))
 
     monkeypatch.setattr(sweep, "evaluate_run", fake_evaluate)
-    # Keeping exports from here on changes what the runs keep, not what they train: the same sweep goes on.
-    keep = ["--set", "policy_history_every=2"]
+    # Keeping exports (and checkpoints) from here on changes what the runs keep, not what they train: the
+    # same sweep goes on.
+    keep = ["--set", "policy_history_every=2", "--set", "checkpoint_every=1"]
     summary = sweep.main([*args, *keep, *_common(bank_dir, tmp_path, iterations=2), "--evaluate", "grid9"])
     stamp = _sweep_stamp(tmp_path)  # one sweep: continued, not started again
     for row in summary["variants"]:
@@ -229,6 +230,8 @@ def test_a_sweep_continues_exactly_and_reports_evaluations(env_sweep, tmp_path, 
         assert _close(continued, in_one_go, atol=1e-6)
         kept = tmp_path / "sweeps" / NAME / stamp / row["label"] / "policy_history" / "iteration_00002"
         assert _close(export_format.read_export(kept)[1], continued, atol=0.0)  # each variant's own
+        saved = json.loads((tmp_path / "sweeps" / NAME / stamp / row["label"] / "config.json").read_text())
+        assert (saved["policy_history_every"], saved["checkpoint_every"]) == (2, 1)  # the new keeping
         assert row["evaluation"]["agreement"] == [90.0, 60.0, 85.0] and row["evaluation"]["grid9"] == 0.5
     assert len(evaluated) == 2
     table = (tmp_path / "sweeps" / NAME / stamp / "sweep.md").read_text()
@@ -381,8 +384,9 @@ def test_a_moved_sweep_is_summarized_from_its_run_directories(env_sweep, tmp_pat
 
 
 def test_a_setting_of_what_runs_keep_does_not_make_another_sweep():
-    """--continue finds a sweep by its options; policy_history_every changes only what its runs keep, so
-    a sweep under way may be continued with it (each run's --continue accepts it too)."""
+    """--continue finds a sweep by its options; policy_history_every, checkpoint_every and keep_checkpoints
+    change only what its runs keep, so a sweep under way may be continued with them (each run's
+    --continue accepts them too)."""
 
     def spec(*settings):
         args = argparse.Namespace(
@@ -398,6 +402,7 @@ def test_a_setting_of_what_runs_keep_does_not_make_another_sweep():
 
     base = spec("env.guidance.decay_base=0.99")
     assert spec("env.guidance.decay_base=0.99", "policy_history_every=400") == base
+    assert spec("env.guidance.decay_base=0.99", "checkpoint_every=200", "keep_checkpoints=2") == base
     assert spec("env.guidance.decay_base=0.995") != base
 
 

@@ -20,15 +20,19 @@
 # every 400 iterations (policy_history/; added at iteration 1,173, so from 1,200), to find when a gait
 # loses its lateral response (decay 0.99's forward pronk had it at 600 and not at 2,400).
 #
-# The calls that finish it from the committed state (1,173 iterations; about 1,227 x 0.33 s = 405 s of
-# training plus a 58 s compile are left), each on the machine the one before left warm (30 s idle):
-#   0  on the CPU first: DRY_RUN=1 STATE_DIR=.device_carry/state lateral_full_budget.sh 520 /tmp/check
+# The calls that finish it from the committed state, each on the machine the one before left warm (30 s
+# idle). The first call's 520 s bought 1,173 iterations: 20.5 s to be ready, a 58.5 s compile, 387 s of
+# iterations (median 0.330 s) and 54 s outside them, the checkpoints (12, about 4.5 s each, both
+# variants); so the 1,227 left take about 25 + 58.5 + 405 s and, at checkpoint_every 200 (a setting of
+# what a run keeps, which --continue may change), about 30 s of saves: 520 s, inside one call of 545.
+#   0  on the CPU first: DRY_RUN=1 STATE_DIR=.device_carry/state lateral_full_budget.sh 545 /tmp/check
 #      (the sweep it would continue, each variant's iteration, its config checked against this code's)
-#   1  STATE_DIR=.device_carry/state GRACE_S=35 OUT=$OUT lateral_full_budget.sh 520 runs --evaluate grid9
-#      (training stops by 520 s; grid9 runs in what is left, and is stopped at 555 s, packed either way)
-#   2  GRACE_S=150 OUT=$OUT lateral_full_budget.sh 30 runs --evaluate grid9;
+#   1  STATE_DIR=.device_carry/state OUT=$OUT lateral_full_budget.sh 545 runs
+#      (no evaluation: the call's 600 s hold the wheels' install, 545 s and the pack, not a grid9 too)
+#   2  GRACE_S=120 OUT=$OUT lateral_full_budget.sh 60 runs --evaluate grid9;
 #      OUT=$OUT experiments/jobs/sweep_fine.sh 380 runs trot_pace_canter_pronk
-#      (grid9 for what call 1 left, then the fine grid for the variant with the lower Grid-9^3)
+#      (what training call 1 left, if any, from the warm compile cache; grid9 for both, about 45 s each;
+#      then the fine grid for the variant with the lower Grid-9^3: at most 180 + 380 s and two packs)
 #
 #   experiments/jobs/lateral_full_budget.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 set -u
@@ -36,7 +40,7 @@ limit=${1:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 shift 2
 exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
-  --set env.guidance.decay_base=0.99 --set policy_history_every=400 \
+  --set env.guidance.decay_base=0.99 --set policy_history_every=400 --set checkpoint_every=200 \
   --vary 'env.sigmas.lin_vel_tracking_wide=1.0,0.0' \
   --vary 'env.guidance.decay_floor=0.0,0.3' \
   "$@"

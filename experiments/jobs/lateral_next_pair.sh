@@ -33,4 +33,4 @@ case "$plan" in
     ;;
 esac
 exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
-  --set env.guidance.decay_base=0.99 --set policy_history_every=400 "${vary[@]}" "$@"
+  --set env.guidance.decay_base=0.99 --set policy_history_every=400 --set checkpoint_every=200 "${vary[@]}" "$@"
