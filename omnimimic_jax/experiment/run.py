@@ -472,7 +472,8 @@ def new_run_dir(experiment_dir: Path) -> Path:
 # Fields that change what a run keeps, not what it trains (a sweep asked with another value is the same
 # sweep), and the fields a resumed or continued run may change: those, the total iterations and where the
 # bank is read from. A checkpoint costs a K = 2 sweep about 4.5 s on an H100 (both variants' Orbax state,
-# export and portable state), so a time-limited call may ask fewer of them.
+# export and portable state; inferred: the pair's first call spent 54 s outside its iterations over 12
+# saves), so a time-limited call may ask fewer of them.
 KEEPING_ONLY = ("policy_history_every", "checkpoint_every", "keep_checkpoints")
 RESUME_MAY_CHANGE = ("iterations", "bank_dir", *KEEPING_ONLY)
 
