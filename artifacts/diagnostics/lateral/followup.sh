@@ -10,6 +10,7 @@
 #   advantage_probe.json          each reward group's slope in v_y at +1 m/s lateral
 #   sim2sim.json / .md            MJX against native MuJoCo, Grid-9^3 commands
 #   learning_report.json, curves.png, contact_patterns.png
+# and, last, the pair's decision rule read off those files for every RUN (pair_rule.py; printed).
 # and, where the run kept its exports (policy_history_every), the lateral-magnitude and pronk-height
 # probes of each kept iteration: lateral_magnitude_history.json, pronk_height_history.json.
 # About 7 min a RUN on 2 cores, plus 4-6 min for each protocol left undone and 80 s a kept export.
@@ -57,3 +58,4 @@ for run in "${runs[@]}"; do
     "$python" pronk_height_probe.py "$run/pronk_height_history.json" "${kept[@]}"
   fi
 done
+"$python" pair_rule.py "${runs[@]}"
