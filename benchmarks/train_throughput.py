@@ -165,7 +165,7 @@ def phase_functions(trainer) -> dict:
     def update(s, mb, r):
         key = jax.random.PRNGKey(1)
         return trainer.update(
-            s.params, s.opt_state, s.learning_rate, mb, s.params.log_std, key, r.learner.ppo
+            s.params, s.opt_state, s.learning_rate, mb, s.params.log_std, key, s.actor_stats, r.learner.ppo
         )[0]
 
     def shuffles(mb, r):

@@ -178,7 +178,6 @@ def test_the_shuffle_keeps_each_samples_fields_together():
     i = jnp.arange(n, dtype=jnp.float32)
     data = ppo.Minibatch(
         obs=jnp.tile(i[:, None], (1, 49)),
-        mirrored_obs=jnp.tile(i[:, None] - 0.5, (1, 49)),
         critic_obs=jnp.tile(i[:, None] + 0.5, (1, 81)),
         action=jnp.tile(i[:, None] * 2, (1, 12)),
         log_prob=i * 3,
@@ -192,7 +191,6 @@ def test_the_shuffle_keeps_each_samples_fields_together():
     idx = np.asarray(mb.obs[..., 0])  # [M, size]: the original index of every sample
     assert sorted(idx.ravel().tolist()) == list(range(n))
     np.testing.assert_array_equal(np.asarray(mb.critic_obs[..., 3]), idx + 0.5)
-    np.testing.assert_array_equal(np.asarray(mb.mirrored_obs[..., 5]), idx - 0.5)
     np.testing.assert_array_equal(np.asarray(mb.action[..., 7]), idx * 2)
     np.testing.assert_array_equal(np.asarray(mb.log_prob), idx * 3)
     np.testing.assert_array_equal(np.asarray(mb.mean[..., 0]), idx * 4)
@@ -213,8 +211,10 @@ def test_projected_gravity_is_what_the_tilt_failure_reads():
 
 def test_the_mirror_loss_alone_moves_the_actor_toward_symmetry(trot_env):
     """A zero-advantage update leaves the actor untouched without the mirror loss (the surrogate has no
-    gradient) and, with it, lowers (mu(M_o o) - M_a mu(o))^2 on the batch."""
+    gradient) and, with it, lowers (mu(M_o o) - M_a mu(o))^2 on the batch (the update reflects and
+    normalizes each minibatch's observations itself; unit statistics here, so normalized = observed)."""
     from omnimimic_jax.core.observation import reflect_observation
+    from omnimimic_jax.learn import normalizer
     from omnimimic_jax.learn.trainer import LearnerConfig, Trainer
 
     n = 96
@@ -230,7 +230,6 @@ def test_the_mirror_loss_alone_moves_the_actor_toward_symmetry(trot_env):
         mean = trainer.actor.apply(params.actor, obs)
         data = ppo.Minibatch(
             obs=obs,
-            mirrored_obs=mirrored_obs,
             critic_obs=jnp.zeros((n, 81)),
             action=mean,
             log_prob=jnp.zeros(n),
@@ -239,9 +238,9 @@ def test_the_mirror_loss_alone_moves_the_actor_toward_symmetry(trot_env):
             values=jnp.zeros((2, n)),
             returns=jnp.zeros((2, n)),
         )
-        new, _, _, parts, _ = trainer.update(
-            params, trainer.optimizer.init(params), jnp.float32(1e-4), data, params.log_std, key
-        )
+        stats = normalizer.init_stats(49)
+        opt = trainer.optimizer.init(params)
+        new, _, _, parts, _ = trainer.update(params, opt, jnp.float32(1e-4), data, params.log_std, key, stats)
 
         def loss(p, actor=trainer.actor):
             return float(ppo.mirror_loss(actor.apply(p.actor, mirrored_obs), actor.apply(p.actor, obs)))

@@ -43,7 +43,6 @@ def test_ppo_loss_on_a_hand_built_batch():
     old_lp = networks.gaussian_log_prob(old_mean, log_std, action)
     batch = ppo.Minibatch(
         obs=jnp.zeros((2, 49)),
-        mirrored_obs=jnp.zeros((2, 49)),
         critic_obs=jnp.zeros((2, 81)),
         action=action,
         log_prob=old_lp + jnp.log(1.5),

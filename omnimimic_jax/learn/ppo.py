@@ -117,8 +117,9 @@ def adapt_learning_rate(lr, kl, config: PPOConfig):
 class Minibatch:
     """One minibatch of N samples; values and returns per group (style, task)."""
 
-    obs: jnp.ndarray  # [N, 49] normalized actor observations
-    mirrored_obs: jnp.ndarray  # [N, 49] the same of the mirror-image observation (for the mirror loss)
+    # [N, 49] actor observations as observed: the update normalizes each minibatch's (and, for the mirror
+    # loss, their mirror images') with the iteration's statistics, so no mirrored copy is gathered
+    obs: jnp.ndarray
     critic_obs: jnp.ndarray  # [N, 81] normalized critic observations
     action: jnp.ndarray  # [N, 12]
     log_prob: jnp.ndarray  # [N] under the rollout policy

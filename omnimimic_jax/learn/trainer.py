@@ -311,7 +311,14 @@ class Trainer:
         flat = self.minibatch_source(state, traj, cfg)
         key, k_update = jax.random.split(key)
         params, opt_state, lr, loss_parts, kl = self.update(
-            state.params, state.opt_state, state.learning_rate, flat, state.params.log_std, k_update, cfg
+            state.params,
+            state.opt_state,
+            state.learning_rate,
+            flat,
+            state.params.log_std,
+            k_update,
+            state.actor_stats,
+            cfg,
         )
 
         new_state = state.replace(
@@ -330,7 +337,8 @@ class Trainer:
         return new_state, _iteration_metrics(state, traj, sched, params, lr, loss_parts, kl, amp_metrics)
 
     def minibatch_source(self, state: TrainState, traj: Transition, cfg) -> ppo.Minibatch:
-        """The iteration's ``[steps * envs]`` samples for the update: normalized observations, actions,
+        """The iteration's ``[steps * envs]`` samples for the update: actor observations as observed
+        (:meth:`update` normalizes them), normalized critic observations, actions,
         the advantages of the two groups combined with their weights (Eq. 12), and per group values and
         returns of GAE with the time-out bootstrap (``[2, steps * envs]``)."""
         values_of = jax.vmap(lambda c: self.values(state.params, state.critic_stats, c))
@@ -350,10 +358,8 @@ class Trainer:
             returns.append(ret)
         combined = ppo.combine_advantages(advantages, cfg.group_weights)
         n = cfg.steps_per_env * self.num_envs
-        mirrored = reflect_observation(traj.obs, self.env.actor_obs_terms)
         return ppo.Minibatch(
-            obs=normalizer.normalize(state.actor_stats, traj.obs).reshape(n, -1),
-            mirrored_obs=normalizer.normalize(state.actor_stats, mirrored).reshape(n, -1),
+            obs=traj.obs.reshape(n, -1),
             critic_obs=normalizer.normalize(state.critic_stats, traj.critic_obs).reshape(n, -1),
             action=traj.action.reshape(n, -1),
             log_prob=traj.log_prob.reshape(n),
@@ -394,21 +400,28 @@ class Trainer:
         )
         return traj, amp_state, metrics
 
-    def update(self, params: Params, opt_state, lr, data: ppo.Minibatch, old_log_std, key, cfg=None):
+    def update(
+        self, params: Params, opt_state, lr, data: ppo.Minibatch, old_log_std, key, actor_stats, cfg=None
+    ):
         """``epochs`` passes over ``minibatches`` shuffled minibatches; the learning rate adapts to the KL
-        of the current policy from the rollout policy, checked before every minibatch step. ``cfg``: the
-        run's (traced) PPO settings, default the trainer's own."""
+        of the current policy from the rollout policy, checked before every minibatch step. Each
+        minibatch's observations are normalized with ``actor_stats`` (the rollout's statistics).
+        ``cfg``: the run's (traced) PPO settings, default the trainer's own."""
         cfg = self.config.ppo if cfg is None else cfg
         n = data.action.shape[0]
         size = n // cfg.minibatches
 
+        def mirror_loss(p: Params, obs, mean):
+            mirrored = normalizer.normalize(actor_stats, reflect_observation(obs, self.env.actor_obs_terms))
+            return ppo.mirror_loss(self.actor.apply(p.actor, mirrored), mean)
+
         def loss_fn(p: Params, mb: ppo.Minibatch):
-            mean = self.actor.apply(p.actor, mb.obs)
-            # The mirror loss costs a second actor pass: only where it counts (a sweep's variants,
-            # vmapped, compute both branches).
+            mean = self.actor.apply(p.actor, normalizer.normalize(actor_stats, mb.obs))
+            # The mirror loss costs a reflection and a second actor pass: only where it counts (a sweep's
+            # variants, vmapped, compute both branches).
             mirror = jax.lax.cond(
                 cfg.mirror_coef > 0,
-                lambda: ppo.mirror_loss(self.actor.apply(p.actor, mb.mirrored_obs), mean),
+                lambda: mirror_loss(p, mb.obs, mean),
                 lambda: jnp.zeros((), mean.dtype),
             )
             values = jnp.stack(
@@ -457,7 +470,6 @@ def minibatch_at(data: ppo.Minibatch, idx) -> ppo.Minibatch:
 
     return data.replace(
         obs=samples(data.obs),
-        mirrored_obs=samples(data.mirrored_obs),
         critic_obs=samples(data.critic_obs),
         action=samples(data.action),
         log_prob=samples(data.log_prob),
