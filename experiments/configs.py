@@ -46,7 +46,7 @@ def full_method() -> ExperimentConfig:
 
 # What each variant changes relative to the full method (tests compare the configs field by field).
 NO_DMA = {
-    "env.episode.conditions": (0, 1),  # forward and time-reversed references only: no reflection
+    "env.episode.condition_mask": (1.0, 1.0, 0.0, 0.0),  # forward and time-reversed references only
     "env.guidance.physical_residual": False,  # kinematic prior only (no physical labels)
     "env.physics_reward.enabled": False,
 }
@@ -103,7 +103,7 @@ VARIANT_CHANGES = {
 def _tracking(gait: str) -> dict:
     return {
         "env.gaits": (gait,),
-        "env.episode.conditions": (0,),
+        "env.episode.condition_mask": (1.0, 0.0, 0.0, 0.0),  # the forward clip only
         "env.command.follow_reference": True,
         "env.command.stand_threshold": 0.0,  # slow reference frames are tracked, not stood still
         "env.reference_observation": True,

@@ -25,8 +25,9 @@ replay buffer (under 16 MB), for runs longer than one machine's lease. Copy ``co
 directory: with no Orbax checkpoint there the run continues from the portable state, with fresh env
 states (so not bit for bit).
 
-Several NAMEs that differ only in their clips or label banks (``tracking_trot tracking_pace
-tracking_canter tracking_pronk``; ``data_r1 data_r2``) train together as one vmapped program on one device
+Several NAMEs that differ only in their clips or label banks or in numeric settings (``tracking_trot
+tracking_pace tracking_canter tracking_pronk``; ``data_r1 data_r2 ablation_c``) train together as one vmapped
+program on one device
 (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`), each in its own run directory as above; they
 advance in lockstep, so ``--continue`` chains them as one.
 """
@@ -57,8 +58,8 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
         nargs="+",
         metavar="NAME",
         help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}; several NAMEs that differ only in "
-        "their clips or label banks (tracking_trot tracking_pace ...; data_r1 data_r2) train together as "
-        "one program on one device",
+        "their clips or label banks or in numeric settings (tracking_trot tracking_pace ...; data_r1 data_r2 "
+        "ablation_c) train together as one program on one device",
     )
     parser.add_argument("--resume", type=Path, help="run directory to continue (one NAME)")
     cli.add_run_options(

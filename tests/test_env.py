@@ -86,7 +86,7 @@ def test_motion_transitions_chain_and_match_the_reference_at_a_reset(trot_env):
 
 def test_reset_balances_conditions_within_progress_bins(trot_env):
     env, tables = trot_env["env"], trot_env["tables"]
-    refs = jax.vmap(lambda k: env._sample_reference(tables, k))(
+    refs = jax.vmap(lambda k: env._sample_reference(env.config, tables, k))(
         jax.random.split(jax.random.PRNGKey(7), 16_000)
     )
     cond, frame = np.asarray(refs.condition), np.asarray(refs.frame)

@@ -59,15 +59,38 @@ def test_ablation_chain_adds_one_component_at_a_time():
     assert like_apex == apex
 
 
-def test_condition_restriction_in_resets(trot_env):
-    cfg = dataclasses.replace(
-        trot_env["config"], episode=dataclasses.replace(trot_env["config"].episode, conditions=(0, 1))
-    )
+@pytest.mark.parametrize(
+    "mask, drawn",
+    [((1.0, 1.0, 0.0, 0.0), {0, 1}), ((1.0, 0.0, 1.0, 0.0), {0, 2}), ((0.0, 0.0, 0.0, 1.0), {3})],
+)
+def test_condition_restriction_in_resets(trot_env, mask, drawn):
+    episode = dataclasses.replace(trot_env["config"].episode, condition_mask=mask)
+    cfg = dataclasses.replace(trot_env["config"], episode=episode)
+    assert episode.conditions == tuple(sorted(drawn))
     env = go2.Go2Env(cfg, trot_env["tables"])
     dr = config.DomainRandomizationConfig()
     params = batch.make_params(jax.random.PRNGKey(0), 64, dr, trot_env["params"].progress)
     state = jax.jit(batch.batched_reset(env))(params, jax.random.split(jax.random.PRNGKey(1), 64))
-    assert set(np.asarray(state.ref.condition).tolist()) == {0, 1}
+    assert set(np.asarray(state.ref.condition).tolist()) == drawn
+
+
+def test_a_config_saved_with_a_list_of_conditions_reads_as_its_mask():
+    """Configs saved before condition_mask (every committed run's) list the conditions' indices."""
+    saved = configs.to_dict(configs.get("ablation_c"))
+    saved["env"]["episode"] = {k: v for k, v in saved["env"]["episode"].items() if k != "condition_mask"} | {
+        "conditions": [0, 1]
+    }
+    cfg = configs.from_dict(saved)
+    assert cfg.env.episode.condition_mask == (1.0, 1.0, 0.0, 0.0) and cfg == configs.get("ablation_c")
+
+
+@pytest.mark.parametrize("mask", [(1.0, 0.5, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0), (2.0, 1.0, 1.0, 1.0)])
+def test_a_condition_mask_of_other_than_zeros_and_ones_or_of_none_is_refused(mask):
+    cfg = configs.replace_fields(
+        configs.get("trot_pace_canter_pronk"), **{"env.episode.condition_mask": mask}
+    )
+    with pytest.raises(InputError, match=r"env.episode.condition_mask = .*expected"):
+        check_settings(cfg, "test")
 
 
 def test_label_variant_is_checked(bank_dir):
@@ -109,12 +132,14 @@ def test_data_variants_train_together_with_the_full_method(bank_dir):
     # One bank here, so one copy of its tables serves the three (with their own banks they are stacked [3]).
     assert stacked.num_policies == 3 and stacked.run_axes.tables.qpos is None
     assert stacked.run_params.tables.qpos.shape == stacked.trainers[0].env.tables.qpos.shape
-    # An ablation changes the env's structure (its reference conditions): it does not stack.
-    ablation = dataclasses.replace(cfgs[0], env=configs.get("ablation_c").env)
-    with pytest.raises(
-        ValueError, match=r"differs from trainer 0 in structural setting\(s\) env.episode.conditions"
-    ):
-        StackedTrainer([run_lib.build_trainer(cfgs[0]), run_lib.build_trainer(ablation)])
+    # Ablation C (no DMA: conditions, physical residual and physics reward, all traced) stacks with them;
+    # B, whose actor is dense, changes the program's structure and does not.
+    ablation_c = dataclasses.replace(cfgs[0], env=configs.get("ablation_c").env)
+    with_c = StackedTrainer([run_lib.build_trainer(cfg) for cfg in (*cfgs[1:], ablation_c)])
+    assert with_c.num_policies == 3
+    ablation_b = dataclasses.replace(cfgs[0], learner=configs.get("ablation_b").learner)
+    with pytest.raises(ValueError, match=r"differs from trainer 0 in structural setting\(s\) learner.actor"):
+        StackedTrainer([run_lib.build_trainer(cfgs[0]), run_lib.build_trainer(ablation_b)])
 
 
 def test_config_view_prints_the_resolved_config_and_the_differences(capsys):
@@ -126,7 +151,17 @@ def test_config_view_prints_the_resolved_config_and_the_differences(capsys):
     assert diff[0].split() == ["key", "trot_pace_canter_pronk", "->", "ablation_c"]
     rows = {line.split()[0]: line.split()[1:] for line in diff[1:]}
     assert set(rows) == {"name", *configs.NO_DMA}
-    assert rows["env.episode.conditions"] == ["[0,", "1,", "2,", "3]", "->", "[0,", "1]"]
+    assert rows["env.episode.condition_mask"] == [
+        "[1.0,",
+        "1.0,",
+        "1.0,",
+        "1.0]",
+        "->",
+        "[1.0,",
+        "1.0,",
+        "0.0,",
+        "0.0]",
+    ]
     capsys.readouterr()
 
 

@@ -75,11 +75,11 @@ def test_settings_are_traced_leaves_and_structure_is_static():
     stacked = settings.stack([cfg, EnvConfig(rewards=cfg.rewards.__class__(joint_imitation=1.0))])
     assert stacked.rewards.joint_imitation.tolist() == [3.5, 1.0] and stacked.gaits == cfg.gaits
     assert stacked.guidance.decay_base.dtype == np.float32 and stacked.guidance.enabled.dtype == np.bool_
-    assert "episode.conditions" in settings.static_paths(
-        cfg
-    ) and "guidance.decay_base" not in settings.static_paths(cfg)
-    with pytest.raises(ValueError, match=r"structural setting\(s\) episode.conditions"):
-        settings.stack([cfg, EnvConfig(episode=cfg.episode.__class__(conditions=(0, 1)))])
+    assert "episode.phase_bins" in settings.static_paths(cfg)
+    assert "guidance.decay_base" not in settings.static_paths(cfg)
+    assert "episode.condition_mask" not in settings.static_paths(cfg)  # runs with other conditions stack
+    with pytest.raises(ValueError, match=r"structural setting\(s\) episode.phase_bins"):
+        settings.stack([cfg, EnvConfig(episode=cfg.episode.__class__(phase_bins=4))])
 
 
 def test_settings_shared_by_every_variant_enter_the_sweep_unbatched():
@@ -180,7 +180,7 @@ def _sweep_stamp(runs_dir) -> str:
 
 def test_structural_keys_are_refused_by_name(tmp_path, bank_dir):
     for key, values in (
-        ("env.episode.conditions", "(0,1),(0,1,2,3)"),
+        ("env.episode.phase_bins", "8,4"),
         ("learner.ppo.steps_per_env", "24,12"),
         ("learner.actor", "smp,dense"),
         ("num_envs", "4,8"),

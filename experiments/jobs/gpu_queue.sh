@@ -9,8 +9,8 @@
 #
 #   experiments/jobs/gpu_queue.sh BUDGET_S [RUNS_DIR=runs]
 #   (OUT=RUNS_DIR/packed, STATE_DIR unset, EXPERIMENTS="apex_baseline" (an entry NAME+NAME, e.g.
-#   data_r1+data_r2, trains experiments that differ only in their banks as one program, packed one
-#   by one), TRACKING=the four tracking_<gait>,
+#   data_r1+data_r2+ablation_c, trains experiments that differ only in their banks or numeric
+#   settings as one program, packed one by one), TRACKING=the four tracking_<gait>,
 #   PYTHON=python3; TRAIN_ARGS are added to every train command, e.g. TRAIN_ARGS="--num-envs 8
 #   --iterations 2" for a CPU smoke run; PROTOCOLS="grid9 reference" are evaluated after training, and
 #   PROTOCOLS="" trains only, keeping no time for an evaluation: evaluate the packs' exports on the CPU)

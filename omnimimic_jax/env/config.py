@@ -19,7 +19,7 @@ class SolverConfig:
     substep_unroll: int = 1  # unroll of the substep scan
 
 
-@sweepable("start", "clip_end_timeout", "phase_bins", "conditions")
+@sweepable("start", "clip_end_timeout", "phase_bins")
 @dataclasses.dataclass(frozen=True)
 class EpisodeConfig:
     """Episode starts and ends. The full method starts from the reference state at a sampled frame
@@ -31,15 +31,30 @@ class EpisodeConfig:
     max_steps: int = 1000  # control steps (20 s)
     clip_end_timeout: bool = True  # time-out at the reference clip's last frame; False: the frame wraps
     phase_bins: int = 8  # cycle-progress bins within which the four conditions are balanced
-    # Reference conditions episodes sample (0 fwd, 1 reversed, 2 reflected, 3 reversed-reflected); the
-    # baselines without DMA use the forward and reversed clips only.
-    conditions: tuple[int, ...] = (0, 1, 2, 3)
+    # Which reference conditions episodes sample (0 fwd, 1 reversed, 2 reflected, 3 reversed-reflected):
+    # 1 samples it, 0 leaves it out, uniformly among those in. A 0/1 entry per condition, not a list of
+    # indices, so that runs which differ in it (the baselines without DMA use the forward and reversed
+    # clips only) can train together as one program. ``conditions`` lists the indices.
+    condition_mask: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
     joint_noise: float = 0.05  # rad, uniform, on reference-state init
     standing_noise: float = 1.0  # scale of APEX's standing perturbation (0: exact default pose at rest)
     # Failures that terminate (robot.failure_flags; native MuJoCo's sim-to-sim counts falls by the defaults).
     base_height_min: float = robot.BASE_CONTACT_HEIGHT  # m: lowest base-box corner below this = base contact
     hip_height_min: float = robot.HIP_CONTACT_HEIGHT  # m: hip body below this = hip contact
     tilt_cos_max: float = robot.TILT_COS_MAX  # projected gravity z above this: tilted beyond 60 deg
+
+    @property
+    def conditions(self) -> tuple[int, ...]:
+        """The indices of the conditions sampled (of a concrete config, not a traced one)."""
+        return tuple(i for i, included in enumerate(self.condition_mask) if included > 0)
+
+    @staticmethod
+    def migrate_saved(data: dict) -> dict:
+        """A config saved before ``condition_mask`` (``conditions``: a list of indices) as it reads now."""
+        if "conditions" not in data:
+            return data
+        kept = {k: v for k, v in data.items() if k != "conditions"}
+        return kept | {"condition_mask": [1.0 if c in data["conditions"] else 0.0 for c in range(4)]}
 
 
 @sweepable("sampler", "follow_reference")

@@ -177,14 +177,17 @@ class Go2Env:
         ipos = m.body_ipos.at[self.base_body].add(domain.com_offset)
         return m.replace(geom_friction=friction, body_mass=mass, body_ipos=ipos)
 
-    def _sample_reference(self, t: ReferenceTables, key) -> Reference:
-        """Gait uniform; cycle-progress bin uniform; condition uniform (over ``episode.conditions``)
-        within the bin; frame uniform."""
+    def _sample_reference(self, cfg: EnvConfig, t: ReferenceTables, key) -> Reference:
+        """Gait uniform; cycle-progress bin uniform; condition uniform over those of
+        ``episode.condition_mask`` (traced: runs that differ in it share one program) within the bin;
+        frame uniform."""
         kg, kb, kc, kf = jax.random.split(key, 4)
         gait = jax.random.randint(kg, (), 0, t.num_frames.shape[0])
         b = jax.random.randint(kb, (), 0, t.reset_counts.shape[2])
-        conditions = jnp.asarray(self.config.episode.conditions, dtype=jnp.int32)
-        cond = conditions[jax.random.randint(kc, (), 0, conditions.shape[0])]
+        included = jnp.asarray(cfg.episode.condition_mask) > 0
+        # The included conditions first, in index order: the k-th of n drawn as from their list.
+        in_order = jnp.argsort(~included, stable=True).astype(jnp.int32)
+        cond = in_order[jax.random.randint(kc, (), 0, included.sum(dtype=jnp.int32))]
         count = t.reset_counts[gait, cond, b]
         k = jnp.floor(jax.random.uniform(kf, ()) * count).astype(jnp.int32)
         return Reference(gait=gait, condition=cond, frame=t.reset_frames[gait, cond, b, k])
@@ -203,8 +206,8 @@ class Go2Env:
     def reset(self, params: EnvParams, key) -> EnvState:
         """A fresh episode at a sampled reference (gait, condition, frame) with a drawn command."""
         k_ref, k_rest = jax.random.split(key)
-        _, t = self.resolve(params)
-        return self.reset_to(params, k_rest, self._sample_reference(t, k_ref))
+        cfg, t = self.resolve(params)
+        return self.reset_to(params, k_rest, self._sample_reference(cfg, t, k_ref))
 
     def reset_to(self, params: EnvParams, key, ref: Reference, command=None) -> EnvState:
         """A fresh episode at the given reference; ``command`` [3] (vx, vy m/s base frame, wz rad/s)

@@ -61,6 +61,8 @@ def from_dict(data: dict, cls=ExperimentConfig):
     """Rebuild a config from :func:`to_dict`'s output, refusing unknown fields; fields the data lacks (a
     config saved before they existed) take their defaults."""
     hints = typing.get_type_hints(cls)
+    migrate = getattr(cls, "migrate_saved", None)  # a field renamed since the data was saved
+    data = migrate(data) if migrate is not None else data
     kwargs = {}
     for key, value in data.items():
         if key not in hints:
@@ -173,6 +175,7 @@ SETTING_RANGES = {
     "env.action_scale": "(0, inf)",
     "env.episode.max_steps": "[1, inf)",
     "env.episode.phase_bins": "[1, inf)",
+    "env.episode.condition_mask": "[0, 1]",  # 0 or 1 each, and one at least (check_settings)
     "env.command.c_max": "(0, inf)",
     "env.command.resample_steps": "[1, inf)",
     "env.command.curriculum_iterations": "(0, inf)",
@@ -245,6 +248,9 @@ def check_settings(cfg: ExperimentConfig, source: str = "the config") -> None:
         low, high = field_at(cfg, key)
         if low > high:
             refuse(key, (low, high), "(low, high) with low <= high")
+    mask = cfg.env.episode.condition_mask
+    if any(x not in (0, 1) for x in mask) or not any(mask):
+        refuse("env.episode.condition_mask", mask, "0 or 1 for each of the 4 conditions, and a 1 at least")
     ppo = cfg.learner.ppo
     if ppo.lr_min > ppo.lr_max:
         refuse("learner.ppo.lr_min", ppo.lr_min, f"<= learner.ppo.lr_max ({ppo.lr_max!r})")

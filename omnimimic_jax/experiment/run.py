@@ -331,8 +331,9 @@ def train_together(
     resume: list[bool],
     time_limit: float | None = None,
 ) -> list[dict[str, float]]:
-    """:func:`train` for several experiments that differ only in their clips or label banks (the
-    ``tracking_<gait>`` runs; ``data_r1`` and ``data_r2``), as one vmapped program on one device
+    """:func:`train` for several experiments that differ only in their clips, label banks or numeric
+    settings (the ``tracking_<gait>`` runs; ``data_r1``, ``data_r2`` and ``ablation_c``), as one vmapped
+    program on one device
     (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`): each keeps its own run directory and follows
     the run it would make alone. They advance in lockstep, so a continued set must stand at one
     iteration. Returns each run's last metrics."""
