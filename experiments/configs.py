@@ -5,8 +5,9 @@ settings (Table I, the config types' defaults) with the ``PAPER_DEPARTURES`` our
 ``paper_literal`` is the paper's settings alone. The baselines and ablations of the paper's Tables II-IV
 (``apex_baseline``, ``ablation_a`` .. ``ablation_d``, ``data_r1`` .. ``data_r3``) change only the fields
 listed in ``VARIANT_CHANGES`` from the full method, so they share its departures. Override
-any field from the command line with ``--set dotted.key=value`` (e.g. ``--set env.command.sampler=uniform``,
-``--set learner.ppo.learning_rate=5e-4``); unknown keys and ill-typed values are refused with the valid keys.
+any field from the command line with ``--set dotted.key=value`` (e.g. ``--set
+env.command.uniform_commands=1``, ``--set learner.ppo.learning_rate=5e-4``); unknown keys and ill-typed
+values are refused with the valid keys.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ NO_DMA = {
     "env.guidance.physical_residual": False,  # kinematic prior only (no physical labels)
     "env.physics_reward.enabled": False,
 }
-UNIFORM_COMMANDS = {"env.command.sampler": "uniform"}
+UNIFORM_COMMANDS = {"env.command.uniform_commands": 1.0}
 DENSE_ACTOR = {"learner.actor": "dense"}
 VARIANT_CHANGES = {
     "ablation_a": {**NO_DMA, **UNIFORM_COMMANDS, **DENSE_ACTOR},  # Table III: A

@@ -26,8 +26,8 @@ directory: with no Orbax checkpoint there the run continues from the portable st
 states (so not bit for bit).
 
 Several NAMEs that differ only in their clips or label banks or in numeric settings (``tracking_trot
-tracking_pace tracking_canter tracking_pronk``; ``data_r1 data_r2 ablation_c``) train together as one vmapped
-program on one device
+tracking_pace tracking_canter tracking_pronk``; ``data_r1 data_r2 ablation_c``; ``ablation_a ablation_b``)
+train together as one vmapped program on one device
 (:class:`~omnimimic_jax.learn.stacked.StackedTrainer`), each in its own run directory as above; they
 advance in lockstep, so ``--continue`` chains them as one.
 """

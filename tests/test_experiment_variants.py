@@ -84,12 +84,45 @@ def test_a_config_saved_with_a_list_of_conditions_reads_as_its_mask():
     assert cfg.env.episode.condition_mask == (1.0, 1.0, 0.0, 0.0) and cfg == configs.get("ablation_c")
 
 
+def test_a_config_saved_with_a_sampler_name_reads_as_its_switch():
+    """Configs saved before uniform_commands name their sampler; an unknown name is refused by value."""
+    for name, switch in (("apex_baseline", 1.0), ("ablation_b", 0.0)):
+        saved = configs.to_dict(configs.get(name))
+        command = saved["env"]["command"]
+        saved["env"]["command"] = {k: v for k, v in command.items() if k != "uniform_commands"} | {
+            "sampler": configs.get(name).env.command.sampler
+        }
+        cfg = configs.from_dict(saved)
+        assert cfg.env.command.uniform_commands == switch and cfg == configs.get(name)
+    saved["env"]["command"]["sampler"] = "gaussian"
+    with pytest.raises(ValueError, match=r"command\.sampler = 'gaussian': expected 'doce' or 'uniform'"):
+        configs.from_dict(saved)
+
+
+def test_ablations_a_and_b_train_together(bank_dir):
+    """A and B differ in their command sampler alone, a traced switch: one stacked program."""
+    from omnimimic_jax.learn.stacked import StackedTrainer
+
+    cfgs = [
+        dataclasses.replace(configs.get(n), bank_dir=str(bank_dir), num_envs=4)
+        for n in ("ablation_a", "ablation_b")
+    ]
+    assert [c.env.command.sampler for c in cfgs] == ["uniform", "doce"]
+    assert StackedTrainer([run_lib.build_trainer(cfg) for cfg in cfgs]).num_policies == 2
+
+
 @pytest.mark.parametrize("mask", [(1.0, 0.5, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0), (2.0, 1.0, 1.0, 1.0)])
 def test_a_condition_mask_of_other_than_zeros_and_ones_or_of_none_is_refused(mask):
     cfg = configs.replace_fields(
         configs.get("trot_pace_canter_pronk"), **{"env.episode.condition_mask": mask}
     )
     with pytest.raises(InputError, match=r"env.episode.condition_mask = .*expected"):
+        check_settings(cfg, "test")
+
+
+def test_a_sampler_switch_other_than_zero_or_one_is_refused():
+    cfg = configs.replace_fields(configs.get("ablation_b"), **{"env.command.uniform_commands": 0.5})
+    with pytest.raises(InputError, match=r"env.command.uniform_commands = 0.5; expected 0 \(DOCE\) or 1"):
         check_settings(cfg, "test")
 
 

@@ -228,7 +228,7 @@ def test_config_overrides_are_checked():
     cfg = configs.apply_overrides(
         configs.get("trot_pace_canter_pronk"),
         [
-            "env.command.sampler=uniform",
+            "env.command.uniform_commands=1",
             "learner.ppo.learning_rate=5e-4",
             "num_envs=16",
             "env.command.c_max=1,1,1",
@@ -238,8 +238,8 @@ def test_config_overrides_are_checked():
         cfg.env.command.sampler == "uniform" and cfg.learner.ppo.learning_rate == 5e-4 and cfg.num_envs == 16
     )
     assert cfg.env.command.c_max == (1.0, 1.0, 1.0)
-    with pytest.raises(InputError, match=r"unknown key; valid keys:(.|\n)*env\.command\.sampler"):
-        configs.apply_overrides(cfg, ["env.command.smapler=uniform"])
+    with pytest.raises(InputError, match=r"unknown key; valid keys:(.|\n)*env\.command\.uniform_commands"):
+        configs.apply_overrides(cfg, ["env.command.uniform_comands=1"])
     with pytest.raises(InputError, match="expected a value of type <class 'int'>"):
         configs.apply_overrides(cfg, ["num_envs=lots"])
     assert configs.from_dict(configs.to_dict(cfg)) == cfg

@@ -57,16 +57,33 @@ class EpisodeConfig:
         return kept | {"condition_mask": [1.0 if c in data["conditions"] else 0.0 for c in range(4)]}
 
 
-@sweepable("sampler", "follow_reference")
+@sweepable("follow_reference")
 @dataclasses.dataclass(frozen=True)
 class CommandConfig:
-    sampler: str = "doce"  # "doce" (Eq. 5) or "uniform" (baselines)
+    # 1: the baselines' sampler (each component uniform over the box); 0: DOCE (Eq. 5). A traced 0/1,
+    # not a kind, so that runs which differ in it (ablations A and B) train together as one program.
+    uniform_commands: float = 0.0
     follow_reference: bool = False  # evaluation: the command is the reference's at every frame
     c_max: tuple[float, float, float] = (2.0, 2.0, 1.5)  # m/s, m/s, rad/s
     resample_steps: int = 100  # control steps between command draws
     curriculum_iterations: float = 2000.0  # I_c: p = min(i / I_c, 1)
     stand_threshold: float = 0.1  # m/s: |c_xy| below this is "stand": c_xy = 0, imitate the default pose
     tolerance: tuple[float, float, float] = (0.5, 0.5, 0.5)  # per-axis tolerance of g_cmd
+
+    @property
+    def sampler(self) -> str:
+        """The sampler by name, "uniform" or "doce" (of a concrete config, not a traced one)."""
+        return "uniform" if self.uniform_commands > 0 else "doce"
+
+    @staticmethod
+    def migrate_saved(data: dict) -> dict:
+        """A config saved before ``uniform_commands`` (``sampler``: "doce" or "uniform") as it reads now."""
+        if "sampler" not in data:
+            return data
+        if data["sampler"] not in ("doce", "uniform"):
+            raise ValueError(f"command.sampler = {data['sampler']!r}: expected 'doce' or 'uniform'")
+        kept = {k: v for k, v in data.items() if k != "sampler"}
+        return kept | {"uniform_commands": 1.0 if data["sampler"] == "uniform" else 0.0}
 
 
 @sweepable("touchdown_frames")

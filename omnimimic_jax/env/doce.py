@@ -1,5 +1,6 @@
 """Demonstration-guided Omnidirectional Command Expansion (DOCE, the paper's Eq. 5), and the uniform
-command sampler of the baselines, behind one signature.
+command sampler of the baselines, behind one signature (the env draws both from one key and keeps the
+one ``command.uniform_commands`` names, so runs with either train as one program).
 
 ``sampler(key, reference_command, s_x, s_r, p, c_max) -> command``, one env, shapes [3]:
 ``reference_command`` = c^E, the selected reference's command (v_x, v_y m/s, w_z rad/s) at its current
@@ -31,6 +32,3 @@ def uniform_command(key, reference_command, s_x, s_r, p, c_max=C_MAX):
     del reference_command, s_x, s_r, p
     c_max = jnp.asarray(c_max)
     return jax.random.uniform(key, (3,), minval=-c_max, maxval=c_max)
-
-
-SAMPLERS = {"doce": doce_command, "uniform": uniform_command}

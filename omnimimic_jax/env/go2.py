@@ -155,7 +155,6 @@ class Go2Env:
         self.standing_height = robot.standing_base_height(m, d)
         feet = d.site_xpos[self.foot_sites]
         self.default_feet_heading = jnp.asarray(feet - d.qpos[:3], dtype=jnp.float32)
-        self.command_sampler = doce.SAMPLERS[config.command.sampler]
         self.total_mass = float(m.body_mass.sum())
         self.touchdown_window = round(0.1 / config.control_dt)
 
@@ -195,9 +194,10 @@ class Go2Env:
     def _draw_command(self, cfg: EnvConfig, t: ReferenceTables, key, ref: Reference, curriculum_p):
         cmd = cfg.command
         signs = jnp.asarray(CONDITION_SIGNS)[ref.condition]
-        c = self.command_sampler(
-            key, frame_of(t, "command", ref), signs[0], signs[1], curriculum_p, jnp.asarray(cmd.c_max)
-        )
+        args = (key, frame_of(t, "command", ref), signs[0], signs[1], curriculum_p, jnp.asarray(cmd.c_max))
+        # ``uniform_commands`` is traced (0 DOCE, 1 uniform): a branch per sampler, both from the same key
+        # (a sweep whose runs differ in it computes both and keeps each run's).
+        c = jax.lax.cond(cmd.uniform_commands > 0, doce.uniform_command, doce.doce_command, *args)
         stand = jnp.linalg.norm(c[:2]) < cmd.stand_threshold
         return c.at[:2].set(jnp.where(stand, 0.0, c[:2]))
 

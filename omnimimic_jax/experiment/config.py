@@ -177,6 +177,7 @@ SETTING_RANGES = {
     "env.episode.phase_bins": "[1, inf)",
     "env.episode.condition_mask": "[0, 1]",  # 0 or 1 each, and one at least (check_settings)
     "env.command.c_max": "(0, inf)",
+    "env.command.uniform_commands": "[0, 1]",  # 0 or 1 (check_settings)
     "env.command.resample_steps": "[1, inf)",
     "env.command.curriculum_iterations": "(0, inf)",
     "env.command.stand_threshold": "[0, inf)",
@@ -251,6 +252,8 @@ def check_settings(cfg: ExperimentConfig, source: str = "the config") -> None:
     mask = cfg.env.episode.condition_mask
     if any(x not in (0, 1) for x in mask) or not any(mask):
         refuse("env.episode.condition_mask", mask, "0 or 1 for each of the 4 conditions, and a 1 at least")
+    if cfg.env.command.uniform_commands not in (0, 1):
+        refuse("env.command.uniform_commands", cfg.env.command.uniform_commands, "0 (DOCE) or 1 (uniform)")
     ppo = cfg.learner.ppo
     if ppo.lr_min > ppo.lr_max:
         refuse("learner.ppo.lr_min", ppo.lr_min, f"<= learner.ppo.lr_max ({ppo.lr_max!r})")
@@ -258,7 +261,7 @@ def check_settings(cfg: ExperimentConfig, source: str = "the config") -> None:
 
 def replace_fields(cfg, **changes):
     """``dataclasses.replace`` along dotted paths with typed values:
-    ``replace_fields(cfg, **{"env.command.sampler": "uniform"})``."""
+    ``replace_fields(cfg, **{"env.command.uniform_commands": 1.0})``."""
     for path, value in changes.items():
         *parents, leaf = path.split(".")
         chain = [cfg]
