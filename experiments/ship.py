@@ -35,10 +35,11 @@ import tempfile
 from pathlib import Path
 
 from experiments import cli, configs
+from omnimimic_jax.experiment.run import KEEPING_ONLY
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
 # Settings that change what a run keeps or where its bank is read from, not what it trains.
-NOT_TRAINED = ("policy_history_every", "checkpoint_every", "keep_checkpoints", "bank_dir")
+NOT_TRAINED = (*KEEPING_ONLY, "bank_dir")
 POLICY_FILES = ("policy.npz", "policy.json")
 
 
@@ -97,10 +98,16 @@ def _artifact_files(run: Path) -> dict[str, Path | bytes]:
     return files
 
 
-def _write_folder(dest: Path, files: dict[str, Path | bytes], replace: bool) -> None:
-    """``dest`` holding exactly ``files``, staged in a temporary folder beside it and renamed into place."""
-    if dest.exists() and not replace:
-        raise SystemExit(f"ship: {dest} exists: --replace replaces it (git keeps the old one)")
+def _refuse_existing(dests: tuple[Path, ...], replace: bool) -> None:
+    """Refuse, before either is written, folders that exist where ``--replace`` was not given."""
+    for dest in dests:
+        if dest.exists() and not replace:
+            raise SystemExit(f"ship: {dest} exists: --replace replaces it (git keeps the old one)")
+
+
+def _write_folder(dest: Path, files: dict[str, Path | bytes]) -> None:
+    """``dest`` holding exactly ``files`` (replacing what it held), staged in a temporary folder beside it
+    and renamed into place."""
     dest.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
     try:
@@ -162,11 +169,9 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"{artifacts_dir}/ ({len(artifact_files)} files)")
     if args.dry_run:
         return plan | {"written": False}
-    for dest in (policy_dir, artifacts_dir):  # refuse before writing either
-        if dest.exists() and not args.replace:
-            raise SystemExit(f"ship: {dest} exists: --replace replaces it (git keeps the old one)")
-    _write_folder(policy_dir, policy_files, args.replace)
-    _write_folder(artifacts_dir, artifact_files, args.replace)
+    _refuse_existing((policy_dir, artifacts_dir), args.replace)
+    _write_folder(policy_dir, policy_files)
+    _write_folder(artifacts_dir, artifact_files)
     if not args.no_reports:
         reports(policy_dir, artifacts_dir)
     print(f"shipped: commit {policy_dir} and {artifacts_dir}; regenerate artifacts/comparison.md")

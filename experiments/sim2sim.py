@@ -93,10 +93,9 @@ def solver_setting(text: str) -> tuple[int, int]:
 
 def native_solver_text(result: dict) -> str:
     """The native solver's setting as the report's header states it (reports before the option: converged)."""
-    solver = result.get(
-        "native_solver", {"iterations": CONVERGED_ITERATIONS, "ls_iterations": CONVERGED_LS_ITERATIONS}
-    )
-    converged = solver == {"iterations": CONVERGED_ITERATIONS, "ls_iterations": CONVERGED_LS_ITERATIONS}
+    converged_setting = {"iterations": CONVERGED_ITERATIONS, "ls_iterations": CONVERGED_LS_ITERATIONS}
+    solver = result.get("native_solver", converged_setting)
+    converged = solver == converged_setting
     setting = f"{solver['iterations']} iterations, {solver['ls_iterations']} line-search iterations"
     return setting + (" (converged)" if converged else "")
 

@@ -176,8 +176,8 @@ def variants(
 
 def _spec(args: argparse.Namespace) -> dict:
     """What identifies a sweep for ``--continue``: its options, less the ``--set`` of fields that change
-    what a run keeps, not what it trains (``policy_history_every``: one may be added to a sweep under
-    way)."""
+    what a run keeps, not what it trains (``KEEPING_ONLY``: a sweep under way may be continued with
+    another ``policy_history_every`` or ``checkpoint_every``)."""
     trains = [item for item in args.set if item.split("=", 1)[0] not in runs_lib.KEEPING_ONLY]
     return {
         "vary": args.vary,

@@ -59,7 +59,7 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
         metavar="NAME",
         help=f"experiment: {', '.join(sorted(configs.EXPERIMENTS))}; several NAMEs that differ only in "
         "their clips or label banks or in numeric settings (tracking_trot tracking_pace ...; data_r1 data_r2 "
-        "ablation_c) train together as one program on one device",
+        "ablation_c; ablation_a ablation_b) train together as one program on one device",
     )
     parser.add_argument("--resume", type=Path, help="run directory to continue (one NAME)")
     cli.add_run_options(

@@ -175,9 +175,7 @@ SETTING_RANGES = {
     "env.action_scale": "(0, inf)",
     "env.episode.max_steps": "[1, inf)",
     "env.episode.phase_bins": "[1, inf)",
-    "env.episode.condition_mask": "[0, 1]",  # 0 or 1 each, and one at least (check_settings)
     "env.command.c_max": "(0, inf)",
-    "env.command.uniform_commands": "[0, 1]",  # 0 or 1 (check_settings)
     "env.command.resample_steps": "[1, inf)",
     "env.command.curriculum_iterations": "(0, inf)",
     "env.command.stand_threshold": "[0, inf)",
@@ -220,6 +218,11 @@ SETTING_RANGES = {
 }
 ORDERED = ("env.domain.friction", "env.domain.added_mass", "env.domain.kp_factor", "env.domain.kd_factor")
 INTEGER_SETTINGS = ("num_envs", "iterations", "checkpoint_every", "keep_checkpoints", "policy_history_every")
+# Traced switches, 0 or 1 (each entry of a tuple): what a run of a stacked program includes or selects.
+BINARY_SETTINGS = {
+    "env.episode.condition_mask": "0 or 1 for each of the 4 conditions",
+    "env.command.uniform_commands": "0 (DOCE) or 1 (uniform)",
+}
 
 
 def _inside(value: float, interval: str) -> bool:
@@ -249,11 +252,12 @@ def check_settings(cfg: ExperimentConfig, source: str = "the config") -> None:
         low, high = field_at(cfg, key)
         if low > high:
             refuse(key, (low, high), "(low, high) with low <= high")
-    mask = cfg.env.episode.condition_mask
-    if any(x not in (0, 1) for x in mask) or not any(mask):
-        refuse("env.episode.condition_mask", mask, "0 or 1 for each of the 4 conditions, and a 1 at least")
-    if cfg.env.command.uniform_commands not in (0, 1):
-        refuse("env.command.uniform_commands", cfg.env.command.uniform_commands, "0 (DOCE) or 1 (uniform)")
+    for key, expected in BINARY_SETTINGS.items():
+        value = field_at(cfg, key)
+        if any(x not in (0, 1) for x in (value if isinstance(value, tuple) else (value,))):
+            refuse(key, value, expected)
+    if not any(cfg.env.episode.condition_mask):
+        refuse("env.episode.condition_mask", cfg.env.episode.condition_mask, "a 1 for one condition at least")
     ppo = cfg.learner.ppo
     if ppo.lr_min > ppo.lr_max:
         refuse("learner.ppo.lr_min", ppo.lr_min, f"<= learner.ppo.lr_max ({ppo.lr_max!r})")

@@ -1,4 +1,4 @@
-"""python artifacts/diagnostics/lateral/pair_rule.py RUN [RUN ...] [--json OUT.json] (CPU, about a second).
+"""python artifacts/diagnostics/lateral/pair_rule.py RUN [RUN ...] [--json OUT.json] (CPU, about 2 s).
 
 The pair's decision rule (README, "Pronk's two gaps"), fixed before its result, applied to what
 ``followup.sh`` and the GPU's protocols wrote into each RUN (a run directory or an unpacked sweep
@@ -19,6 +19,8 @@ import argparse
 import json
 import math
 from pathlib import Path
+
+from experiments.sweep import evaluation_scores
 
 BARS = {"grid9": 0.288, "fine_vy": 86.0, "q": 0.263, "h": 0.036, "x_ee": 0.057, "qualitative": 8}
 WIDE_GAIN = 0.5  # forward pronk v_y / c_y at c_y = 1 m/s
@@ -43,19 +45,21 @@ def lateral_rows(run: Path) -> dict | None:
 def measurements(run: Path) -> dict:
     """What the rule reads, from the files in ``run``; None where a file or protocol is missing."""
     out: dict = {"run": str(run)}
+    # Grid-9^3, the reference protocol's means and the qualitative successes as a sweep's summary reads them.
+    scores = evaluation_scores(run)
+    for key, name in (
+        ("grid9", "grid9"),
+        ("reference", "reference"),
+        ("qualitative_successes", "qualitative"),
+    ):
+        if key in scores:
+            out[name] = scores[key]
     results = _read(run / "evaluation" / "results.json") or {}
-    if "grid9" in results:
-        out["grid9"] = results["grid9"]["mean"]
     if "fine" in results:
         out["fine_agreement"] = results["fine"]["all_gaits_agreement"]
-    if "reference" in results:
-        cells = [c for per_gait in results["reference"]["per_gait"].values() for c in per_gait.values()]
-        out["reference"] = {k: sum(c[k] for c in cells) / len(cells) for k in ("q", "h", "x_ee")}
-        pronk = results["reference"]["per_gait"].get("pronk", {})
-        if pronk:
-            out["pronk_reference"] = {k: sum(c[k] for c in pronk.values()) / len(pronk) for k in ("q", "h")}
-    if "qualitative" in results:
-        out["qualitative"] = sum(bool(r["success"]) for r in results["qualitative"])
+    pronk = results.get("reference", {}).get("per_gait", {}).get("pronk", {})
+    if pronk:
+        out["pronk_reference"] = {k: sum(c[k] for c in pronk.values()) / len(pronk) for k in ("q", "h")}
     lateral = lateral_rows(run)
     if lateral is not None:
         at = {c: i for i, c in enumerate(lateral["lateral"])}
