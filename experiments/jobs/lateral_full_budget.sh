@@ -33,6 +33,13 @@
 #      OUT=$OUT experiments/jobs/sweep_fine.sh 380 runs trot_pace_canter_pronk
 #      (what training call 1 left, if any, from the warm compile cache; grid9 for both, about 45 s each;
 #      then the fine grid for the variant with the lower Grid-9^3: at most 180 + 380 s and two packs)
+#   If the machine is lost after call 1 (or the budget left cannot start a second), call 1's pack is
+#   enough: artifacts/diagnostics/lateral/followup.sh runs grid9 on the CPU with the other protocols
+#   (about 10 min a variant), and the fine grid goes to a later call on any machine, carrying only the
+#   variant's directory with the CPU's evaluation/ (config, policy export, results: about 1 MB):
+#   python3 -m experiments.evaluate .device_carry/V --protocols fine (about 334 s; merged into V's
+#   results.json), then tar czf $OUT/fine_V.tgz -C .device_carry/V --exclude=evaluation/chunks evaluation.
+#   Stop 64 (2026-12-24) got no machine in 13 tries, and each refusal cost 15-180 s of the session's 1800.
 #
 #   experiments/jobs/lateral_full_budget.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 set -u
