@@ -1,11 +1,14 @@
 """PPO pieces and the actors against hand-computed numbers."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from omnimimic_jax.learn import networks, normalizer, ppo
+from omnimimic_jax.core.observation import GAITS
+from omnimimic_jax.learn import gait_metrics, networks, normalizer, ppo
 
 
 def test_gae_with_a_time_out_and_a_termination():
@@ -144,3 +147,33 @@ def test_running_normalizer():
     np.testing.assert_allclose(np.asarray(stats.mean), both.mean(0), rtol=1e-4)
     np.testing.assert_allclose(np.asarray(stats.var), both.var(0), rtol=1e-3)
     assert float(normalizer.normalize(stats, jnp.full(2, 1e6)).max()) == normalizer.CLIP
+
+
+def test_per_gait_training_metrics_on_hand_built_rollouts():
+    # T = 2 steps of B = 3 envs: envs 0 and 1 trot, env 2 pronk; no env canters or paces.
+    code = np.zeros((2, 3, 4), np.float32)
+    code[:, :2, 0] = 1.0
+    code[:, 2, 3] = 1.0
+    c_y = np.array([[1.0, -0.5, 0.0], [0.5, 1.0, 0.0]])
+    v_y = np.array([[0.5, -0.5, 0.3], [0.5, 0.0, -0.1]])
+    # trot: sum(c v) = 0.5 + 0.25 + 0.25 + 0 = 1.0, sum(c^2) = 1 + 0.25 + 0.25 + 1 = 2.5 -> 0.4;
+    # pronk got no lateral command (0, not 0/0); pace and canter have no transitions at all.
+    gain = gait_metrics.lateral_gain(jnp.asarray(c_y), jnp.asarray(v_y), jnp.asarray(code))
+    np.testing.assert_allclose(np.asarray(gain), [0.4, 0.0, 0.0, 0.0], atol=1e-7)
+    err = np.array([[0.2, 0.4, 1.0], [0.6, 0.8, 3.0]])
+    np.testing.assert_allclose(
+        np.asarray(gait_metrics.gait_means(jnp.asarray(err), jnp.asarray(code))),
+        [0.5, 0.0, 0.0, 2.0],
+        rtol=1e-6,
+    )
+    m = gait_metrics.gait_metrics(
+        jnp.stack([c_y, v_y], axis=-1), jnp.asarray(err), jnp.asarray(err), jnp.asarray(code)
+    )
+    assert float(m.lateral_gain.trot) == pytest.approx(0.4) and float(m.lin_vel_error.pronk) == pytest.approx(
+        2.0
+    )
+    # A run's logged row keeps only the gaits it trains (metrics.jsonl has no column for the others).
+    row = {"kl": 0.01, "by_gait/lateral_gain/trot": 0.4, "by_gait/lateral_gain/pace": 0.0}
+    assert gait_metrics.keep_gaits(row, ("trot", "pronk")) == {"kl": 0.01, "by_gait/lateral_gain/trot": 0.4}
+    # One field a gait, in the gait code's order.
+    assert tuple(f.name for f in dataclasses.fields(gait_metrics.PerGait)) == GAITS

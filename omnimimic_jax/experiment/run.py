@@ -38,6 +38,7 @@ from omnimimic_jax.experiment.config import (
     to_dict,
 )
 from omnimimic_jax.labels import io as label_io
+from omnimimic_jax.learn import gait_metrics
 from omnimimic_jax.learn.checkpoint import (
     PORTABLE_FILE,
     RunCheckpoints,
@@ -390,7 +391,10 @@ def _train_runs(runs: list[_Run], resume: list[bool], started: float, time_limit
         for it in range(start, total):
             t0 = time.perf_counter()
             state, metrics = program.train_iteration(state)
-            last = [flatten_metrics(m) for m in split(jax.device_get(metrics))]
+            last = [
+                gait_metrics.keep_gaits(flatten_metrics(m), r.cfg.env.gaits)
+                for m, r in zip(split(jax.device_get(metrics)), runs, strict=True)
+            ]
             elapsed = time.perf_counter() - t0
             times.append(elapsed)
             steady = np.mean(times[1:]) if len(times) > 1 else elapsed

@@ -29,7 +29,7 @@ from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE, Go2Env
 from omnimimic_jax.env.reference import ReferenceTables
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
-from omnimimic_jax.learn import amp, networks, normalizer, ppo
+from omnimimic_jax.learn import amp, gait_metrics, networks, normalizer, ppo
 
 STYLE_REWARDS = ("imitation", "amp")
 
@@ -96,6 +96,7 @@ class Transition:
     task: TaskTerms
     lin_vel_error: jnp.ndarray  # |c_xy - v_xy| (m/s)
     yaw_rate_error: jnp.ndarray  # |c_wz - w_z| (rad/s)
+    lateral: jnp.ndarray  # [T, B, 2] (c_y, v_y) (m/s), base frame: the per-gait lateral gain's inputs
     nonfinite: jnp.ndarray
     gate: jnp.ndarray
     motion_transition: jnp.ndarray  # [T, B, 2, F] AMP features (s, s') of each step
@@ -123,6 +124,7 @@ class IterationMetrics:
     nonfinite: jnp.ndarray
     lin_vel_error: jnp.ndarray
     yaw_rate_error: jnp.ndarray
+    by_gait: gait_metrics.GaitMetrics  # each gait's command following (run.py logs the run's gaits)
     surrogate: jnp.ndarray
     value_loss: jnp.ndarray
     entropy: jnp.ndarray
@@ -278,6 +280,7 @@ class Trainer:
                 task=nxt.task,
                 lin_vel_error=jnp.linalg.norm(env_state.command[:, :2] - nxt.base_velocity[:, :2], axis=-1),
                 yaw_rate_error=jnp.abs(env_state.command[:, 2] - nxt.base_velocity[:, 2]),
+                lateral=jnp.stack([env_state.command[:, 1], nxt.base_velocity[:, 1]], axis=-1),
                 nonfinite=nxt.nonfinite,
                 gate=nxt.physics.gate,
                 motion_transition=nxt.motion_transition,
@@ -334,7 +337,14 @@ class Trainer:
             amp=amp_state,
         )
         sched = schedules.at(env_cfg, env_params.progress)
-        return new_state, _iteration_metrics(state, traj, sched, params, lr, loss_parts, kl, amp_metrics)
+        by_gait = gait_metrics.gait_metrics(
+            traj.lateral,
+            traj.lin_vel_error,
+            traj.yaw_rate_error,
+            traj.obs[..., term_slice("gait_one_hot", self.env.actor_obs_terms)],
+        )
+        metrics = _iteration_metrics(state, traj, sched, params, lr, loss_parts, kl, by_gait, amp_metrics)
+        return new_state, metrics
 
     def minibatch_source(self, state: TrainState, traj: Transition, cfg) -> ppo.Minibatch:
         """The iteration's ``[steps * envs]`` samples for the update: actor observations as observed
@@ -487,10 +497,10 @@ def shuffle_minibatches(data: ppo.Minibatch, perm, minibatches: int, size: int) 
 
 
 def _iteration_metrics(
-    state: TrainState, traj: Transition, sched, params, lr, loss_parts, kl, amp_metrics
+    state: TrainState, traj: Transition, sched, params, lr, loss_parts, kl, by_gait, amp_metrics
 ) -> IterationMetrics:
-    """The iteration's means and counts over its ``[steps, envs]`` transitions, with AMP's metrics
-    (None without a discriminator)."""
+    """The iteration's means and counts over its ``[steps, envs]`` transitions, with the per-gait
+    metrics and AMP's (None without a discriminator)."""
     return IterationMetrics(
         iteration=state.iteration + 1,
         env_steps=jnp.asarray(traj.done.size, dtype=jnp.float32),
@@ -503,6 +513,7 @@ def _iteration_metrics(
         nonfinite=traj.nonfinite.sum(),
         lin_vel_error=traj.lin_vel_error.mean(),
         yaw_rate_error=traj.yaw_rate_error.mean(),
+        by_gait=by_gait,
         surrogate=loss_parts.surrogate,
         value_loss=loss_parts.value,
         entropy=loss_parts.entropy,
