@@ -108,18 +108,19 @@ def test_progress_line_says_when_imitation_terms_are_not_rewarded():
 
 def test_tensorboard_tags_group_every_metric():
     """Every scalar the trainer logs lands in a TensorBoard group (style/, task/, episodes/, ppo/,
-    schedules/, throughput/, amp/); metrics.jsonl keeps the flat names."""
+    schedules/, throughput/, amp/, by_gait/); metrics.jsonl keeps the flat names."""
     import dataclasses
 
     from omnimimic_jax.learn.trainer import IterationMetrics
 
     groups = {*run_lib.TENSORBOARD_GROUPS, "amp"}
     for f in dataclasses.fields(IterationMetrics):
-        if f.name in ("iteration", "style", "task", "amp"):  # the step, and groups of their own
+        if f.name in ("iteration", "style", "task", "amp", "by_gait"):  # the step, and groups of their own
             continue
         assert run_lib.tensorboard_tag(f.name).split("/")[0] in groups, f.name
     assert run_lib.tensorboard_tag("kl") == "ppo/kl" and run_lib.tensorboard_tag("d_t") == "schedules/d_t"
     assert run_lib.tensorboard_tag("style/joint_imitation") == "style/joint_imitation"
+    assert run_lib.tensorboard_tag("by_gait/lateral_gain/pronk") == "by_gait/lateral_gain/pronk"
     assert run_lib.tensorboard_tag("env_steps_per_s") == "throughput/env_steps_per_s"
 
 

@@ -131,7 +131,7 @@ def _new_trainer(cfg: ExperimentConfig) -> Trainer:
 
 
 # TensorBoard groups (metrics.jsonl keeps the flat names): the per-term rewards are already style/...,
-# task/... and amp/...; the rest by what they measure.
+# task/..., amp/... and by_gait/... (learn/gait_metrics.py); the rest by what they measure.
 TENSORBOARD_GROUPS = {
     "style": ("style_reward",),
     "task": ("task_reward", "lin_vel_error", "yaw_rate_error"),
