@@ -31,17 +31,29 @@ import jax.numpy as jnp
 import numpy as np
 
 from experiments import cli, configs
+from omnimimic_jax.core.observation import GAITS
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.qualitative import command_tracking
 from omnimimic_jax.evaluation.rollout import export_actor, first_done, rollout
 from omnimimic_jax.experiment.run import build_env, final_training_summary, read_metrics
+from omnimimic_jax.learn import gait_metrics
 from omnimimic_jax.policy import export_format
 
 FEET = ("FL", "FR", "RL", "RR")
 FOOT_PAIRS = {"diagonal FL-RR": (0, 3), "lateral FL-FR": (0, 1), "fore-aft FL-RL": (0, 2)}
 CONTACT_FORCE_N = 1.0
 CONTACT_STEPS = 150  # 3 s
+
+
+def _running_mean(x: np.ndarray, n: int) -> np.ndarray:
+    """Trailing mean of the last ``n`` finite values at each index (NaN before the first)."""
+    finite = np.isfinite(x)
+    total = np.cumsum(np.where(finite, x, 0.0))
+    count = np.cumsum(finite)
+    total = total - np.concatenate([np.zeros(n), total[:-n]])[: len(x)]
+    count = count - np.concatenate([np.zeros(n), count[:-n]])[: len(x)]
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
 
 def plot_curves(rows: list[dict], path: Path) -> None:
@@ -52,10 +64,11 @@ def plot_curves(rows: list[dict], path: Path) -> None:
 
     it = np.array([r["iteration"] for r in rows])
 
-    def series(key):
-        return np.array([r[key] for r in rows])
+    def series(key):  # NaN where a row lacks the key (per-gait metrics before 5394de2)
+        return np.array([r.get(key, np.nan) for r in rows], dtype=float)
 
-    fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
+    by_gait = [g for g in GAITS if f"{gait_metrics.GROUP}/lateral_gain/{g}" in rows[-1]]
+    fig, axes = plt.subplots(3 if by_gait else 2, 3, figsize=(16, 12.5 if by_gait else 8.5))
     ax = axes[0, 0]
     ax.plot(it, series("style_reward"), label="style group")
     ax.plot(it, series("task_reward"), label="task group")
@@ -83,6 +96,20 @@ def plot_curves(rows: list[dict], path: Path) -> None:
     ax.plot(it, series("episode_ends") / series("env_steps") * 100, label="episode ends per 100 steps")
     ax.plot(it, series("terminations") / series("env_steps") * 100, label="failures per 100 steps")
     ax.set_title("optimisation and episodes")
+    for ax, metric, title in zip(
+        axes[2] if by_gait else (),
+        ("lateral_gain", "lin_vel_error", "yaw_rate_error"),
+        (
+            "lateral gain sum(c_y v_y) / sum(c_y^2), 25-iteration mean",
+            "|c_xy - v_xy| (m/s) per gait, 25-iteration mean",
+            "|c_wz - w_z| (rad/s) per gait, 25-iteration mean",
+        ),
+        strict=False,
+    ):
+        for g in by_gait:
+            ax.plot(it, _running_mean(series(f"{gait_metrics.GROUP}/{metric}/{g}"), 25), label=g)
+        ax.set_title(title)
+        ax.set_xlim(it[0], it[-1])  # where the run began logging them shows against its whole length
     for ax in axes.flat:
         ax.set_xlabel("iteration")
         ax.legend(fontsize=7)

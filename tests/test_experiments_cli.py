@@ -124,6 +124,25 @@ def test_tensorboard_tags_group_every_metric():
     assert run_lib.tensorboard_tag("env_steps_per_s") == "throughput/env_steps_per_s"
 
 
+def test_training_summary_and_curves_take_a_run_continued_across_the_per_gait_metrics(tmp_path):
+    """A run continued across 5394de2 logs by_gait/... only from then on: the summary averages each such
+    metric over the rows that have it, and the curves get their per-gait row."""
+    from experiments.learning_report import plot_curves
+
+    base = {
+        "style_reward": 0.02, "task_reward": 0.01, "lin_vel_error": 0.5, "yaw_rate_error": 0.4,
+        "action_std": 1.0, "curriculum_p": 0.5, "d_t": 0.3, "alpha": 1.0, "rho": 0.0, "gate": 0.8,
+        "learning_rate": 1e-3, "episode_ends": 2.0, "terminations": 1.0, "env_steps": 96.0,
+    }  # fmt: skip
+    old = [dict(base, iteration=i) for i in (1, 2)]
+    new = [dict(base, iteration=i, **{"by_gait/lateral_gain/pronk": g}) for i, g in ((3, 0.2), (4, 0.6))]
+    summary = run_lib.final_training_summary(old + new, last=3)
+    assert summary["last"] == 3 and summary["by_gait/lateral_gain/pronk"] == pytest.approx(0.4)
+    assert "by_gait/lateral_gain/pronk" not in run_lib.final_training_summary(old)
+    plot_curves(old + new, tmp_path / "curves.png")
+    assert (tmp_path / "curves.png").stat().st_size > 0
+
+
 def test_the_shipped_model_card_is_generated_from_the_results_files():
     """``assets/policies/<name>/README.md`` is what ``experiments.model_card`` writes from the committed
     results: regenerate it after a new evaluation (the test fails while it is stale or hand-edited)."""

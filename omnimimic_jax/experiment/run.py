@@ -521,6 +521,8 @@ def final_training_summary(rows: list[dict], last: int = 100) -> dict:
     tail = rows[-last:]
     keys = ["style_reward", "task_reward", "lin_vel_error", "yaw_rate_error", "action_std"]
     keys += sorted(k for k in rows[0] if k.startswith(("style/", "task/")))
+    # Per-gait metrics, logged from 5394de2 on: a run continued across that commit has them in part.
+    keys += sorted(k for k in rows[-1] if k.startswith(f"{gait_metrics.GROUP}/"))
     return {"iterations": int(rows[-1]["iteration"]), "last": len(tail)} | {
-        k: float(np.mean([r[k] for r in tail])) for k in keys
+        k: float(np.mean([r[k] for r in tail if k in r])) for k in keys
     }
