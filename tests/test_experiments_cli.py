@@ -133,6 +133,7 @@ def test_training_summary_and_curves_take_a_run_continued_across_the_per_gait_me
         "style_reward": 0.02, "task_reward": 0.01, "lin_vel_error": 0.5, "yaw_rate_error": 0.4,
         "action_std": 1.0, "curriculum_p": 0.5, "d_t": 0.3, "alpha": 1.0, "rho": 0.0, "gate": 0.8,
         "learning_rate": 1e-3, "episode_ends": 2.0, "terminations": 1.0, "env_steps": 96.0,
+        "style/joint_imitation": 0.01, "task/lin_vel_tracking": 0.02,
     }  # fmt: skip
     old = [dict(base, iteration=i) for i in (1, 2)]
     new = [dict(base, iteration=i, **{"by_gait/lateral_gain/pronk": g}) for i, g in ((3, 0.2), (4, 0.6))]
