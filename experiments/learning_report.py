@@ -96,20 +96,17 @@ def plot_curves(rows: list[dict], path: Path) -> None:
     ax.plot(it, series("episode_ends") / series("env_steps") * 100, label="episode ends per 100 steps")
     ax.plot(it, series("terminations") / series("env_steps") * 100, label="failures per 100 steps")
     ax.set_title("optimisation and episodes")
-    for ax, metric, title in zip(
-        axes[2] if by_gait else (),
-        ("lateral_gain", "lin_vel_error", "yaw_rate_error"),
-        (
-            "lateral gain sum(c_y v_y) / sum(c_y^2), 25-iteration mean",
-            "|c_xy - v_xy| (m/s) per gait, 25-iteration mean",
-            "|c_wz - w_z| (rad/s) per gait, 25-iteration mean",
-        ),
-        strict=False,
-    ):
-        for g in by_gait:
-            ax.plot(it, _running_mean(series(f"{gait_metrics.GROUP}/{metric}/{g}"), 25), label=g)
-        ax.set_title(title)
-        ax.set_xlim(it[0], it[-1])  # where the run began logging them shows against its whole length
+    per_gait_panels = (
+        ("lateral_gain", "lateral gain sum(c_y v_y) / sum(c_y^2), 25-iteration mean"),
+        ("lin_vel_error", "|c_xy - v_xy| (m/s) per gait, 25-iteration mean"),
+        ("yaw_rate_error", "|c_wz - w_z| (rad/s) per gait, 25-iteration mean"),
+    )
+    if by_gait:
+        for ax, (metric, title) in zip(axes[2], per_gait_panels, strict=True):
+            for g in by_gait:
+                ax.plot(it, _running_mean(series(f"{gait_metrics.GROUP}/{metric}/{g}"), 25), label=g)
+            ax.set_title(title)
+            ax.set_xlim(it[0], it[-1])  # where the run began logging them shows against its whole length
     for ax in axes.flat:
         ax.set_xlabel("iteration")
         ax.legend(fontsize=7)

@@ -17,21 +17,22 @@ from flax import struct
 from omnimimic_jax.core.observation import GAITS
 
 
+def _gait_sums(values, gait_code):
+    """Sum of ``values`` [T, B] over each gait's transitions: [G]."""
+    return jnp.sum(values.reshape(-1, 1) * gait_code.reshape(-1, gait_code.shape[-1]), axis=0)
+
+
 def gait_means(values, gait_code):
     """Mean of ``values`` [T, B] over each gait's transitions: [G]; 0 for a gait with none."""
-    w = gait_code.reshape(-1, gait_code.shape[-1])
-    count = w.sum(axis=0)
-    return jnp.sum(values.reshape(-1, 1) * w, axis=0) / jnp.maximum(count, 1.0)
+    return _gait_sums(values, gait_code) / jnp.maximum(_gait_sums(jnp.ones_like(values), gait_code), 1.0)
 
 
 def lateral_gain(command_y, velocity_y, gait_code):
     """Per gait [G], sum(c_y v_y) / sum(c_y^2) over its transitions: the least-squares slope through 0 of
     the base's lateral velocity v_y (m/s) on the lateral command c_y (m/s). 1 follows the command, 0
     ignores it, negative steps the other way; 0 where a gait got no lateral command."""
-    w = gait_code.reshape(-1, gait_code.shape[-1])
-    c, v = command_y.reshape(-1, 1), velocity_y.reshape(-1, 1)
-    num = jnp.sum(c * v * w, axis=0)
-    den = jnp.sum(c * c * w, axis=0)
+    num = _gait_sums(command_y * velocity_y, gait_code)
+    den = _gait_sums(command_y * command_y, gait_code)
     return jnp.where(den > 0, num / jnp.where(den > 0, den, 1.0), 0.0)
 
 
