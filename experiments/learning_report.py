@@ -56,6 +56,15 @@ def _running_mean(x: np.ndarray, n: int) -> np.ndarray:
     return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
 
+def lateral_gain_lines(row: dict, gaits) -> tuple[tuple[str, str, str], ...]:
+    """The per-gait lateral-gain curves to draw, as (metric suffix, line style, label suffix): forward clips
+    solid and time-reversed dashed where the run logs the gain per clip direction (``row``: its last
+    metrics row), else the all-clip gain (runs between 5394de2 and the split)."""
+    if gaits and f"{gait_metrics.GROUP}/lateral_gain_forward/{gaits[0]}" in row:
+        return (("_forward", "-", " fwd"), ("_reversed", "--", " rev"))
+    return (("", "-", ""),)
+
+
 def plot_curves(rows: list[dict], path: Path) -> None:
     import matplotlib
 
@@ -97,14 +106,20 @@ def plot_curves(rows: list[dict], path: Path) -> None:
     ax.plot(it, series("terminations") / series("env_steps") * 100, label="failures per 100 steps")
     ax.set_title("optimisation and episodes")
     per_gait_panels = (
-        ("lateral_gain", "lateral gain sum(c_y v_y) / sum(c_y^2), 25-iteration mean"),
-        ("lin_vel_error", "|c_xy - v_xy| (m/s) per gait, 25-iteration mean"),
-        ("yaw_rate_error", "|c_wz - w_z| (rad/s) per gait, 25-iteration mean"),
+        (
+            "lateral_gain",
+            lateral_gain_lines(rows[-1], by_gait),
+            "lateral gain sum(c_y v_y) / sum(c_y^2), 25-iteration mean",
+        ),
+        ("lin_vel_error", (("", "-", ""),), "|c_xy - v_xy| (m/s) per gait, 25-iteration mean"),
+        ("yaw_rate_error", (("", "-", ""),), "|c_wz - w_z| (rad/s) per gait, 25-iteration mean"),
     )
     if by_gait:
-        for ax, (metric, title) in zip(axes[2], per_gait_panels, strict=True):
-            for g in by_gait:
-                ax.plot(it, _running_mean(series(f"{gait_metrics.GROUP}/{metric}/{g}"), 25), label=g)
+        for ax, (metric, lines, title) in zip(axes[2], per_gait_panels, strict=True):
+            for colour, g in enumerate(by_gait):
+                for suffix, style, tag in lines:
+                    key = f"{gait_metrics.GROUP}/{metric}{suffix}/{g}"
+                    ax.plot(it, _running_mean(series(key), 25), style, color=f"C{colour}", label=g + tag)
             ax.set_title(title)
             ax.set_xlim(it[0], it[-1])  # where the run began logging them shows against its whole length
     for ax in axes.flat:

@@ -127,7 +127,7 @@ def test_tensorboard_tags_group_every_metric():
 def test_training_summary_and_curves_take_a_run_continued_across_the_per_gait_metrics(tmp_path):
     """A run continued across 5394de2 logs by_gait/... only from then on: the summary averages each such
     metric over the rows that have it, and the curves get their per-gait row."""
-    from experiments.learning_report import plot_curves
+    from experiments.learning_report import lateral_gain_lines, plot_curves
 
     base = {
         "style_reward": 0.02, "task_reward": 0.01, "lin_vel_error": 0.5, "yaw_rate_error": 0.4,
@@ -142,6 +142,15 @@ def test_training_summary_and_curves_take_a_run_continued_across_the_per_gait_me
     assert "by_gait/lateral_gain/pronk" not in run_lib.final_training_summary(old)
     plot_curves(old + new, tmp_path / "curves.png")
     assert (tmp_path / "curves.png").stat().st_size > 0
+    # Rows that also split the gain by clip direction draw forward and reversed, else the all-clip gain.
+    assert lateral_gain_lines(new[-1], ("pronk",)) == (("", "-", ""),)
+    split = {"by_gait/lateral_gain_forward/pronk": 0.1, "by_gait/lateral_gain_reversed/pronk": 0.9}
+    assert [s for s, _, _ in lateral_gain_lines(dict(new[-1], **split), ("pronk",))] == [
+        "_forward",
+        "_reversed",
+    ]
+    plot_curves(old + new + [dict(new[-1], iteration=5, **split)], tmp_path / "split.png")
+    assert (tmp_path / "split.png").stat().st_size > 0
 
 
 def test_the_shipped_model_card_is_generated_from_the_results_files():

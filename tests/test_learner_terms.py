@@ -166,12 +166,22 @@ def test_per_gait_training_metrics_on_hand_built_rollouts():
         [0.5, 0.0, 0.0, 2.0],
         rtol=1e-6,
     )
+    # Env 0 follows a forward clip, env 1 a time-reversed one (step 0) then a reflected forward one.
+    s_x = np.array([[1.0, -1.0, 1.0], [1.0, 1.0, -1.0]])
     m = gait_metrics.gait_metrics(
-        jnp.stack([c_y, v_y], axis=-1), jnp.asarray(err), jnp.asarray(err), jnp.asarray(code)
+        jnp.stack([c_y, v_y], axis=-1),
+        jnp.asarray(s_x),
+        jnp.asarray(err),
+        jnp.asarray(err),
+        jnp.asarray(code),
     )
     assert float(m.lateral_gain.trot) == pytest.approx(0.4) and float(m.lin_vel_error.pronk) == pytest.approx(
         2.0
     )
+    # trot forward: (0.5 + 0.25 + 0) / (1 + 0.25 + 1) = 1/3; reversed: only env 1 at step 0, 0.25 / 0.25.
+    assert float(m.lateral_gain_forward.trot) == pytest.approx(0.75 / 2.25)
+    assert float(m.lateral_gain_reversed.trot) == pytest.approx(1.0)
+    assert float(m.lateral_gain_forward.pronk) == 0.0 and float(m.lateral_gain_reversed.pace) == 0.0
     # A run's logged row keeps only the gaits it trains (metrics.jsonl has no column for the others).
     row = {"kl": 0.01, "by_gait/lateral_gain/trot": 0.4, "by_gait/lateral_gain/pace": 0.0}
     assert gait_metrics.keep_gaits(row, ("trot", "pronk")) == {"kl": 0.01, "by_gait/lateral_gain/trot": 0.4}

@@ -58,7 +58,7 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     assert len(lines) == 4 and "task/lin_vel_tracking" in json.loads(lines[0])
     # Each gait's command following, one column a metric and gait (learn/gait_metrics.py).
     by_gait = [k for k in json.loads(lines[0]) if k.startswith("by_gait/")]
-    assert len(by_gait) == 12 and "by_gait/lateral_gain/pronk" in by_gait
+    assert len(by_gait) == 20 and "by_gait/lateral_gain_reversed/pronk" in by_gait
     assert (run_a / "config.json").is_file() and list((run_a / "tb").iterdir())
     # ... equal 2 iterations plus a resume for 2.
     train.main(args(tmp_path / "b", "--iterations", "2", "--set", "checkpoint_every=2"))
@@ -397,7 +397,14 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
         gait = name.removeprefix("tracking_")
         by_gait = sorted(k for k in json.loads(metrics[0]) if k.startswith("by_gait/"))
         assert by_gait == sorted(
-            f"by_gait/{m}/{gait}" for m in ("lateral_gain", "lin_vel_error", "yaw_rate_error")
+            f"by_gait/{m}/{gait}"
+            for m in (
+                "lateral_gain",
+                "lateral_gain_forward",
+                "lateral_gain_reversed",
+                "lin_vel_error",
+                "yaw_rate_error",
+            )
         )
         assert (
             export_format.read_export(run / "policy")[0]["iteration"] == 2

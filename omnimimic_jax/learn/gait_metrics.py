@@ -2,7 +2,9 @@
 
 A four-gait run's all-gait means (``lin_vel_error``, ``yaw_rate_error``) hide which gait fails. Issue #43
 found pronk's forward clip alone not stepping sideways, visible only in evaluation probes after training;
-these metrics show it in ``metrics.jsonl`` while the run trains, as ``by_gait/<metric>/<gait>``.
+these metrics show it in ``metrics.jsonl`` while the run trains, as ``by_gait/<metric>/<gait>``. The lateral
+gain is also split by the reference's direction s_x (forward clips, conditions 0 and 2; time-reversed, 1 and
+3): the probes found lateral stepping in reversed clips only (``artifacts/diagnostics/lateral/README.md``).
 
 Every function takes one rollout's time-major buffers [T, B] and the actor observation's one-hot gait code
 [T, B, G] (G = len(GAITS), in the order of :data:`~omnimimic_jax.core.observation.GAITS`) and returns [G].
@@ -54,6 +56,8 @@ class PerGait:
 @struct.dataclass
 class GaitMetrics:
     lateral_gain: PerGait  # sum(c_y v_y) / sum(c_y^2), :func:`lateral_gain`
+    lateral_gain_forward: PerGait  # the same over transitions that follow a forward clip (s_x = +1)
+    lateral_gain_reversed: PerGait  # ... a time-reversed clip (s_x = -1)
     lin_vel_error: PerGait  # mean |c_xy - v_xy| (m/s)
     yaw_rate_error: PerGait  # mean |c_wz - w_z| (rad/s)
 
@@ -61,13 +65,18 @@ class GaitMetrics:
 GROUP = "by_gait"  # the metrics' prefix in metrics.jsonl: by_gait/<metric>/<gait>
 
 
-def gait_metrics(lateral, lin_vel_error, yaw_rate_error, gait_code) -> GaitMetrics:
+def gait_metrics(lateral, clip_direction, lin_vel_error, yaw_rate_error, gait_code) -> GaitMetrics:
     """The rollout's per-gait metrics. ``lateral`` [T, B, 2]: (c_y, v_y) m/s, base frame (the command and
-    the base velocity after the step); the errors [T, B]; ``gait_code`` [T, B, G]. Every gait gets a
-    value, trained or not (a stacked program's runs may train different gaits with one env config):
-    :func:`keep_gaits` drops the others from a run's logged row."""
+    the base velocity after the step); ``clip_direction`` [T, B]: the reference's s_x (+1 forward, -1
+    time-reversed); the errors [T, B]; ``gait_code`` [T, B, G]. Every gait gets a value, trained or not (a
+    stacked program's runs may train different gaits with one env config): :func:`keep_gaits` drops the
+    others from a run's logged row."""
+    c_y, v_y = lateral[..., 0], lateral[..., 1]
+    forward = (clip_direction > 0)[..., None].astype(gait_code.dtype)
     return GaitMetrics(
-        lateral_gain=PerGait.of(lateral_gain(lateral[..., 0], lateral[..., 1], gait_code)),
+        lateral_gain=PerGait.of(lateral_gain(c_y, v_y, gait_code)),
+        lateral_gain_forward=PerGait.of(lateral_gain(c_y, v_y, gait_code * forward)),
+        lateral_gain_reversed=PerGait.of(lateral_gain(c_y, v_y, gait_code * (1.0 - forward))),
         lin_vel_error=PerGait.of(gait_means(lin_vel_error, gait_code)),
         yaw_rate_error=PerGait.of(gait_means(yaw_rate_error, gait_code)),
     )

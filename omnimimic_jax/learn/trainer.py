@@ -26,7 +26,7 @@ from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.env import batch as env_batch
 from omnimimic_jax.env import schedules
 from omnimimic_jax.env.config import EnvConfig
-from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE, Go2Env
+from omnimimic_jax.env.go2 import CONDITION_SIGNS, CRITIC_OBS_SIZE, Go2Env
 from omnimimic_jax.env.reference import ReferenceTables
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
 from omnimimic_jax.learn import amp, gait_metrics, networks, normalizer, ppo
@@ -97,6 +97,7 @@ class Transition:
     lin_vel_error: jnp.ndarray  # |c_xy - v_xy| (m/s)
     yaw_rate_error: jnp.ndarray  # |c_wz - w_z| (rad/s)
     lateral: jnp.ndarray  # [T, B, 2] (c_y, v_y) (m/s), base frame: the per-gait lateral gain's inputs
+    clip_direction: jnp.ndarray  # [T, B] the reference's s_x (+1 forward, -1 time-reversed)
     nonfinite: jnp.ndarray
     gate: jnp.ndarray
     motion_transition: jnp.ndarray  # [T, B, 2, F] AMP features (s, s') of each step
@@ -281,6 +282,7 @@ class Trainer:
                 lin_vel_error=jnp.linalg.norm(env_state.command[:, :2] - nxt.base_velocity[:, :2], axis=-1),
                 yaw_rate_error=jnp.abs(env_state.command[:, 2] - nxt.base_velocity[:, 2]),
                 lateral=jnp.stack([env_state.command[:, 1], nxt.base_velocity[:, 1]], axis=-1),
+                clip_direction=jnp.asarray(CONDITION_SIGNS)[env_state.ref.condition, 0],
                 nonfinite=nxt.nonfinite,
                 gate=nxt.physics.gate,
                 motion_transition=nxt.motion_transition,
@@ -339,6 +341,7 @@ class Trainer:
         sched = schedules.at(env_cfg, env_params.progress)
         by_gait = gait_metrics.gait_metrics(
             traj.lateral,
+            traj.clip_direction,
             traj.lin_vel_error,
             traj.yaw_rate_error,
             traj.obs[..., term_slice("gait_one_hot", self.env.actor_obs_terms)],
