@@ -4,8 +4,9 @@ domain randomization and noise off.
     python -m experiments.evaluate RUN_DIR_OR_EXPORT [--protocols reference grid9 fine qualitative]
                                    [--out DIR] [--chunk 16384] [--trajectories 128]
 
-By default every protocol but ``fine`` runs, and ``fine`` too where JAX sees a GPU (it is 208,444
-rollouts: about 6 minutes on an H100, about 11 hours on two CPU cores; name it to run it anyway).
+By default reference, grid9 and qualitative run, and ``fine`` too where JAX sees a GPU (it is 208,444
+rollouts: about 6 minutes on an H100, about 11 hours on two CPU cores, where ``fine_sample`` estimates it
+in about 15 minutes; name either to run it).
 
 RUN_DIR_OR_EXPORT: a run directory of ``experiments.train`` (its ``policy/`` export is used) or an export
 directory; the experiment config is read beside the export or one level up. Protocols:
@@ -18,6 +19,10 @@ directory; the experiment config is read beside the export or one level up. Prot
   the reference clips' velocity distributions); run in chunks of ``--chunk`` rollouts, each saved
   under ``OUT/chunks/``, so an interrupted run continues where it stopped when started again with the
   same ``--out``;
+* ``fine_sample``: the fine grid's agreement estimated on a CPU from ``--fine-sample`` of its commands
+  (2,048 by default, drawn uniformly without replacement with ``--sample-seed``), each with its standard
+  error (:func:`~omnimimic_jax.evaluation.metrics.sampled_agreement`); an estimate, kept apart from
+  ``fine`` in ``results.json``, so that a session without a GPU can still judge the fine grid's bars;
 * ``qualitative``: trot from standing for the 8 sign combinations of (+-1, +-1, +-1), mean velocity
   over 1-6 s.
 
@@ -54,8 +59,11 @@ from omnimimic_jax.experiment.config import common_reference_labels, find_config
 from omnimimic_jax.experiment.run import build_env
 from omnimimic_jax.policy import export_format
 
-PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
+PROTOCOLS = ("reference", "grid9", "fine", "fine_sample", "qualitative")
 FINE_VALUES = (41, 41, 31)
+FINE_SAMPLE = (
+    2048  # commands of fine_sample: about 15 min on two CPU cores, +-0.3-0.5 points a standard error
+)
 
 
 def grid_axis_mse(env, actor, gait_index: np.ndarray, commands: np.ndarray, steps: int) -> np.ndarray:
@@ -64,10 +72,9 @@ def grid_axis_mse(env, actor, gait_index: np.ndarray, commands: np.ndarray, step
     return grid.per_command_axis_mse(grid.squared_errors(velocity, commands, end))
 
 
-def run_grid(env, actor, values, steps: int, chunk: int, chunk_dir: Path | None, name: str) -> np.ndarray:
-    """Per-axis MSE [G, C, 3] over every gait x grid command, in chunks (saved and reused if
-    ``chunk_dir``)."""
-    commands = grid.grid_commands(values)
+def run_grid(env, actor, commands, steps: int, chunk: int, chunk_dir: Path | None, name: str) -> np.ndarray:
+    """Per-axis MSE [G, C, 3] over every gait x command of ``commands`` [C, 3] (a grid, or a sample of one),
+    in chunks (saved and reused if ``chunk_dir``)."""
     gaits = len(env.config.gaits)
     all_gait = np.repeat(np.arange(gaits), len(commands))
     all_cmd = np.tile(commands, (gaits, 1))
@@ -98,6 +105,44 @@ def run_grid(env, actor, values, steps: int, chunk: int, chunk_dir: Path | None,
             write_atomic(path.with_suffix(".json"), lambda fh, text=text: fh.write(text))
         print(f"{name}: rollouts {lo}-{hi} of {len(all_cmd)} in {seconds:.1f} s", flush=True)
     return out.reshape(gaits, len(commands), 3)
+
+
+def grid_of(name: str, args) -> tuple[list[int], np.ndarray, str]:
+    """A grid protocol's values per axis, its commands [C, 3] and the name of its chunk directory (one per
+    grid, sample and steps, so that a changed setting never reuses another's chunks)."""
+    values = list(args.grid9_values if name == "grid9" else args.fine_values)
+    shape = "x".join(map(str, values))
+    if name == "fine_sample":
+        commands = grid.sample_commands(values, args.fine_sample, args.sample_seed)
+        return values, commands, f"{name}_{shape}_{args.fine_sample}_seed{args.sample_seed}_{args.steps}"
+    return values, grid.grid_commands(values), f"{name}_{shape}_{args.steps}"
+
+
+def agreement_entry(name: str, mse: np.ndarray, commands: np.ndarray, values, gaits, seed: int) -> dict:
+    """Per-axis agreement (vx, vy, wz; %; Fig. 6's measure), per gait and over all gaits, of a grid's
+    ``mse`` [G, C, 3]; the fine grid adds its marginals (Fig. 5), the sample its standard errors."""
+    c_max = np.asarray(grid.C_MAX)
+
+    def by_gait(a):
+        return dict(zip(gaits, a.round(2).tolist(), strict=True))
+
+    if name == "fine_sample":
+        population = int(np.prod(values))
+        est = metrics.sampled_agreement(mse, c_max, population)
+        return {
+            "commands": len(commands),
+            "population": population,
+            "seed": seed,
+            "per_gait_agreement": by_gait(est["per_gait"]),
+            "per_gait_agreement_se": by_gait(est["per_gait_se"]),
+            "all_gaits_agreement": est["all_gaits"].round(2).tolist(),
+            "all_gaits_agreement_se": est["all_gaits_se"].round(2).tolist(),
+        }
+    per_gait, all_gaits = metrics.grid_agreement(mse, c_max)
+    entry = {"per_gait_agreement": by_gait(per_gait), "all_gaits_agreement": all_gaits.round(2).tolist()}
+    if name == "fine":
+        entry["marginal_agreement"] = metrics.marginal_agreement(mse, commands, c_max)
+    return entry
 
 
 def qualitative_filmstrips(tracking: list[dict], qpos: np.ndarray, control_dt: float, out: Path) -> list:
@@ -174,12 +219,22 @@ def table_markdown(results: dict) -> str:
         p = paper.FINE_AGREEMENT
         lines += ["", f"Fine-grid all-gait agreement (%): vx {f[0]:.1f}, vy {f[1]:.1f}, wz {f[2]:.1f} "
                   f"(paper: vx {p[0]}, vy {p[1]}, wz {p[2]})."]  # fmt: skip
+    if "fine_sample" in results:
+        e = results["fine_sample"]
+        f, se, p = e["all_gaits_agreement"], e["all_gaits_agreement_se"], paper.FINE_AGREEMENT
+        axes = ", ".join(f"{a} {v:.1f} +- {s:.1f}" for a, v, s in zip(("vx", "vy", "wz"), f, se, strict=True))
+        lines += [
+            "",
+            f"Fine-grid all-gait agreement estimated from {e['commands']:,} of its {e['population']:,} "
+            f"commands (%, +- one standard error): {axes} (paper: vx {p[0]}, vy {p[1]}, wz {p[2]}).",
+        ]
     return "\n".join(lines) + "\n"
 
 
 def default_protocols(backend: str) -> list[str]:
-    """Every protocol on a GPU; on a CPU all but ``fine`` (208,444 rollouts: hours on two cores)."""
-    return [p for p in PROTOCOLS if backend == "gpu" or p != "fine"]
+    """reference, grid9 and qualitative; ``fine`` too on a GPU (208,444 rollouts: hours on two CPU cores).
+    ``fine_sample``, the CPU's estimate of ``fine``, runs only when named."""
+    return [p for p in PROTOCOLS if p != "fine_sample" and (backend == "gpu" or p != "fine")]
 
 
 def earlier_results(path: Path) -> dict:
@@ -205,7 +260,7 @@ def main(argv: list[str] | None = None) -> dict:
         description=__doc__.splitlines()[0],
         epilog="Default protocols: reference, grid9 and qualitative; fine as well where a GPU is present "
         "(on an H100: reference ~37 s, grid9 ~43 s, fine ~6 min; on two CPU cores: reference ~90 s, grid9 "
-        "~10 min, fine about 11 h, so ask for it explicitly).",
+        "~10 min, fine about 11 h, so ask for it explicitly, or for fine_sample, its estimate in ~15 min).",
     )
     parser.add_argument("source", type=Path, help="run directory or export directory")
     parser.add_argument(
@@ -235,6 +290,13 @@ def main(argv: list[str] | None = None) -> dict:
         default=list(FINE_VALUES),
         help="values per axis of the fine grid (vx vy wz)",
     )
+    parser.add_argument(
+        "--fine-sample",
+        type=int,
+        default=FINE_SAMPLE,
+        help="commands of the fine grid that fine_sample evaluates (default %(default)s)",
+    )
+    parser.add_argument("--sample-seed", type=int, default=0, help="seed of fine_sample's commands")
     parser.add_argument(
         "--bank",
         help="R3 label-bank directory of the targets (default: the run config's if it holds R3 labels, else "
@@ -283,27 +345,25 @@ def main(argv: list[str] | None = None) -> dict:
         timings["reference"] = time.perf_counter() - t0
         save()
     stand_env = None
-    for name, values in (("grid9", args.grid9_values), ("fine", args.fine_values)):
+    for name in ("grid9", "fine", "fine_sample"):
         if name not in args.protocols:
             continue
         t0 = time.perf_counter()
         stand_env = stand_env or build_env(cfg, evaluation_config(cfg.env, start="standing"))
-        chunk_dir = out / "chunks" / f"{name}_{'x'.join(map(str, values))}_{args.steps}"
+        values, commands, chunk_name = grid_of(name, args)
+        chunk_dir = out / "chunks" / chunk_name
         chunk_dir.mkdir(parents=True, exist_ok=True)
-        mse = run_grid(stand_env, actor, values, args.steps, args.chunk, chunk_dir, name)
+        mse = run_grid(stand_env, actor, commands, args.steps, args.chunk, chunk_dir, name)
         entry = grid_scores(mse, cfg.env.gaits) | {"values": values, "steps": args.steps}
         entry["chunk_seconds"] = chunk_seconds(chunk_dir)
-        # Per-axis agreement (vx, vy, wz; %), per gait and over all gaits (Fig. 6's measure) on this grid.
-        c_max = np.asarray(grid.C_MAX)
-        per_gait, all_gaits = metrics.grid_agreement(mse, c_max)
-        entry["per_gait_agreement"] = dict(zip(cfg.env.gaits, per_gait.round(2).tolist(), strict=True))
-        entry["all_gaits_agreement"] = all_gaits.round(2).tolist()
+        entry |= agreement_entry(name, mse, commands, values, cfg.env.gaits, args.sample_seed)
         if name == "fine":
-            entry["marginal_agreement"] = metrics.marginal_agreement(mse, grid.grid_commands(values), c_max)
             plots.radar(entry["per_gait_agreement"], entry["all_gaits_agreement"], out / "radar.png")
             t = stand_env.tables
             forward = {g: np.asarray(t.command[i, 0, : int(t.num_frames[i])]) for i, g in enumerate(t.gaits)}
-            plots.marginals(entry["marginal_agreement"], forward, c_max, out / "marginals.png")
+            plots.marginals(
+                entry["marginal_agreement"], forward, np.asarray(grid.C_MAX), out / "marginals.png"
+            )
         results[name] = entry
         timings[name] = time.perf_counter() - t0
         save()

@@ -86,6 +86,28 @@ def test_fine_grid_writes_agreement_and_figures(tmp_path, bank_dir):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_the_fine_grid_estimated_from_a_sample_of_its_commands(tmp_path, bank_dir):
+    """fine_sample: the fine grid's agreement from some of its commands, with standard errors, kept apart
+    from fine; the whole grid as the sample gives fine's numbers."""
+    args = [str(SHIPPED), "--fine-values", "3", "2", "1", "--steps", "60", "--bank", str(bank_dir)]
+    sampled = evaluate.main(
+        [*args, "--protocols", "fine_sample", "--fine-sample", "3", "--out", str(tmp_path)]
+    )
+    entry = sampled["fine_sample"]
+    assert (entry["commands"], entry["population"], entry["seed"]) == (3, 6, 0) and "fine" not in sampled
+    assert len(entry["all_gaits_agreement_se"]) == 3 and set(entry["per_gait_agreement_se"]) == set(
+        entry["per_gait_agreement"]
+    )
+    assert "estimated from 3 of its 6 commands" in (tmp_path / "table.md").read_text()
+    whole = evaluate.main(
+        [*args, "--protocols", "fine", "fine_sample", "--fine-sample", "6", "--out", str(tmp_path / "w")]
+    )
+    np.testing.assert_allclose(
+        whole["fine_sample"]["all_gaits_agreement"], whole["fine"]["all_gaits_agreement"]
+    )
+    assert whole["fine_sample"]["all_gaits_agreement_se"] == [0.0, 0.0, 0.0]
+
+
 def test_qualitative_protocol_renders_filmstrips(tmp_path, bank_dir):
     results = evaluate.main(
         [str(SHIPPED), "--protocols", "qualitative", "--out", str(tmp_path), "--bank", str(bank_dir)]
@@ -99,7 +121,7 @@ def test_qualitative_protocol_renders_filmstrips(tmp_path, bank_dir):
 
 def test_the_fine_grid_runs_by_default_only_on_a_gpu():
     assert evaluate.default_protocols("cpu") == ["reference", "grid9", "qualitative"]
-    assert evaluate.default_protocols("gpu") == list(evaluate.PROTOCOLS)
+    assert evaluate.default_protocols("gpu") == ["reference", "grid9", "fine", "qualitative"]
 
 
 def test_qualitative_scores_its_commands_where_nothing_can_render(tmp_path, monkeypatch, capsys):

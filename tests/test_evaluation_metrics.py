@@ -41,6 +41,35 @@ def test_directions_then_gaits():
     assert metrics.mean_directions_then_gaits(values) == 3.5
 
 
+def test_agreement_estimated_from_a_sample_of_a_grid():
+    c_max = np.array([2.0, 2.0, 1.5])
+    # One gait, 2 commands sampled of 4: vx RMSE 1 and 0.5 -> mean 0.75, agreement 100 (1 - 0.75 / 2);
+    # std (ddof 1) 0.3536, / sqrt(2) = 0.25, x sqrt(1 - 2 / 4) = 0.1768 m/s -> 100 x 0.1768 / 2 points.
+    mse = np.array([[[1.0, 0.0, 0.0], [0.25, 0.0, 0.0]]])
+    est = metrics.sampled_agreement(mse, c_max, population=4)
+    np.testing.assert_allclose(est["per_gait"], [[62.5, 100.0, 100.0]])
+    np.testing.assert_allclose(est["per_gait_se"], [[8.8388, 0.0, 0.0]], atol=1e-4)
+    np.testing.assert_allclose(est["all_gaits"], [62.5, 100.0, 100.0])
+    # The whole grid as the sample: grid_agreement's numbers, with no error.
+    two = np.array([[[0.04, 1.0, 0.0], [0.16, 0.0, 0.25]], [[0.12, 0.0, 1.125], [0.16, 4.0, 0.25]]])
+    whole = metrics.sampled_agreement(two, c_max, population=2)
+    per_gait, all_gaits = metrics.grid_agreement(two, c_max)
+    np.testing.assert_allclose(whole["per_gait"], per_gait)
+    np.testing.assert_allclose(whole["all_gaits"], all_gaits)
+    assert not whole["all_gaits_se"].any() and not whole["per_gait_se"].any()
+    with pytest.raises(ValueError, match="a sample of 2 commands of 1"):
+        metrics.sampled_agreement(two, c_max, population=1)
+
+
+def test_a_sampled_estimate_decides_a_bar_only_outside_its_interval():
+    assert metrics.meets_at_least(88.0, 0.5, 86.0) is True  # 87.0 .. 89.0
+    assert metrics.meets_at_least(80.4, 0.5, 86.0) is False  # 79.4 .. 81.4
+    assert metrics.meets_at_least(86.4, 0.5, 86.0) is None  # 85.4 .. 87.4 holds the bar
+    assert (
+        metrics.meets_at_least(86.0, 0.0, 86.0) is True and metrics.meets_at_least(85.9, 0.0, 86.0) is False
+    )
+
+
 def test_axis_agreement_and_pooling_over_gaits():
     c_max = np.array([2.0, 2.0, 1.5])
     np.testing.assert_allclose(metrics.axis_agreement([0.2, 2.5, 0.75], c_max), [90.0, 0.0, 50.0])

@@ -26,6 +26,19 @@ def test_grid_commands_are_exact():
     np.testing.assert_allclose(np.unique(sub[:, 2]), [-0.75, 0, 0.75])
 
 
+def test_a_sample_of_the_fine_grid_is_a_seeded_subset_in_grid_order():
+    full = grid.grid_commands((41, 41, 31))
+    sample = grid.sample_commands((41, 41, 31), 2048, seed=3)
+    assert sample.shape == (2048, 3) and len(np.unique(sample, axis=0)) == 2048  # without replacement
+    rows = [np.flatnonzero((full == c).all(axis=1)) for c in sample[:50]]
+    assert all(len(r) == 1 for r in rows) and np.all(np.diff(np.concatenate(rows)) > 0)  # the grid's order
+    np.testing.assert_array_equal(sample, grid.sample_commands((41, 41, 31), 2048, seed=3))
+    assert not np.array_equal(sample, grid.sample_commands((41, 41, 31), 2048, seed=4))
+    np.testing.assert_array_equal(grid.sample_commands((3, 2, 1), 6), grid.grid_commands((3, 2, 1)))
+    with pytest.raises(ValueError, match="a sample of 7 commands from a grid of 6"):
+        grid.sample_commands((3, 2, 1), 7)
+
+
 def test_terminal_velocity_is_held_after_an_end():
     v = np.arange(4 * 3 * 3, dtype=float).reshape(4, 3, 3)
     held = grid.hold_after_end(v, np.array([4, 2, 0]))

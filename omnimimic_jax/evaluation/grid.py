@@ -18,6 +18,19 @@ def grid_commands(values_per_axis=(9, 9, 9), c_max=C_MAX) -> np.ndarray:
     return np.array(list(itertools.product(*axes)))
 
 
+def sample_commands(values_per_axis, count: int, seed: int = 0, c_max=C_MAX) -> np.ndarray:
+    """``count`` commands [count, 3] of :func:`grid_commands` drawn uniformly without replacement (seeded),
+    in the grid's order: a random subset whose mean per-command RMSE estimates the whole grid's without
+    bias (the fine grid's 52,111 commands a gait take about 11 h on two CPU cores; 2,048 take 15 min)."""
+    commands = grid_commands(values_per_axis, c_max)
+    if not 0 < count <= len(commands):
+        raise ValueError(
+            f"a sample of {count} commands from a grid of {len(commands)}: expected 1..{len(commands)}"
+        )
+    rows = np.random.default_rng(seed).choice(len(commands), size=count, replace=False)
+    return commands[np.sort(rows)]
+
+
 def hold_after_end(velocity: np.ndarray, end: np.ndarray) -> np.ndarray:
     """``velocity`` [T, B, 3] with each env's last live velocity held from its end index ``end`` [B]
     on (``end`` = T: never ended; ``end`` = 0: zero velocity throughout)."""

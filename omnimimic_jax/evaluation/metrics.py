@@ -53,6 +53,45 @@ def grid_agreement(mse: np.ndarray, c_max: np.ndarray) -> tuple[np.ndarray, np.n
     return axis_agreement(per_gait, c_max), axis_agreement(all_gaits, c_max)
 
 
+def sampled_agreement(mse: np.ndarray, c_max: np.ndarray, population: int) -> dict:
+    """:func:`grid_agreement` estimated from a uniform sample without replacement of ``C`` of a grid's
+    ``population`` commands, ``mse`` [G, C, 3], with its standard error: the sample's mean per-command
+    RMSE is unbiased for the grid's, and its standard error is ``std(RMSE_c) / sqrt(C)`` times the finite
+    population correction ``sqrt(1 - C / population)`` (0 when the sample is the whole grid). Agreement is
+    linear in the mean RMSE away from its clip at 0 and 100 %, so the error scales by ``100 / c_max``.
+    Returns the per-gait [G, 3] and all-gait [3] agreement (%) and their standard errors (percentage
+    points)."""
+    mse = np.asarray(mse, dtype=np.float64)
+    count = mse.shape[1]
+    if not 1 < count <= population:
+        raise ValueError(f"a sample of {count} commands of {population}: expected 2..{population}")
+    fpc = np.sqrt(1.0 - count / population)
+
+    def estimate(rmse):  # [..., C, 3] -> agreement and standard error [..., 3]
+        se = np.std(rmse, axis=-2, ddof=1) / np.sqrt(count) * fpc
+        return axis_agreement(np.mean(rmse, axis=-2), c_max), 100.0 * se / np.asarray(c_max)
+
+    per_gait, per_gait_se = estimate(np.sqrt(mse))
+    all_gaits, all_gaits_se = estimate(np.sqrt(np.mean(mse, axis=0)))
+    return {
+        "per_gait": per_gait,
+        "per_gait_se": per_gait_se,
+        "all_gaits": all_gaits,
+        "all_gaits_se": all_gaits_se,
+    }
+
+
+def meets_at_least(estimate: float, standard_error: float, bar: float, z: float = 2.0) -> bool | None:
+    """Whether a sampled estimate (e.g. :func:`sampled_agreement`'s) is at or above ``bar``: True when
+    ``estimate - z se >= bar``, False when ``estimate + z se < bar``, None when the interval holds the bar
+    (the sample cannot tell; the whole grid must). With ``se`` 0 it is the plain comparison."""
+    if estimate - z * standard_error >= bar:
+        return True
+    if estimate + z * standard_error < bar:
+        return False
+    return None
+
+
 def marginal_agreement(mse: np.ndarray, commands: np.ndarray, c_max: np.ndarray) -> list[dict]:
     """Per axis, agreement (%) as a function of that axis's command value (the paper's Fig. 5 dashed
     curves): each command's squared errors pooled equally across gaits, the root, averaged over the

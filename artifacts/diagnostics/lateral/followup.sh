@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The CPU half of a #43 full-budget run, after the GPU has trained it (and run grid9, and fine where time
 # allowed): for each RUN (a run directory or an unpacked sweep variant), the protocols the GPU left undone
-# among grid9, reference and qualitative (experiments.evaluate merges them into RUN/evaluation; the fine
-# grid, about 11 h on 2 cores, stays the GPU's), then the lateral
+# among grid9, reference and qualitative (experiments.evaluate merges them into RUN/evaluation), and where
+# the GPU ran no fine grid (about 11 h on 2 cores) its estimate fine_sample (2,048 of its 52,111 commands,
+# with standard errors; about 16 min), then the lateral
 # diagnostics this README's tables are made of, each written into RUN:
 #   lateral_magnitude_probe.json  v_y / c_y per gait and clip at 0.25-1.5 m/s (all RUNs in one process)
 #   pronk_height_probe.json       pronk's height offset, amplitude, correlation and hop period
@@ -15,7 +16,7 @@
 # and, where the run kept its exports (policy_history_every), the lateral-magnitude and pronk-height
 # probes of each kept iteration: lateral_magnitude_history.json, pronk_height_history.json.
 # About 7 min a RUN on 2 cores, plus 4-6 min for each of reference and qualitative left undone, about 10
-# min for grid9, and 80 s a kept export.
+# min for grid9, 16 for fine_sample, and 80 s a kept export.
 #
 #   artifacts/diagnostics/lateral/followup.sh RUN [RUN ...]
 set -eu
@@ -34,7 +35,8 @@ try:
     done = json.load(open(sys.argv[1]))
 except FileNotFoundError:
     done = {}
-print(" ".join(p for p in ("grid9", "reference", "qualitative") if p not in done))
+missing = [p for p in ("grid9", "reference", "qualitative") if p not in done]
+print(" ".join(missing + ([] if "fine" in done or "fine_sample" in done else ["fine_sample"])))
 EOF
 )
   if [ -n "$missing" ]; then

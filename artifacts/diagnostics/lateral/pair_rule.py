@@ -8,7 +8,9 @@ variant), so that the verdict is read off the files, not composed by hand:
   (``lateral_magnitude_probe.json`` in RUN or beside it, the policy whose path ends in RUN's name);
 * the decay floor keeps its gain: pronk's hop period is the clip's within 0.01 s, with a height
   correlation >= +0.5, on both clips (``pronk_height_probe.json``, guidance off);
-* #43's bars: Grid-9^3 <= 0.288, fine-grid vy agreement >= 86 % (``evaluation/results.json``),
+* #43's bars: Grid-9^3 <= 0.288, fine-grid vy agreement >= 86 % (``evaluation/results.json``: the fine
+  grid, or else its CPU estimate ``fine_sample``, which decides only when its estimate +- 2 standard
+  errors lies on one side of the bar: ``metrics.meets_at_least``),
   q / h / x_ee <= 0.263 / 0.036 / 0.057 (the reference protocol, means over gaits and clips),
   qualitative 8/8, and no gait with more native-MuJoCo falls than MJX falls (``sim2sim.json``).
 
@@ -21,6 +23,7 @@ import math
 from pathlib import Path
 
 from experiments.sweep import evaluation_scores
+from omnimimic_jax.evaluation.metrics import meets_at_least
 
 BARS = {"grid9": 0.288, "fine_vy": 86.0, "q": 0.263, "h": 0.036, "x_ee": 0.057, "qualitative": 8}
 WIDE_GAIN = 0.5  # forward pronk v_y / c_y at c_y = 1 m/s
@@ -57,6 +60,9 @@ def measurements(run: Path) -> dict:
     results = _read(run / "evaluation" / "results.json") or {}
     if "fine" in results:
         out["fine_agreement"] = results["fine"]["all_gaits_agreement"]
+    elif "fine_sample" in results:  # the CPU's estimate, with its standard errors
+        out["fine_agreement"] = results["fine_sample"]["all_gaits_agreement"]
+        out["fine_agreement_se"] = results["fine_sample"]["all_gaits_agreement_se"]
     pronk = results.get("reference", {}).get("per_gait", {}).get("pronk", {})
     if pronk:
         out["pronk_reference"] = {k: sum(c[k] for c in pronk.values()) / len(pronk) for k in ("q", "h")}
@@ -107,7 +113,10 @@ def verdicts(m: dict) -> dict:
     if "grid9" in m:
         checks["grid9"] = m["grid9"] <= BARS["grid9"]
     if "fine_agreement" in m:
-        checks["fine_vy"] = m["fine_agreement"][1] >= BARS["fine_vy"]
+        se = m.get("fine_agreement_se", [0.0] * 3)[1]
+        fine_vy = meets_at_least(m["fine_agreement"][1], se, BARS["fine_vy"])
+        if fine_vy is not None:  # else a sample too small to tell: left missing
+            checks["fine_vy"] = fine_vy
     for k in ("q", "h", "x_ee"):
         if "reference" in m:
             checks[k] = m["reference"][k] <= BARS[k]
@@ -135,6 +144,11 @@ def _answer(x) -> str:
     return "not measured" if x is None else ("yes" if x else "no")
 
 
+def _estimated(m: dict) -> str:
+    se = m.get("fine_agreement_se")
+    return "" if se is None else " (sampled, s.e. " + " / ".join(f"{s:.1f}" for s in se) + ")"
+
+
 def row(m: dict, v: dict) -> str:
     ref, pronk = m.get("reference"), m.get("pronk_reference")
     hop = m.get("pronk_hop", {})
@@ -152,7 +166,7 @@ def row(m: dict, v: dict) -> str:
     cells = [
         Path(m["run"]).name,
         _cell(m.get("grid9"), "{:.3f}"),
-        "n/m" if fine is None else " / ".join(f"{a:.1f}" for a in fine),
+        "n/m" if fine is None else " / ".join(f"{a:.1f}" for a in fine) + _estimated(m),
         "n/m" if ref is None else " / ".join(f"{ref[k]:.3f}" for k in ("q", "h", "x_ee")),
         "n/m" if pronk is None else f"{pronk['q']:.3f} / {pronk['h']:.3f}",
         f"{hop_cell}, {corr_cell}",
