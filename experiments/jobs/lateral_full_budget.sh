@@ -33,6 +33,10 @@
 #      OUT=$OUT experiments/jobs/sweep_fine.sh 380 runs trot_pace_canter_pronk
 #      (what training call 1 left, if any, from the warm compile cache; grid9 for both, about 45 s each;
 #      then the fine grid for the variant with the lower Grid-9^3: at most 180 + 380 s and two packs)
+#   Since 8ef8c78 the CPU estimates the fine grid (evaluate --protocols fine_sample: 2,048 of its commands,
+#   +-0.3 points, about 15 min; followup.sh runs it where no fine grid came back), so a short second call
+#   may rather go to #44's K = 4 benchmark (about 220 s) than to sweep_fine.sh; the shipped policy still
+#   gets the whole fine grid on a GPU.
 #   If the machine is lost after call 1 (or the budget left cannot start a second), call 1's pack is
 #   enough: artifacts/diagnostics/lateral/followup.sh runs grid9 on the CPU with the other protocols
 #   (about 10 min a variant), and the fine grid goes to a later call on any machine, carrying only the
