@@ -16,6 +16,7 @@ from experiments import runs as runs_cli
 from omnimimic_jax.core import provenance
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.experiment import run as run_lib
+from omnimimic_jax.experiment.config import find_config
 from omnimimic_jax.experiment.progress import finished
 from omnimimic_jax.learn.checkpoint import (
     RunCheckpoints,
@@ -163,6 +164,8 @@ def test_a_run_keeps_its_policy_every_n_iterations_and_may_start_keeping_on_cont
     history = sorted(p.name for p in (run / run_lib.HISTORY_DIR).iterdir())
     assert history == ["iteration_00004"]  # 3 and 5 are not multiples of 2; 2 was trained without it
     kept, kept_arrays = export_format.read_export(run / run_lib.HISTORY_DIR / "iteration_00004")
+    # A kept export finds its run's config two levels up (the probes and evaluate take it as a policy).
+    assert find_config(run / run_lib.HISTORY_DIR / "iteration_00004").name == "trot_pace_canter_pronk"
     latest, latest_arrays = export_format.read_export(run / "policy")
     assert kept["iteration"] == 4 and latest["iteration"] == 5
     assert json.loads((run / "config.json").read_text())["policy_history_every"] == 2

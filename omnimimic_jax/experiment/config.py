@@ -94,14 +94,24 @@ def config_differences(a: ExperimentConfig, b: ExperimentConfig) -> list[tuple[s
     return [(k, fa.get(k), fb.get(k)) for k in fa | fb if fa.get(k) != fb.get(k)]
 
 
+HISTORY_DIR = "policy_history"  # a run's kept exports, one folder an iteration (policy_history_every)
+
+
 def find_config(policy_dir) -> ExperimentConfig:
     """The experiment config saved with an export: ``policy_dir/config.json`` or one level up (a run
-    directory holds ``config.json`` and ``policy/``)."""
+    directory holds ``config.json`` and ``policy/``), or two for a kept export
+    (``RUN/policy_history/iteration_NNNNN/``)."""
     policy_dir = Path(policy_dir)
-    for path in (policy_dir / "config.json", policy_dir.parent / "config.json"):
+    paths = [policy_dir / "config.json", policy_dir.parent / "config.json"]
+    if policy_dir.parent.name == HISTORY_DIR:
+        paths.append(policy_dir.parent.parent / "config.json")
+    for path in paths:
         if path.is_file():
             return from_dict(json.loads(path.read_text()))
-    raise ConfigError(f"{policy_dir}: no config.json here or one level up (the run's experiment config)")
+    raise ConfigError(
+        f"{policy_dir}: no config.json here or one level up, or two for an export under {HISTORY_DIR}/ "
+        "(the run's experiment config)"
+    )
 
 
 # --- dotted-key overrides -----------------------------------------------------------------------------

@@ -31,6 +31,7 @@ from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.go2 import Go2Env
 from omnimimic_jax.env.reference import build_reference_tables
 from omnimimic_jax.experiment.config import (
+    HISTORY_DIR,
     ExperimentConfig,
     check_settings,
     config_differences,
@@ -50,8 +51,6 @@ from omnimimic_jax.learn.stacked import StackedTrainer
 from omnimimic_jax.learn.trainer import Trainer
 from omnimimic_jax.motion.sources import REPO_ROOT, load_motion_set
 from omnimimic_jax.policy import export_format
-
-HISTORY_DIR = "policy_history"  # a run's kept exports, one folder an iteration (policy_history_every)
 
 
 class RunError(InputError):

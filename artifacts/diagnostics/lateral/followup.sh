@@ -18,7 +18,8 @@
 # About 7 min a RUN on 2 cores, plus 4-6 min for each of reference and qualitative left undone, about 10
 # min for grid9, 16 for fine_sample, and 80 s a kept export.
 #
-#   artifacts/diagnostics/lateral/followup.sh RUN [RUN ...]
+#   [FINE_SAMPLE=0] artifacts/diagnostics/lateral/followup.sh RUN [RUN ...]
+# (FINE_SAMPLE=0: no fine_sample; run it later for the run that needs it, e.g. the better of a pair.)
 set -eu
 [ "$#" -ge 1 ] || { echo "usage: followup.sh RUN [RUN ...]" >&2; exit 2; }
 here=$(cd "$(dirname "$0")" && pwd)
@@ -29,14 +30,15 @@ for run in "$@"; do
   runs+=("$(cd "$run" && pwd)")
 done
 for run in "${runs[@]}"; do
-  missing=$("$python" - "$run/evaluation/results.json" <<'EOF'
-import json, sys
+  missing=$(FINE_SAMPLE=${FINE_SAMPLE:-1} "$python" - "$run/evaluation/results.json" <<'EOF'
+import json, os, sys
 try:
     done = json.load(open(sys.argv[1]))
 except FileNotFoundError:
     done = {}
 missing = [p for p in ("grid9", "reference", "qualitative") if p not in done]
-print(" ".join(missing + ([] if "fine" in done or "fine_sample" in done else ["fine_sample"])))
+sample = os.environ["FINE_SAMPLE"] != "0" and "fine" not in done and "fine_sample" not in done
+print(" ".join(missing + (["fine_sample"] if sample else [])))
 EOF
 )
   if [ -n "$missing" ]; then
