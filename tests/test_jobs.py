@@ -377,7 +377,7 @@ def test_an_evaluation_past_the_limit_is_stopped_and_the_sweep_still_packs(tmp_p
     assert "sweeps/trot_pace_canter_pronk/2026-12-21_00-00-00/v1/portable.npz" in packed_names(part)
 
 
-# The sweep job scripts (lateral_screening.sh, lateral_lead_check.sh, lateral_full_budget.sh): a mistake
+# The sweep job scripts (lateral_screening.sh, lateral_lead_check.sh, lateral_full_budget.sh, ...): a mistake
 # in one (a misspelt key, values that do not line up) costs a scarce GPU call, so each runs with sweep.sh
 # replaced by one that records its arguments, and those go through experiments.sweep --dry-run, which
 # builds every variant's config without training.
@@ -457,34 +457,24 @@ def test_the_full_budget_check_changes_one_thing_each_from_the_decay_099_run(tmp
         ] == [changed]
 
 
-@pytest.mark.parametrize(
-    "plan, expected",
-    [  # (lin_vel_tracking_wide, decay_floor, seed) of v0 and v1, as the pair's rule gives them
-        ("wide", [(1.0, 0.0, 1), (1.0, 0.3, 0)]),
-        ("floor", [(0.0, 0.3, 1), (1.0, 0.3, 0)]),
-        ("both", [(1.0, 0.3, 0), (1.0, 0.3, 1)]),
-    ],
-)
-def test_the_next_pair_builds_the_branch_its_plan_names(tmp_path, plan, expected):
-    """lateral_next_pair.sh PLAN: the decay-0.99 run with the pair's changes and seeds of that branch,
-    otherwise the pair's settings (envs, budget, I_c, kept exports); an unknown PLAN is refused."""
-    cfgs = [v["config"] for v in sweep_of("lateral_next_pair.sh", tmp_path, plan)]
-    got = [(c.env.sigmas.lin_vel_tracking_wide, c.env.guidance.decay_floor, c.seed) for c in cfgs]
-    assert got == expected
-    assert {c.env.guidance.decay_base for c in cfgs} == {0.99}
+def test_the_floor_pair_changes_one_thing_each_from_the_pairs_floor_run(tmp_path):
+    """lateral_floor_pair.sh: the full-budget pair's v1 (decay 0.99, floor 0.3) with the guidance's command
+    gate, and with the wide lin-vel kernel, otherwise the pair's settings; each differs from v1 in one
+    field."""
+    cfgs = [v["config"] for v in sweep_of("lateral_floor_pair.sh", tmp_path)]
+    got = [(c.env.guidance.command_gate, c.env.sigmas.lin_vel_tracking_wide) for c in cfgs]
+    assert got == [(1.0, 0.0), (0.0, 1.0)]
+    assert {(c.env.guidance.decay_base, c.env.guidance.decay_floor, c.seed) for c in cfgs} == {(0.99, 0.3, 0)}
     assert {(c.policy_history_every, c.checkpoint_every) for c in cfgs} == {(400, 200)}
     assert {(c.num_envs, c.iterations, c.env.command.curriculum_iterations) for c in cfgs} == {
         (4096, 2400, 2000)
     }
-    base = configs.requested("trot_pace_canter_pronk", ["env.guidance.decay_base=0.99"], num_envs=4096)
-    assert all(c.learner == base.learner for c in cfgs)
-
-
-def test_the_next_pair_refuses_a_plan_outside_the_rule(tmp_path):
-    done = subprocess.run(
-        ["bash", str(JOBS / "lateral_next_pair.sh"), "470", "runs", "gallop"], capture_output=True, text=True
-    )
-    assert done.returncode == 2 and "PLAN must be wide, floor or both" in done.stderr
+    floor = ["env.guidance.decay_base=0.99", "env.guidance.decay_floor=0.3"]
+    base = configs.requested("trot_pace_canter_pronk", floor, num_envs=4096)
+    for cfg, changed in zip(cfgs, ("guidance", "sigmas"), strict=True):
+        assert cfg.learner == base.learner
+        fields = dataclasses.fields(cfg.env)
+        assert [f.name for f in fields if getattr(cfg.env, f.name) != getattr(base.env, f.name)] == [changed]
 
 
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Issue #43, after the full-budget pair (lateral_full_budget.sh; artifacts/diagnostics/lateral/
+# full_budget_pair/, H100, 2026-12-24). The pair's rule, fixed before its result, gave: the wide lin-vel
+# kernel (v0) did not keep its gain (forward pronk v_y / c_y 0.42-0.48 at iteration 1,600, 0.06 at 2,400;
+# Grid-9^3 0.310 against decay 0.99's 0.258), the decay floor 0.3 (v1) did (pronk hops at the clip's
+# 0.50 s with a height correlation of +0.74 / +0.84; pronk q / h 0.140 / 0.037, the paper's 0.177 / 0.044;
+# all-gait q / h / x_ee 0.254 / 0.028 / 0.058 against the bars' 0.263 / 0.036 / 0.057), and neither met
+# the bars: v1 lost trot's and pace's forward lateral steps (trot v_y / c_y 0.04 at 1 m/s, qualitative
+# 0 of 8, Grid-9^3 0.570), as the paper's own slow decay did. So the rule's "floor" branch: v1's seed 1
+# beside the floor with the wide kernel (seed 0). Its seed-1 arm is replaced here, a departure from the
+# rule said in the README: a second seed of a setting at 0 of 8 cannot make it the default (that needs
+# 8 of 8), so the call goes to the other lever against the floor's cost. The prior's kinematic term
+# Kp (q_ref - q) pulls toward a forward clip whatever the command; GuidanceConfig.command_gate = 1 scales
+# the guidance torque by the command's compatibility g_cmd (1 at the clip's own command, 0.26 for 1 m/s
+# sideways off it, 0.005 for 2 m/s), so the prior stays where the reference protocol measures fidelity.
+# Two variants of the pair's v1 (decay 0.99, floor 0.3), one change each:
+#   0 command_gate 1             the guidance leaves the commands the clip cannot serve
+#   1 lin_vel_tracking_wide 1.0  the rule's branch: a 1 m/s error keeps a tracking gradient
+# The rule, fixed before the result: a variant rescues the floor's lateral steps if it succeeds in >= 7 of
+# 8 qualitative commands with trot's forward v_y / c_y >= 0.8 at 1 m/s (lateral_magnitude_probe.py), while
+# pronk keeps the floor's hop (pair_rule.py's floor test: period within 0.01 s of the clip's, height
+# correlation >= +0.5, both clips) and q / h stay at or below the paper's 0.263 / 0.036. A variant meeting
+# #43's bars gets seed 1 next (the default needs a second seed's Grid-9^3 <= 0.288 and 8 of 8).
+# The pair's settings otherwise: seed 0, the paper's envs, I_c and budget, an export kept every 400
+# iterations; 2 x 4,096 envs as one program, about 0.33 s an iteration on one H100, so 2,400 iterations
+# take two chained calls (the pair's two: 560 s from 1,173 to 2,359) that resume what they find
+# (--continue; a fresh machine needs STATE_DIR with the first call's parts), then followup.sh here (grid9,
+# fine_sample and the probes, where the GPU ran none of them).
+#
+#   experiments/jobs/lateral_floor_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
+set -u
+limit=${1:?usage: lateral_floor_pair.sh LIMIT_S RUNS_DIR}
+runs=${2:?usage: lateral_floor_pair.sh LIMIT_S RUNS_DIR}
+shift 2
+exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
+  --set env.guidance.decay_base=0.99 --set env.guidance.decay_floor=0.3 --set policy_history_every=400 \
+  --set checkpoint_every=200 --vary 'env.guidance.command_gate=1.0,0.0' \
+  --vary 'env.sigmas.lin_vel_tracking_wide=0.0,1.0' "$@"
