@@ -168,13 +168,17 @@ def test_per_gait_training_metrics_on_hand_built_rollouts():
     )
     # Env 0 follows a forward clip, env 1 a time-reversed one (step 0) then a reflected forward one.
     s_x = np.array([[1.0, -1.0, 1.0], [1.0, 1.0, -1.0]])
+    # Env 2 (pronk) fails at step 1: 1 of its 2 steps; the trot envs never.
+    failed = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     m = gait_metrics.gait_metrics(
         jnp.stack([c_y, v_y], axis=-1),
         jnp.asarray(s_x),
         jnp.asarray(err),
         jnp.asarray(err),
+        jnp.asarray(failed),
         jnp.asarray(code),
     )
+    assert float(m.failures_per_1000.pronk) == pytest.approx(500.0) and float(m.failures_per_1000.trot) == 0.0
     assert float(m.lateral_gain.trot) == pytest.approx(0.4) and float(m.lin_vel_error.pronk) == pytest.approx(
         2.0
     )

@@ -59,7 +59,7 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     assert len(lines) == 4 and "task/lin_vel_tracking" in json.loads(lines[0])
     # Each gait's command following, one column a metric and gait (learn/gait_metrics.py).
     by_gait = [k for k in json.loads(lines[0]) if k.startswith("by_gait/")]
-    assert len(by_gait) == 20 and "by_gait/lateral_gain_reversed/pronk" in by_gait
+    assert len(by_gait) == 24 and "by_gait/lateral_gain_reversed/pronk" in by_gait
     assert (run_a / "config.json").is_file() and list((run_a / "tb").iterdir())
     # ... equal 2 iterations plus a resume for 2.
     train.main(args(tmp_path / "b", "--iterations", "2", "--set", "checkpoint_every=2"))
@@ -407,6 +407,7 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
                 "lateral_gain_reversed",
                 "lin_vel_error",
                 "yaw_rate_error",
+                "failures_per_1000",
             )
         )
         assert (

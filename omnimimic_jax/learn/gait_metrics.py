@@ -60,17 +60,18 @@ class GaitMetrics:
     lateral_gain_reversed: PerGait  # ... a time-reversed clip (s_x = -1)
     lin_vel_error: PerGait  # mean |c_xy - v_xy| (m/s)
     yaw_rate_error: PerGait  # mean |c_wz - w_z| (rad/s)
+    failures_per_1000: PerGait  # episodes ended by a failure (not a time-out) per 1,000 of the gait's steps
 
 
 GROUP = "by_gait"  # the metrics' prefix in metrics.jsonl: by_gait/<metric>/<gait>
 
 
-def gait_metrics(lateral, clip_direction, lin_vel_error, yaw_rate_error, gait_code) -> GaitMetrics:
+def gait_metrics(lateral, clip_direction, lin_vel_error, yaw_rate_error, failed, gait_code) -> GaitMetrics:
     """The rollout's per-gait metrics. ``lateral`` [T, B, 2]: (c_y, v_y) m/s, base frame (the command and
     the base velocity after the step); ``clip_direction`` [T, B]: the reference's s_x (+1 forward, -1
-    time-reversed); the errors [T, B]; ``gait_code`` [T, B, G]. Every gait gets a value, trained or not (a
-    stacked program's runs may train different gaits with one env config): :func:`keep_gaits` drops the
-    others from a run's logged row."""
+    time-reversed); the errors [T, B]; ``failed`` [T, B]: 1 where the step ended its episode by a failure;
+    ``gait_code`` [T, B, G]. Every gait gets a value, trained or not (a stacked program's runs may train
+    different gaits with one env config): :func:`keep_gaits` drops the others from a run's logged row."""
     c_y, v_y = lateral[..., 0], lateral[..., 1]
     forward = (clip_direction > 0)[..., None].astype(gait_code.dtype)
     return GaitMetrics(
@@ -79,6 +80,7 @@ def gait_metrics(lateral, clip_direction, lin_vel_error, yaw_rate_error, gait_co
         lateral_gain_reversed=PerGait.of(lateral_gain(c_y, v_y, gait_code * (1.0 - forward))),
         lin_vel_error=PerGait.of(gait_means(lin_vel_error, gait_code)),
         yaw_rate_error=PerGait.of(gait_means(yaw_rate_error, gait_code)),
+        failures_per_1000=PerGait.of(1000.0 * gait_means(failed, gait_code)),
     )
 
 

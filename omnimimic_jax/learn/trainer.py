@@ -344,6 +344,7 @@ class Trainer:
             traj.clip_direction,
             traj.lin_vel_error,
             traj.yaw_rate_error,
+            traj.done * (1 - traj.truncated),
             traj.obs[..., term_slice("gait_one_hot", self.env.actor_obs_terms)],
         )
         metrics = _iteration_metrics(state, traj, sched, params, lr, loss_parts, kl, by_gait, amp_metrics)
