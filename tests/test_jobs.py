@@ -334,12 +334,15 @@ COMMITTED_STATES = sorted((REPO / "artifacts").glob("**/state/sweep_trot_pace_ca
 
 @pytest.mark.parametrize("part", COMMITTED_STATES, ids=lambda p: p.parent.parent.name)
 def test_a_committed_sweep_state_still_continues_with_this_code(part, tmp_path):
-    """A sweep state committed for the next GPU call (lateral_full_budget.sh's) continues with this code:
-    its variants' saved configs are the ones the job asks for, each with its state (a change to a
-    default that the run's config did not hold would be refused there, after a machine's start)."""
+    """A sweep state committed for the next GPU call continues with this code: its variants' saved configs
+    are the ones the job asks for, each with its state (a change to a default that the run's config did
+    not hold would be refused there, after a machine's start). The job is named in ``state/job`` (e.g.
+    ``lateral_floor_pair.sh``); none there: lateral_full_budget.sh, the first such state's."""
     env = dict(os.environ, STATE_DIR=str(part.parent), DRY_RUN="1", PYTHON=sys.executable)
     env["PYTHONPATH"] = str(REPO)
-    script = [str(JOBS / "lateral_full_budget.sh"), "520", str(tmp_path / "runs")]
+    named = part.parent / "job"
+    job = named.read_text().strip() if named.is_file() else "lateral_full_budget.sh"
+    script = [str(JOBS / job), "520", str(tmp_path / "runs")]
     done = subprocess.run(["bash", *script], env=env, capture_output=True, text=True, timeout=300, cwd=REPO)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "--continue: would continue" in done.stdout
