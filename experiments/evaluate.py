@@ -61,9 +61,8 @@ from omnimimic_jax.policy import export_format
 
 PROTOCOLS = ("reference", "grid9", "fine", "fine_sample", "qualitative")
 FINE_VALUES = (41, 41, 31)
-FINE_SAMPLE = (
-    2048  # commands of fine_sample: about 15 min on two CPU cores, +-0.3-0.5 points a standard error
-)
+# Commands of fine_sample: about 15 min on two CPU cores, +-0.3-0.5 points a standard error.
+FINE_SAMPLE = 2048
 
 
 def grid_axis_mse(env, actor, gait_index: np.ndarray, commands: np.ndarray, steps: int) -> np.ndarray:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from omnimimic_jax.core.observation import GAITS
+from omnimimic_jax.env.go2 import condition_signs
 from omnimimic_jax.learn import gait_metrics, networks, normalizer, ppo
 
 
@@ -166,6 +167,8 @@ def test_per_gait_training_metrics_on_hand_built_rollouts():
         [0.5, 0.0, 0.0, 2.0],
         rtol=1e-6,
     )
+    # s_x of the four conditions (forward, reversed, reflected, reversed-reflected), as the trainer reads it.
+    np.testing.assert_array_equal(np.asarray(condition_signs(jnp.arange(4)))[:, 0], [1, -1, 1, -1])
     # Env 0 follows a forward clip, env 1 a time-reversed one (step 0) then a reflected forward one.
     s_x = np.array([[1.0, -1.0, 1.0], [1.0, 1.0, -1.0]])
     # Env 2 (pronk) fails at step 1: 1 of its 2 steps; the trot envs never.

@@ -53,6 +53,12 @@ CRITIC_OBS_SIZE = 81
 CONDITION_SIGNS = ((1, 1), (-1, 1), (1, -1), (-1, -1))
 
 
+def condition_signs(condition):
+    """(s_x, s_r) of reference conditions ``condition`` [...] (0 forward, 1 reversed, 2 reflected,
+    3 reversed-reflected): [..., 2], s_x = -1 time-reversed, s_r = -1 reflected (Eq. 5)."""
+    return jnp.asarray(CONDITION_SIGNS)[condition]
+
+
 @struct.dataclass
 class Guide:
     """The guidance stage's outputs for one env (Eq. 2-3): what the simulation and the rewards read."""
@@ -193,7 +199,7 @@ class Go2Env:
 
     def _draw_command(self, cfg: EnvConfig, t: ReferenceTables, key, ref: Reference, curriculum_p):
         cmd = cfg.command
-        signs = jnp.asarray(CONDITION_SIGNS)[ref.condition]
+        signs = condition_signs(ref.condition)
         args = (key, frame_of(t, "command", ref), signs[0], signs[1], curriculum_p, jnp.asarray(cmd.c_max))
         # ``uniform_commands`` is traced (0 DOCE, 1 uniform): a branch per sampler, both from the same key
         # (a sweep whose runs differ in it computes both and keeps each run's).

@@ -43,14 +43,19 @@ def axis_agreement(rmse: np.ndarray, c_max: np.ndarray) -> np.ndarray:
     return 100.0 * np.clip(1.0 - np.asarray(rmse) / np.asarray(c_max), 0.0, 1.0)
 
 
+def command_rmse(mse: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each command's axis RMSE from per-command, per-axis mean squared errors ``mse`` [G, C, 3] (gaits,
+    commands, axes): per gait [G, C, 3], and all gaits [C, 3], each command's squared errors pooled
+    equally across gaits before the root (paper Sec. IV-A). The grid agreements average these."""
+    mse = np.asarray(mse, dtype=np.float64)
+    return np.sqrt(mse), np.sqrt(np.mean(mse, axis=0))
+
+
 def grid_agreement(mse: np.ndarray, c_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-axis agreement (%) on a command grid from per-command, per-axis mean squared errors
-    ``mse`` [G, C, 3] (gaits, commands, axes). Per gait: the axis RMSE of each command averaged over
-    commands [G, 3]; all gaits: each command's squared errors pooled equally across gaits, the root,
-    then averaged over commands [3] (paper Sec. IV-A)."""
-    per_gait = np.mean(np.sqrt(mse), axis=1)
-    all_gaits = np.mean(np.sqrt(np.mean(mse, axis=0)), axis=0)
-    return axis_agreement(per_gait, c_max), axis_agreement(all_gaits, c_max)
+    """Per-axis agreement (%) on a command grid from ``mse`` [G, C, 3]: per gait [G, 3] and over all
+    gaits [3], the :func:`command_rmse` averaged over commands."""
+    per_gait, pooled = command_rmse(mse)
+    return axis_agreement(per_gait.mean(axis=1), c_max), axis_agreement(pooled.mean(axis=0), c_max)
 
 
 def sampled_agreement(mse: np.ndarray, c_max: np.ndarray, population: int) -> dict:
@@ -61,8 +66,7 @@ def sampled_agreement(mse: np.ndarray, c_max: np.ndarray, population: int) -> di
     linear in the mean RMSE away from its clip at 0 and 100 %, so the error scales by ``100 / c_max``.
     Returns the per-gait [G, 3] and all-gait [3] agreement (%) and their standard errors (percentage
     points)."""
-    mse = np.asarray(mse, dtype=np.float64)
-    count = mse.shape[1]
+    count = np.shape(mse)[1]
     if not 1 < count <= population:
         raise ValueError(f"a sample of {count} commands of {population}: expected 2..{population}")
     fpc = np.sqrt(1.0 - count / population)
@@ -71,8 +75,9 @@ def sampled_agreement(mse: np.ndarray, c_max: np.ndarray, population: int) -> di
         se = np.std(rmse, axis=-2, ddof=1) / np.sqrt(count) * fpc
         return axis_agreement(np.mean(rmse, axis=-2), c_max), 100.0 * se / np.asarray(c_max)
 
-    per_gait, per_gait_se = estimate(np.sqrt(mse))
-    all_gaits, all_gaits_se = estimate(np.sqrt(np.mean(mse, axis=0)))
+    per_gait_rmse, pooled = command_rmse(mse)
+    per_gait, per_gait_se = estimate(per_gait_rmse)
+    all_gaits, all_gaits_se = estimate(pooled)
     return {
         "per_gait": per_gait,
         "per_gait_se": per_gait_se,
@@ -97,7 +102,7 @@ def marginal_agreement(mse: np.ndarray, commands: np.ndarray, c_max: np.ndarray)
     curves): each command's squared errors pooled equally across gaits, the root, averaged over the
     commands sharing the value (i.e. over the other two axes). ``mse`` [G, C, 3], ``commands`` [C, 3].
     Returns ``[{"values": [...], "agreement": [...]}]`` for vx, vy, wz."""
-    pooled = np.sqrt(np.mean(mse, axis=0))  # [C, 3]
+    pooled = command_rmse(mse)[1]  # [C, 3]
     out = []
     for axis in range(3):
         values = np.unique(commands[:, axis])

@@ -26,7 +26,7 @@ from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.env import batch as env_batch
 from omnimimic_jax.env import schedules
 from omnimimic_jax.env.config import EnvConfig
-from omnimimic_jax.env.go2 import CONDITION_SIGNS, CRITIC_OBS_SIZE, Go2Env
+from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE, Go2Env, condition_signs
 from omnimimic_jax.env.reference import ReferenceTables
 from omnimimic_jax.env.state import EnvParams, EnvState, Progress, StyleTerms, TaskTerms
 from omnimimic_jax.learn import amp, gait_metrics, networks, normalizer, ppo
@@ -282,7 +282,7 @@ class Trainer:
                 lin_vel_error=jnp.linalg.norm(env_state.command[:, :2] - nxt.base_velocity[:, :2], axis=-1),
                 yaw_rate_error=jnp.abs(env_state.command[:, 2] - nxt.base_velocity[:, 2]),
                 lateral=jnp.stack([env_state.command[:, 1], nxt.base_velocity[:, 1]], axis=-1),
-                clip_direction=jnp.asarray(CONDITION_SIGNS)[env_state.ref.condition, 0],
+                clip_direction=condition_signs(env_state.ref.condition)[:, 0],
                 nonfinite=nxt.nonfinite,
                 gate=nxt.physics.gate,
                 motion_transition=nxt.motion_transition,
