@@ -14,9 +14,10 @@
 #   learning_report.json, curves.png, contact_patterns.png
 # and, last, the pair's decision rule read off those files for every RUN (pair_rule.py; printed).
 # and, where the run kept its exports (policy_history_every), the lateral-magnitude and pronk-height
-# probes of each kept iteration: lateral_magnitude_history.json, pronk_height_history.json.
+# probes and the advantage probe of each kept iteration: lateral_magnitude_history.json,
+# pronk_height_history.json, advantage_history/iteration_N.json.
 # About 7 min a RUN on 2 cores, plus 4-6 min for each of reference and qualitative left undone, about 10
-# min for grid9, 16 for fine_sample, and 80 s a kept export.
+# min for grid9, 16 for fine_sample, and 2 min a kept export.
 #
 #   [FINE_SAMPLE=0] artifacts/diagnostics/lateral/followup.sh RUN [RUN ...]
 # (FINE_SAMPLE=0: no fine_sample; run it later for the run that needs it, e.g. the better of a pair.)
@@ -62,6 +63,10 @@ for run in "${runs[@]}"; do
   if [ -d "${kept[0]}" ]; then
     "$python" lateral_magnitude_probe.py "$run/lateral_magnitude_history.json" "${kept[@]}"
     "$python" pronk_height_probe.py "$run/pronk_height_history.json" "${kept[@]}"
+    mkdir -p "$run/advantage_history"
+    for k in "${kept[@]}"; do
+      "$python" advantage_probe.py "$run/advantage_history/$(basename "$k").json" "$k"
+    done
   fi
 done
 "$python" pair_rule.py "${runs[@]}"
