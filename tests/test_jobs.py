@@ -470,7 +470,9 @@ def test_the_floor_pair_changes_one_thing_each_from_the_pairs_floor_run(tmp_path
     assert {(c.env.guidance.decay_base, c.env.guidance.decay_floor, c.seed) for c in cfgs} == {(0.99, 0.3, 0)}
     assert {(c.env.guidance.alpha_stop, c.env.physics_reward.rho_stop) for c in cfgs} == {(2000.0, 2000.0)}
     assert {(c.policy_history_every, c.checkpoint_every) for c in cfgs} == {(400, 200)}
-    assert {(c.num_envs, c.iterations, c.env.sigmas.lin_vel_tracking_wide) for c in cfgs} == {(4096, 2400, 0.0)}
+    assert {(c.num_envs, c.iterations, c.env.sigmas.lin_vel_tracking_wide) for c in cfgs} == {
+        (4096, 2400, 0.0)
+    }
     floor = ["env.guidance.decay_base=0.99", "env.guidance.decay_floor=0.3"]
     base = configs.requested("trot_pace_canter_pronk", floor, num_envs=4096)
     for cfg, changed in zip(cfgs, ("guidance", "command"), strict=True):
