@@ -1,10 +1,13 @@
-"""python artifacts/diagnostics/lateral/advantage_probe.py OUT.json [POLICY] (CPU, about 95 s).
+"""python artifacts/diagnostics/lateral/advantage_probe.py OUT.json [POLICY] [--command VX,VY] (CPU, 40-95 s).
 
 What PPO's two reward groups say about stepping sideways, at the shipped full-method policy (or POLICY: an
 export or a run directory, scored with its own config's rewards). The policy acts as it does in training
 (mean + exp(log_std) * noise) in the training env's dynamics at its last iteration (the shipped one:
 2,400, guidance on: d_t = 0.316, alpha = 0), nominal domain, for a +1 m/s lateral command with the
-forward clip (vx +0.8, condition 0) and the reversed one (vx -0.8, condition 1) of every gait. The rollout
+forward clip (vx +0.8, condition 0) and the reversed one (vx -0.8, condition 1) of every gait
+(``--command VX,VY``: vx +-VX along the clip and VY sideways instead, e.g. the far commands that only
+DOCE's last fifth draws, 1.5,2.0; a case's falls show as its windows short of 640, since an env's
+windows count until its first fall). The rollout
 is cut into PPO-sized windows (24 steps, after 48 settling steps); per window: the mean lateral velocity
 toward the command v and each group's summed reward R_g (scaled, x dt, as the trainer adds them).
 
@@ -22,9 +25,9 @@ kernel 4x wider (sigma 1.0, the screening's task_kernel_x4) and the joint and fe
 with them would do. Under the paper's rewards each row also splits the two slopes by term
 (``term_normalized_slope``: a term's slope over its group's sigma; a group's terms sum to its slope)."""
 
+import argparse
 import dataclasses
 import json
-import sys
 
 import jax
 import jax.numpy as jnp
@@ -34,13 +37,19 @@ import shipped
 from omnimimic_jax.env import batch
 from omnimimic_jax.env.state import StyleTerms, TaskTerms
 
-probed = shipped.load(guidance=True, source=shipped.source_argument())
+parser = argparse.ArgumentParser(description="Each reward group's slope in the lateral velocity.")
+parser.add_argument("out", help="the JSON to write")
+parser.add_argument("policy", nargs="?", default=shipped.SOURCE, help="an export or a run directory")
+parser.add_argument("--command", default="0.8,1.0", help="VX,VY (m/s): along the clip, sideways")
+args = parser.parse_args()
+along, lateral = (float(x) for x in args.command.split(","))
+probed = shipped.load(guidance=True, source=args.policy)
 ev, env, actor = probed.env_config, probed.env, probed.actor
 std = jnp.exp(jnp.asarray(probed.arrays["log_std"], jnp.float32))
 
 per_case, settle, window, windows = 64, 48, 24, 10
 steps = settle + window * windows
-cases, commands, cmds, refs = shipped.every_gait_and_clip(ev, np.arange(per_case) * 3, lateral=1.0)
+cases, commands, cmds, refs = shipped.every_gait_and_clip(ev, np.arange(per_case) * 3, lateral, along)
 n = len(cases) * per_case
 params = shipped.training_params_at(n, ev, probed.iteration)
 STYLE_TERMS = tuple(f.name for f in dataclasses.fields(StyleTerms))
@@ -96,7 +105,9 @@ def windowed(x):  # [T, B, ...] -> [windows, B, ...] sums over each window after
 
 v = windowed(vel[..., 1]) / window  # mean lateral velocity per window (the command's +1 direction)
 v_x = windowed(vel[..., 0]) / window  # and forward: how far exploration moves each axis
-clean = windowed(done) == 0  # windows without an episode end
+# Windows before the env's first episode end: an env that falls restarts from a fresh reference with a
+# command its sampler draws, so its later windows belong to another case.
+clean = np.cumsum(windowed(done), axis=0) == 0
 
 
 def slope(x, y):
@@ -160,4 +171,4 @@ out = {
     "term_sum_error": [round(x, 6) for x in term_sum_error],  # |sum of a group's terms - its return|, max
     "rows": rows,
 }
-json.dump(out, open(sys.argv[1], "w"), indent=1)
+json.dump(out, open(args.out, "w"), indent=1)

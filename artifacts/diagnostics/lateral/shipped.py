@@ -61,16 +61,16 @@ class Cases(NamedTuple):
     """Every gait from its forward (condition 0) and reversed (1) clip, a few envs a case."""
 
     cases: list  # (gait index, condition), gait-major
-    commands: np.ndarray  # [cases, 3] (vx +0.8 forward / -0.8 reversed, vy lateral, 0)
+    commands: np.ndarray  # [cases, 3] (vx +along forward / -along reversed, vy lateral, 0)
     env_commands: jnp.ndarray  # [B, 3], each case's command for each of its envs
     refs: Reference  # [B], each case's envs from its start frames
 
 
-def every_gait_and_clip(env_config: EnvConfig, frames, lateral: float) -> Cases:
-    """The probes' cases: every gait of ``env_config`` walking at 0.8 m/s along its clip (forward or
-    reversed) with ``lateral`` m/s sideways, one env per start frame of ``frames``."""
+def every_gait_and_clip(env_config: EnvConfig, frames, lateral: float, along: float = 0.8) -> Cases:
+    """The probes' cases: every gait of ``env_config`` walking at ``along`` m/s along its clip (forward:
+    +along, reversed: -along) with ``lateral`` m/s sideways, one env per start frame of ``frames``."""
     cases = [(g, c) for g in range(len(env_config.gaits)) for c in (0, 1)]
-    commands = np.array([[0.8 if c == 0 else -0.8, lateral, 0.0] for _, c in cases], np.float32)
+    commands = np.array([[along if c == 0 else -along, lateral, 0.0] for _, c in cases], np.float32)
     per_case = len(frames)
     refs = Reference(
         gait=jnp.asarray(np.repeat([g for g, _ in cases], per_case), jnp.int32),
