@@ -14,10 +14,20 @@ variant), so that the verdict is read off the files, not composed by hand:
   q / h / x_ee <= 0.263 / 0.036 / 0.057 (the reference protocol, means over gaits and clips),
   qualitative 8/8, and no gait with more native-MuJoCo falls than MJX falls (``sim2sim.json``).
 
+The floor pair's rule (``experiments/jobs/lateral_floor_pair.sh``), fixed before its result, from the
+same files and the run's ``metrics.jsonl.gz``:
+
+* a variant rescues the floor's lateral steps: >= 7 of 8 qualitative commands, trot's forward clip
+  follows >= 0.8 of a 1 m/s lateral command, the floor's pronk hop (above) and q / h <= 0.263 / 0.036;
+* when trot's and pronk's forward responses go (the I_c arm), with g(i) the mean of
+  ``by_gait/lateral_gain_forward/<gait>`` over iterations i - 100 to i: "p-linked" if g(1,300) <= g(700)
+  / 2, else "schedule-linked" if g(2,100) <= g(1,300) / 2, else "neither".
+
 A measurement that is missing is reported as missing and fails nothing, but a verdict that needs it says
 "not measured". Prints one markdown row per RUN (the pair table's columns, then the verdicts)."""
 
 import argparse
+import gzip
 import json
 import math
 from pathlib import Path
@@ -28,6 +38,38 @@ from omnimimic_jax.evaluation.metrics import meets_at_least
 BARS = {"grid9": 0.288, "fine_vy": 86.0, "q": 0.263, "h": 0.036, "x_ee": 0.057, "qualitative": 8}
 WIDE_GAIN = 0.5  # forward pronk v_y / c_y at c_y = 1 m/s
 FLOOR_PERIOD_TOL, FLOOR_CORRELATION = 0.01, 0.5  # s; height correlation with the clip
+RESCUE = {"qualitative": 7, "trot_forward_ratio": 0.8, "q": 0.263, "h": 0.036}  # the floor pair's rule
+TIMING_AT, TIMING_WINDOW = (700, 1300, 2100), 100  # iterations g(i) is read at; its averaging window
+TIMING_GAITS = ("trot", "pronk")
+
+
+def gain_at(rows: list[dict], key: str, i: int, window: int = TIMING_WINDOW) -> float | None:
+    """g(i): the mean of ``key`` over the metrics rows of iterations i - window to i - 1 (None where the
+    run logged it for fewer than half of them)."""
+    values = [r[key] for r in rows if i - window <= r["iteration"] < i and key in r]
+    return sum(values) / len(values) if 2 * len(values) >= window else None
+
+
+def loss_timing(g700: float | None, g1300: float | None, g2100: float | None) -> str | None:
+    """The I_c arm's reading of one gait's forward lateral gain g at iterations 700 / 1,300 / 2,100."""
+    if g700 is None or g1300 is None:
+        return None
+    if g1300 <= g700 / 2:
+        return "p-linked"
+    if g2100 is None:
+        return None
+    return "schedule-linked" if g2100 <= g1300 / 2 else "neither"
+
+
+def _metrics_rows(run: Path) -> list[dict]:
+    path = run / "metrics.jsonl.gz"
+    if not path.is_file():
+        path = run / "metrics.jsonl"
+    if not path.is_file():
+        return []
+    opener = gzip.open if path.suffix == ".gz" else open
+    with opener(path, "rt") as f:
+        return [json.loads(line) for line in f if line.strip()]
 
 
 def _read(path: Path):
@@ -71,6 +113,8 @@ def measurements(run: Path) -> dict:
         at = {c: i for i, c in enumerate(lateral["lateral"])}
         pronk_fwd = next(r for r in lateral["rows"] if (r["gait"], r["clip"]) == ("pronk", "forward"))
         out["pronk_forward_ratio"] = {c: pronk_fwd["ratio"][i] for c, i in at.items()}
+        trot_fwd = next(r for r in lateral["rows"] if (r["gait"], r["clip"]) == ("trot", "forward"))
+        out["trot_forward_ratio"] = {c: trot_fwd["ratio"][i] for c, i in at.items()}
         out["mean_ratio"] = lateral.get("mean_ratio")
     height = _read(run / "pronk_height_probe.json")
     if height is not None:
@@ -85,6 +129,10 @@ def measurements(run: Path) -> dict:
             }
             for r in rows
         }
+    rows = _metrics_rows(run)
+    out["forward_gain"] = {
+        g: [gain_at(rows, f"by_gait/lateral_gain_forward/{g}", i) for i in TIMING_AT] for g in TIMING_GAITS
+    }
     sim = _read(run / "sim2sim.json")
     if sim is not None:
         out["sim2sim"] = {
@@ -124,6 +172,16 @@ def verdicts(m: dict) -> dict:
         checks["qualitative"] = m["qualitative"] >= BARS["qualitative"]
     if "sim2sim" in m:
         checks["native_falls"] = all(native <= mjx for mjx, native in m["sim2sim"]["falls"].values())
+    rescue = None
+    needs = ("qualitative", "trot_forward_ratio", "reference")
+    if floor is not None and all(k in m for k in needs):
+        rescue = (
+            floor
+            and m["qualitative"] >= RESCUE["qualitative"]
+            and m["trot_forward_ratio"].get(1.0, -math.inf) >= RESCUE["trot_forward_ratio"]
+            and all(m["reference"][k] <= RESCUE[k] for k in ("q", "h"))
+        )
+    timing = {g: loss_timing(*m.get("forward_gain", {}).get(g, [None] * 3)) for g in TIMING_GAITS}
     missing = [k for k in (*BARS, "native_falls") if k not in checks]
     failed = [k for k, ok in checks.items() if not ok]
     bars = False if failed else (None if missing else True)
@@ -131,6 +189,8 @@ def verdicts(m: dict) -> dict:
         "keeps_wide_gain": wide,
         "keeps_floor_gain": floor,
         "meets_bars": bars,
+        "rescues_floor": rescue,
+        "loss_timing": timing,
         "failed": failed,
         "missing": missing,
     }
@@ -175,6 +235,14 @@ def row(m: dict, v: dict) -> str:
         "n/m" if sim is None else f"{sim['mjx']:.3f} / {sim['native']:.3f}, falls native/MJX: {falls}",
         _answer(v["keeps_wide_gain"]),
         _answer(v["keeps_floor_gain"]),
+        _cell(m.get("trot_forward_ratio", {}).get(1.0), "{:.2f}"),
+        _answer(v["rescues_floor"]),
+        ", ".join(
+            f"{g} "
+            + " / ".join(_cell(x, "{:.2f}") for x in m.get("forward_gain", {}).get(g, [None] * 3))
+            + f": {v['loss_timing'][g] or 'n/m'}"
+            for g in TIMING_GAITS
+        ),
         bars,
     ]
     return "| " + " | ".join(cells) + " |"
@@ -183,7 +251,8 @@ def row(m: dict, v: dict) -> str:
 HEADER = (
     "| run | Grid-9^3 | fine vx / vy / wz % | q / h / x_ee | pronk q / h | pronk hop period fwd / rev (s), "
     "correlation | forward pronk v_y / c_y at 0.25 / 1 / 1.5 m/s | qualitative | sim2sim MJX / native | "
-    "wide keeps gain | floor keeps gain | #43's bars |\n" + "|---" * 12 + "|"
+    "wide keeps gain | floor keeps gain | forward trot v_y / c_y at 1 m/s | rescues the floor | "
+    "forward gain g(700) / g(1,300) / g(2,100): when it goes | #43's bars |\n" + "|---" * 15 + "|"
 )
 
 
