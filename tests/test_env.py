@@ -258,3 +258,32 @@ def test_the_guidance_command_gate_scales_the_prior_by_command_compatibility(tro
     d_matched, g_one, _ = scale(ref_command, 1.0)
     assert float(g_one) == pytest.approx(1.0) and float(d_matched) == pytest.approx(float(d_t), rel=1e-6)
     assert float(guidance.command_weight(g_cmd, 0.0)) == 1.0
+
+
+def test_each_gait_and_clip_direction_draws_its_commands_at_its_own_expansion(trot_env):
+    """DOCE's p of a command draw is its gait's and clip direction's (Progress.expansion): a forward clip
+    whose count is 0 gets its reference's command (p = 0), the time-reversed one at count I_c gets a
+    full-box draw (p = 1); by default both counts are the iteration."""
+    from omnimimic_jax.env import doce, schedules
+    from omnimimic_jax.env.go2 import condition_signs
+    from omnimimic_jax.env.state import Progress
+
+    env, tables = trot_env["env"], trot_env["tables"]
+    state = trot_env["reset"](trot_env["params"], jax.random.split(jax.random.PRNGKey(3), 4))
+    ref = jax.tree.map(lambda x: x[0], state.ref)
+    i_c = env.config.command.curriculum_iterations
+    counts = jnp.zeros((4, 2)).at[:, 1].set(i_c)
+    sched = schedules.at(env.config, Progress.at(500.0, 12_000.0, counts))
+    key = jax.random.PRNGKey(11)
+    for condition in range(4):
+        r = ref.replace(condition=jnp.asarray(condition))
+        drawn = np.asarray(env._draw_command(env.config, tables, key, r, sched))
+        s_x, s_r = (int(x) for x in np.asarray(condition_signs(condition)))
+        c_ref = tables.command[r.gait, r.condition, r.frame]
+        p = 0.0 if s_x > 0 else 1.0
+        expected = np.asarray(doce.doce_command(key, c_ref, s_x, s_r, p, env.config.command.c_max))
+        if np.linalg.norm(expected[:2]) < env.config.command.stand_threshold:
+            expected[:2] = 0.0
+        np.testing.assert_allclose(drawn, expected, rtol=1e-6, atol=1e-7)
+        if s_x > 0:  # p = 0: the reference's own command
+            np.testing.assert_allclose(drawn, np.asarray(c_ref), atol=1e-6)

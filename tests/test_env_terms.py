@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from omnimimic_jax.env import config, doce, guidance, rewards, schedules
+from omnimimic_jax.env.state import Progress
 
 
 def test_style_terms():
@@ -164,6 +165,29 @@ def test_uniform_sampler_shares_the_signature():
     c = np.asarray(jax.vmap(lambda k: doce.uniform_command(k, jnp.zeros(3), 1, 1, 0.0))(keys))
     np.testing.assert_allclose(c.mean(axis=0), 0.0, atol=0.03)
     np.testing.assert_allclose(c.std(axis=0), np.array([2.0, 2.0, 1.5]) / np.sqrt(3), rtol=0.02)
+
+
+def test_gated_expansion_advances_only_the_clips_that_keep_up():
+    counts = jnp.array([[10.0, 10.0], [4.0, 7.0], [0.0, 0.0], [3.0, 3.0]])
+    gains = jnp.array([[0.9, 0.69], [0.7, 0.2], [-0.1, 0.0], [1.2, 0.5]])
+    # tau 0.7: trot forward (0.9) and pace forward (0.7, on the gate) and pronk forward (1.2) advance.
+    np.testing.assert_array_equal(
+        np.asarray(doce.gated_expansion(counts, gains, 0.7)),
+        [[11.0, 10.0], [5.0, 7.0], [0.0, 0.0], [4.0, 3.0]],
+    )
+    # tau 0 (the paper): every count advances, whatever the gain, so each stays the iteration count.
+    np.testing.assert_array_equal(
+        np.asarray(doce.gated_expansion(counts, gains, 0.0)), np.asarray(counts) + 1
+    )
+    # p = min(e / I_c, 1) per gait and direction; by default e is the iteration for all of them.
+    progress = Progress.at(1500.0, 36_000.0)
+    np.testing.assert_array_equal(np.asarray(progress.expansion), np.full((4, 2), 1500.0, np.float32))
+    env_config = config.EnvConfig()
+    sched = jax.jit(schedules.at, static_argnums=0)(env_config, progress)  # both in one compiled program
+    np.testing.assert_array_equal(np.asarray(sched.expansion_p), np.full((4, 2), float(sched.curriculum_p)))
+    gated = schedules.at(env_config, Progress.at(1500.0, 36_000.0, jnp.array([[500.0, 3000.0]] * 4)))
+    np.testing.assert_allclose(np.asarray(gated.expansion_p), [[0.25, 1.0]] * 4)
+    assert float(gated.curriculum_p) == pytest.approx(0.75)  # the logged p stays the iteration's
 
 
 def test_schedules():

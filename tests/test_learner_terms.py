@@ -173,13 +173,20 @@ def test_per_gait_training_metrics_on_hand_built_rollouts():
     s_x = np.array([[1.0, -1.0, 1.0], [1.0, 1.0, -1.0]])
     # Env 2 (pronk) fails at step 1: 1 of its 2 steps; the trot envs never.
     failed = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    # Longitudinal: every env commanded c_x = 1; trot's forward transitions (env 0 twice, env 1 at step 1)
+    # move at v_x 1, 0.5, 0.5, its reversed one (env 1, step 0) at 1.
+    c_x = np.ones((2, 3))
+    v_x = np.array([[1.0, 1.0, 0.0], [0.5, 0.5, 0.0]])
+    expansion_p = np.arange(8, dtype=np.float32).reshape(4, 2) / 10
     m = gait_metrics.gait_metrics(
         jnp.stack([c_y, v_y], axis=-1),
+        jnp.stack([c_x, v_x], axis=-1),
         jnp.asarray(s_x),
         jnp.asarray(err),
         jnp.asarray(err),
         jnp.asarray(failed),
         jnp.asarray(code),
+        jnp.asarray(expansion_p),
     )
     assert float(m.failures_per_1000.pronk) == pytest.approx(500.0) and float(m.failures_per_1000.trot) == 0.0
     assert float(m.lateral_gain.trot) == pytest.approx(0.4) and float(m.lin_vel_error.pronk) == pytest.approx(
@@ -189,6 +196,14 @@ def test_per_gait_training_metrics_on_hand_built_rollouts():
     assert float(m.lateral_gain_forward.trot) == pytest.approx(0.75 / 2.25)
     assert float(m.lateral_gain_reversed.trot) == pytest.approx(1.0)
     assert float(m.lateral_gain_forward.pronk) == 0.0 and float(m.lateral_gain_reversed.pace) == 0.0
+    # Planar gain sum(c . v) / sum(|c|^2), trot forward: x 1 + 0.5 + 0.5 = 2 over 3, y 0.75 over 2.25, so
+    # 2.75 / 5.25; reversed: (1 + 0.25) / (1 + 0.25) = 1. Pronk: x 0 (it stands), y 0 (no c_y) -> 0 / 2.
+    assert float(m.planar_gain_forward.trot) == pytest.approx(2.75 / 5.25)
+    assert float(m.planar_gain_reversed.trot) == pytest.approx(1.0)
+    assert float(m.planar_gain_forward.pronk) == 0.0 and float(m.planar_gain_reversed.canter) == 0.0
+    # The p each gait and direction drew at, passed through; as_array inverts PerGait.of.
+    np.testing.assert_allclose(np.asarray(m.expansion_p_forward.as_array()), expansion_p[:, 0])
+    np.testing.assert_allclose(np.asarray(m.expansion_p_reversed.as_array()), expansion_p[:, 1])
     # A run's logged row keeps only the gaits it trains (metrics.jsonl has no column for the others).
     row = {"kl": 0.01, "by_gait/lateral_gain/trot": 0.4, "by_gait/lateral_gain/pace": 0.0}
     assert gait_metrics.keep_gaits(row, ("trot", "pronk")) == {"kl": 0.01, "by_gait/lateral_gain/trot": 0.4}

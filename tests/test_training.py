@@ -59,7 +59,7 @@ def test_cli_smoke_run_and_exact_resume(tmp_path, bank_dir, capsys):
     assert len(lines) == 4 and "task/lin_vel_tracking" in json.loads(lines[0])
     # Each gait's command following, one column a metric and gait (learn/gait_metrics.py).
     by_gait = [k for k in json.loads(lines[0]) if k.startswith("by_gait/")]
-    assert len(by_gait) == 24 and "by_gait/lateral_gain_reversed/pronk" in by_gait
+    assert len(by_gait) == 40 and "by_gait/lateral_gain_reversed/pronk" in by_gait
     assert (run_a / "config.json").is_file() and list((run_a / "tb").iterdir())
     # ... equal 2 iterations plus a resume for 2.
     train.main(args(tmp_path / "b", "--iterations", "2", "--set", "checkpoint_every=2"))
@@ -214,6 +214,13 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
     assert types(restored) == types(fresh) and types(saved) == types(fresh)
     np.testing.assert_array_equal(np.asarray(restored.critic_stats.var), np.asarray(saved.critic_stats.var))
     np.testing.assert_array_equal(np.asarray(restored.key), np.asarray(saved.key))
+    # Ungated, DOCE's expansion count of every gait and clip direction is the iteration count; a portable
+    # state written before the counts existed resumes with that too.
+    np.testing.assert_array_equal(np.asarray(restored.expansion), np.full((4, 2), 2.0, np.float32))
+    older = tmp_path / "older.npz"
+    with np.load(carried / "portable.npz") as npz:
+        np.savez(older, **{k: npz[k] for k in npz.files if k != ".expansion"})
+    np.testing.assert_array_equal(np.asarray(read_portable(older, fresh).expansion), np.full((4, 2), 2.0))
     capsys.readouterr()
     last = train.main(["trot_pace_canter_pronk", "--resume", str(carried), "--iterations", "3"])
     assert "from portable.npz" in capsys.readouterr().out and last["iteration"] == 3
@@ -222,6 +229,27 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
             dataclasses.replace(configs.get("amp_baseline"), num_envs=8, bank_dir=str(bank_dir))
         ).init(np.zeros(2, dtype=np.uint32))
         read_portable(carried / "portable.npz", amp_like)
+
+
+def test_a_gated_expansion_advances_each_clip_by_its_logged_gain(tmp_path, bank_dir):
+    """command.expansion_gate = tau: each gait's and clip direction's expansion count advances in an
+    iteration only where its logged planar gain reached tau, and its next rollout draws at that count's p."""
+    from omnimimic_jax.core.observation import GAITS
+
+    common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path), "--iterations", "3"]
+    train.main(["trot_pace_canter_pronk", *common, "--set", "env.command.expansion_gate=0.3"])
+    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    tau = np.float32(0.3)
+    counts = np.zeros((4, 2), np.float32)
+    for row in rows:
+        for d, direction in enumerate(("forward", "reversed")):
+            for g, gait in enumerate(GAITS):
+                # the p this rollout drew at is the count before it, over I_c = 2,000
+                assert row[f"by_gait/expansion_p_{direction}/{gait}"] == pytest.approx(counts[g, d] / 2000)
+                counts[g, d] += np.float32(row[f"by_gait/planar_gain_{direction}/{gait}"]) >= tau
+    np.testing.assert_array_equal(np.asarray(_final_state(run).expansion), counts)
+    assert rows[-1]["curriculum_p"] == pytest.approx(2 / 2000)  # the logged p stays the iteration's
 
 
 def jax_leaves(tree):
@@ -408,6 +436,10 @@ def test_clips_train_together_as_one_program_like_each_alone(tmp_path, bank_dir,
                 "lin_vel_error",
                 "yaw_rate_error",
                 "failures_per_1000",
+                "planar_gain_forward",
+                "planar_gain_reversed",
+                "expansion_p_forward",
+                "expansion_p_reversed",
             )
         )
         assert (

@@ -67,6 +67,12 @@ class CommandConfig:
     c_max: tuple[float, float, float] = (2.0, 2.0, 1.5)  # m/s, m/s, rad/s
     resample_steps: int = 100  # control steps between command draws
     curriculum_iterations: float = 2000.0  # I_c: p = min(i / I_c, 1)
+    # 0: the paper (one p = min(i / I_c, 1) for every clip). tau in (0, 1]: each gait and clip direction
+    # has its own p = min(e / I_c, 1), and its count e of expansion iterations advances by one only in
+    # an iteration where that gait and direction followed at least tau of its planar command (the
+    # rollout's sum(c . v) / sum(|c|^2)): the range a clip is asked to cover grows as the gait keeps up,
+    # as legged_gym's command curriculum does, not with the iteration alone. A departure, for #43.
+    expansion_gate: float = 0.0
     stand_threshold: float = 0.1  # m/s: |c_xy| below this is "stand": c_xy = 0, imitate the default pose
     tolerance: tuple[float, float, float] = (0.5, 0.5, 0.5)  # per-axis tolerance of g_cmd
 

@@ -32,3 +32,13 @@ def uniform_command(key, reference_command, s_x, s_r, p, c_max=C_MAX):
     del reference_command, s_x, s_r, p
     c_max = jnp.asarray(c_max)
     return jax.random.uniform(key, (3,), minval=-c_max, maxval=c_max)
+
+
+def gated_expansion(expansion, planar_gain, gate):
+    """One iteration of DOCE's per-clip expansion counts: ``expansion`` [G, 2] (iterations advanced, per
+    gait and clip direction: forward, time-reversed), ``planar_gain`` [G, 2] the rollout's
+    sum(c_xy . v_xy) / sum(|c_xy|^2) of each (dimensionless: 1 follows the planar command, 0 ignores
+    it), ``gate`` [] tau. Each count advances by 1 where ``gate`` <= 0 (the paper: every count is then
+    the iteration i) or where its gain is >= tau, and holds otherwise; p = min(e / I_c, 1) reads it."""
+    advance = (gate <= 0.0) | (planar_gain >= gate)
+    return expansion + advance.astype(expansion.dtype)

@@ -197,10 +197,12 @@ class Go2Env:
         k = jnp.floor(jax.random.uniform(kf, ()) * count).astype(jnp.int32)
         return Reference(gait=gait, condition=cond, frame=t.reset_frames[gait, cond, b, k])
 
-    def _draw_command(self, cfg: EnvConfig, t: ReferenceTables, key, ref: Reference, curriculum_p):
+    def _draw_command(self, cfg: EnvConfig, t: ReferenceTables, key, ref: Reference, sched):
+        """A command for ``ref`` (Eq. 5, or uniform), at the p of its gait and clip direction."""
         cmd = cfg.command
         signs = condition_signs(ref.condition)
-        args = (key, frame_of(t, "command", ref), signs[0], signs[1], curriculum_p, jnp.asarray(cmd.c_max))
+        p = sched.expansion_p[t.gait_code[ref.gait], (signs[0] < 0).astype(jnp.int32)]
+        args = (key, frame_of(t, "command", ref), signs[0], signs[1], p, jnp.asarray(cmd.c_max))
         # ``uniform_commands`` is traced (0 DOCE, 1 uniform): a branch per sampler, both from the same key
         # (a sweep whose runs differ in it computes both and keeps each run's).
         c = jax.lax.cond(cmd.uniform_commands > 0, doce.uniform_command, doce.doce_command, *args)
@@ -243,8 +245,7 @@ class Go2Env:
         if cfg.command.follow_reference:
             command = frame_of(t, "command", ref)
         elif command is None:
-            p = schedules.at(cfg, params.progress).curriculum_p
-            command = self._draw_command(cfg, t, k_cmd, ref, p)
+            command = self._draw_command(cfg, t, k_cmd, ref, schedules.at(cfg, params.progress))
         zeros4, zeros43 = jnp.zeros(4), jnp.zeros((4, 3))
         state = EnvState(
             data=data,
@@ -379,9 +380,7 @@ class Go2Env:
         physics_terms = physics_terms.replace(guide_norm=jnp.linalg.norm(guides[-1]))
         task = self._task_terms(cfg, t, state, m, action, taus[-1])
         terminated, truncated, next_frame = self._episode_end(cfg, t, state, m)
-        next_ref, command, resample_in = self._advance_command(
-            cfg, t, state, next_frame, k_cmd, sched.curriculum_p
-        )
+        next_ref, command, resample_in = self._advance_command(cfg, t, state, next_frame, k_cmd, sched)
         pushed = self._push(cfg.domain, state.episode_step, m.data.qvel, k_push)
         next_state = self._next_state(state, m, pushed, next_ref, command, resample_in, action, impulse, key)
         outputs = StepOutputs(
@@ -563,12 +562,12 @@ class Go2Env:
         truncated = timeout & ~terminated
         return terminated | ~m.finite, truncated, next_frame
 
-    def _advance_command(self, cfg, t, state: EnvState, next_frame, key, curriculum_p):
+    def _advance_command(self, cfg, t, state: EnvState, next_frame, key, sched):
         """``(next_ref, command, resample_in)``: the reference at its next frame, and the command, redrawn
         every ``resample_steps`` (the reference's own with ``follow_reference``)."""
         next_ref = state.ref.replace(frame=next_frame)
         resample = state.resample_in <= 1
-        command = jnp.where(resample, self._draw_command(cfg, t, key, next_ref, curriculum_p), state.command)
+        command = jnp.where(resample, self._draw_command(cfg, t, key, next_ref, sched), state.command)
         if cfg.command.follow_reference:
             command = frame_of(t, "command", next_ref)
         resample_in = jnp.where(resample, cfg.command.resample_steps, state.resample_in - 1)

@@ -37,6 +37,7 @@ class Schedules:
     logs them: one computation for both)."""
 
     curriculum_p: jnp.ndarray  # DOCE's p = min(i / I_c, 1)
+    expansion_p: jnp.ndarray  # [G, 2] the p each gait and clip direction draws at: min(e / I_c, 1)
     d_t: jnp.ndarray  # the prior's decay (floor + (1 - floor) 0.998^(n_t / 100)): 0 where guidance is off
     alpha: jnp.ndarray  # alpha(i): the physical residual's half-cosine decay
     rho: jnp.ndarray  # rho(i): the physics reward's half-cosine ramp
@@ -49,6 +50,7 @@ def at(config, progress) -> Schedules:
     g, pr, i = config.guidance, config.physics_reward, progress.iteration
     return Schedules(
         curriculum_p=linear_progress(i, config.command.curriculum_iterations),
+        expansion_p=linear_progress(progress.expansion, config.command.curriculum_iterations),
         d_t=exponential_decay(progress.control_steps, g.decay_base, g.decay_per, g.decay_floor)
         * jnp.asarray(g.enabled, jnp.float32),
         alpha=half_cosine_decay(i, 0.0, g.alpha_stop),

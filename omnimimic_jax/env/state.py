@@ -8,6 +8,8 @@ import jax.numpy as jnp
 from flax import struct
 from mujoco import mjx
 
+from omnimimic_jax.core.observation import GAITS
+
 
 @struct.dataclass
 class DomainParams:
@@ -27,12 +29,18 @@ class Progress:
 
     iteration: jnp.ndarray  # [] float, training iteration i
     control_steps: jnp.ndarray  # [] float, accumulated training control steps n_t (per env)
+    # [G, 2] float: the iterations DOCE's expansion has advanced for each gait (the gait code's order) and
+    # clip direction (forward, time-reversed); i for every one where the expansion is not gated.
+    expansion: jnp.ndarray
 
     @classmethod
-    def at(cls, iteration=0.0, control_steps=0.0) -> Progress:
-        """Float32 scalars, never weak-typed: a state restored from disk then has exactly the types of a
-        fresh one, and the jitted training iteration is not compiled a second time for it."""
-        return cls(jnp.asarray(iteration, jnp.float32), jnp.asarray(control_steps, jnp.float32))
+    def at(cls, iteration=0.0, control_steps=0.0, expansion=None) -> Progress:
+        """Float32, never weak-typed: a state restored from disk then has exactly the types of a fresh
+        one, and the jitted training iteration is not compiled a second time for it. ``expansion``
+        defaults to ``iteration`` for every gait and direction (the paper's one p for all)."""
+        i = jnp.asarray(iteration, jnp.float32)
+        e = jnp.full((len(GAITS), 2), i) if expansion is None else jnp.asarray(expansion, jnp.float32)
+        return cls(i, jnp.asarray(control_steps, jnp.float32), e)
 
 
 @struct.dataclass

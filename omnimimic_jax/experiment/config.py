@@ -188,6 +188,7 @@ SETTING_RANGES = {
     "env.command.c_max": "(0, inf)",
     "env.command.resample_steps": "[1, inf)",
     "env.command.curriculum_iterations": "(0, inf)",
+    "env.command.expansion_gate": "[0, 1]",
     "env.command.stand_threshold": "[0, inf)",
     "env.command.tolerance": "(0, inf)",
     "env.guidance.decay_base": "(0, 1]",

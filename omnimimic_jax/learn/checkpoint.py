@@ -35,6 +35,20 @@ def _rebuild(like, leaves: dict):
     return jax.tree_util.tree_unflatten(treedef, [leaves.get(jax.tree_util.keystr(p), x) for p, x in paths])
 
 
+# Leaves a state saved before they existed lacks (keyed as :func:`_leaves` keys them): DOCE's expansion
+# counts, in the learner's state and in the env parameters' progress. A state without them resumes with
+# the counts the ungated expansion had, the iteration for every gait and direction (:func:`_fill_legacy`).
+LEGACY_LEAVES = (".expansion", ".env_params.progress.expansion")
+
+
+def _fill_legacy(state, restored_keys) -> object:
+    """``state`` (rebuilt onto a fresh one) with the :data:`LEGACY_LEAVES` its file lacked filled in."""
+    if ".expansion" in restored_keys or getattr(state, "expansion", None) is None:
+        return state
+    i = jnp.asarray(state.iteration, jnp.float32)[..., None, None]
+    return state.replace(expansion=jnp.broadcast_to(i, state.expansion.shape))
+
+
 class CheckpointError(InputError):
     """No checkpoint or portable state of a run can be read; the message names the files."""
 
@@ -134,11 +148,22 @@ class RunCheckpoints:
         if step is None:
             raise FileNotFoundError(f"{self.directory}: no finished checkpoint to resume from")
         abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _leaves(like))
-        out = self.manager.restore(
-            step,
-            args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract), config=ocp.args.JsonRestore()),
-        )
-        return _rebuild(like, out.state), out.config
+
+        def restored(tree):
+            args = ocp.args.Composite(state=ocp.args.StandardRestore(tree), config=ocp.args.JsonRestore())
+            return self.manager.restore(step, args=args)
+
+        try:
+            out = restored(abstract)
+        except Exception as err:  # a checkpoint saved before the LEGACY_LEAVES (or a damaged one)
+            older = {k: v for k, v in abstract.items() if k not in LEGACY_LEAVES}
+            if len(older) == len(abstract):
+                raise
+            try:
+                out = restored(older)
+            except Exception:
+                raise err from None
+        return _fill_legacy(_rebuild(like, out.state), out.state), out.config
 
     def wait(self) -> None:
         self.manager.wait_until_finished()
@@ -210,12 +235,13 @@ def read_portable(path: Path | str, like):
             "experiments.train): copy it again from the run, or resume from an Orbax checkpoint"
         ) from err
     expected = _leaves(part)
-    missing = sorted(set(expected) - set(saved))
+    missing = sorted(set(expected) - set(saved) - set(LEGACY_LEAVES))
     if missing:
         raise CheckpointError(f"{path}: portable state lacks {missing[:5]} (a run of another configuration?)")
     for key, x in expected.items():
-        if saved[key].shape != x.shape:
+        if key in saved and saved[key].shape != x.shape:
             raise CheckpointError(f"{path}: '{key}' has shape {saved[key].shape}, expected {x.shape}")
-    restored = _rebuild(part, {k: jax.numpy.asarray(saved[k], dtype=x.dtype) for k, x in expected.items()})
+    present = {k: jax.numpy.asarray(saved[k], dtype=x.dtype) for k, x in expected.items() if k in saved}
+    restored = _fill_legacy(_rebuild(part, present), present)
     amp = None if like.amp is None else restored.amp.replace(buffer=like.amp.buffer)
     return restored.replace(env_state=like.env_state, env_params=like.env_params, amp=amp)

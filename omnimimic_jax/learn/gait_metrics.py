@@ -38,6 +38,29 @@ def lateral_gain(command_y, velocity_y, gait_code):
     return jnp.where(den > 0, num / jnp.where(den > 0, den, 1.0), 0.0)
 
 
+def planar_gain(command_xy, velocity_xy, gait_code):
+    """Per gait [G], sum(c . v) / sum(|c|^2) over its transitions of the planar command c and base
+    velocity v ([T, B, 2] each, m/s, base frame): the share of the commanded planar velocity followed
+    (1 follows, 0 ignores; a policy that follows v_x and ignores c_y scores about 1/2 over DOCE's full
+    box); 0 where a gait got no planar command."""
+    num = _gait_sums(jnp.sum(command_xy * velocity_xy, axis=-1), gait_code)
+    den = _gait_sums(jnp.sum(command_xy * command_xy, axis=-1), gait_code)
+    return jnp.where(den > 0, num / jnp.where(den > 0, den, 1.0), 0.0)
+
+
+def planar_gain_by_direction(command_xy, velocity_xy, clip_direction, gait_code):
+    """[G, 2]: :func:`planar_gain` of each gait over its forward-clip (s_x = +1) and its time-reversed
+    (s_x = -1) transitions, the per-clip signal of DOCE's gated expansion (``doce.gated_expansion``)."""
+    forward = (clip_direction > 0)[..., None].astype(gait_code.dtype)
+    return jnp.stack(
+        [
+            planar_gain(command_xy, velocity_xy, gait_code * forward),
+            planar_gain(command_xy, velocity_xy, gait_code * (1.0 - forward)),
+        ],
+        axis=-1,
+    )
+
+
 @struct.dataclass
 class PerGait:
     """One value per gait; the field names are :data:`GAITS`, in the gait code's order."""
@@ -52,6 +75,10 @@ class PerGait:
         """``values`` [G] in :data:`GAITS` order."""
         return cls(*(values[i] for i in range(len(GAITS))))
 
+    def as_array(self):
+        """The values [G] in :data:`GAITS` order (the inverse of :meth:`of`)."""
+        return jnp.stack([getattr(self, g) for g in GAITS])
+
 
 @struct.dataclass
 class GaitMetrics:
@@ -61,19 +88,29 @@ class GaitMetrics:
     lin_vel_error: PerGait  # mean |c_xy - v_xy| (m/s)
     yaw_rate_error: PerGait  # mean |c_wz - w_z| (rad/s)
     failures_per_1000: PerGait  # episodes ended by a failure (not a time-out) per 1,000 of the gait's steps
+    planar_gain_forward: PerGait  # sum(c . v) / sum(|c|^2) over forward-clip transitions, :func:`planar_gain`
+    planar_gain_reversed: PerGait  # ... time-reversed ones
+    expansion_p_forward: PerGait  # the DOCE p the gait's forward clips drew at in this rollout
+    expansion_p_reversed: PerGait  # ... its time-reversed clips
 
 
 GROUP = "by_gait"  # the metrics' prefix in metrics.jsonl: by_gait/<metric>/<gait>
 
 
-def gait_metrics(lateral, clip_direction, lin_vel_error, yaw_rate_error, failed, gait_code) -> GaitMetrics:
+def gait_metrics(
+    lateral, longitudinal, clip_direction, lin_vel_error, yaw_rate_error, failed, gait_code, expansion_p
+) -> GaitMetrics:
     """The rollout's per-gait metrics. ``lateral`` [T, B, 2]: (c_y, v_y) m/s, base frame (the command and
-    the base velocity after the step); ``clip_direction`` [T, B]: the reference's s_x (+1 forward, -1
-    time-reversed); the errors [T, B]; ``failed`` [T, B]: 1 where the step ended its episode by a failure;
-    ``gait_code`` [T, B, G]. Every gait gets a value, trained or not (a stacked program's runs may train
+    the base velocity after the step), ``longitudinal`` the same of x; ``clip_direction`` [T, B]: the
+    reference's s_x (+1 forward, -1 time-reversed); the errors [T, B]; ``failed`` [T, B]: 1 where the step
+    ended its episode by a failure; ``gait_code`` [T, B, G]; ``expansion_p`` [G, 2] DOCE's p of each gait
+    and clip direction. Every gait gets a value, trained or not (a stacked program's runs may train
     different gaits with one env config): :func:`keep_gaits` drops the others from a run's logged row."""
     c_y, v_y = lateral[..., 0], lateral[..., 1]
     forward = (clip_direction > 0)[..., None].astype(gait_code.dtype)
+    command_xy = jnp.stack([longitudinal[..., 0], c_y], axis=-1)
+    velocity_xy = jnp.stack([longitudinal[..., 1], v_y], axis=-1)
+    planar = planar_gain_by_direction(command_xy, velocity_xy, clip_direction, gait_code)
     return GaitMetrics(
         lateral_gain=PerGait.of(lateral_gain(c_y, v_y, gait_code)),
         lateral_gain_forward=PerGait.of(lateral_gain(c_y, v_y, gait_code * forward)),
@@ -81,6 +118,10 @@ def gait_metrics(lateral, clip_direction, lin_vel_error, yaw_rate_error, failed,
         lin_vel_error=PerGait.of(gait_means(lin_vel_error, gait_code)),
         yaw_rate_error=PerGait.of(gait_means(yaw_rate_error, gait_code)),
         failures_per_1000=PerGait.of(1000.0 * gait_means(failed, gait_code)),
+        planar_gain_forward=PerGait.of(planar[:, 0]),
+        planar_gain_reversed=PerGait.of(planar[:, 1]),
+        expansion_p_forward=PerGait.of(expansion_p[:, 0]),
+        expansion_p_reversed=PerGait.of(expansion_p[:, 1]),
     )
 
 

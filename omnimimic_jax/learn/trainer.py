@@ -21,10 +21,10 @@ from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
 from omnimimic_jax.core import settings
-from omnimimic_jax.core.observation import reflect_observation, term_slice
+from omnimimic_jax.core.observation import GAITS, reflect_observation, term_slice
 from omnimimic_jax.core.settings import sweepable
 from omnimimic_jax.env import batch as env_batch
-from omnimimic_jax.env import schedules
+from omnimimic_jax.env import doce, schedules
 from omnimimic_jax.env.config import EnvConfig
 from omnimimic_jax.env.go2 import CRITIC_OBS_SIZE, Go2Env, condition_signs
 from omnimimic_jax.env.reference import ReferenceTables
@@ -77,6 +77,10 @@ class TrainState:
     control_steps: jnp.ndarray  # float32, n_t: accumulated control steps per env
     learning_rate: jnp.ndarray
     amp: amp.AMPState | None = None  # the discriminator (style_reward "amp" only)
+    # [G, 2] float32: DOCE's expansion count e of each gait (the gait code's order) and clip direction
+    # (forward, time-reversed), doce.gated_expansion; the iteration count itself unless
+    # ``command.expansion_gate`` > 0 (a state saved before it resumes so: checkpoint.LEGACY_LEAVES).
+    expansion: jnp.ndarray = None
 
 
 @struct.dataclass
@@ -97,6 +101,7 @@ class Transition:
     lin_vel_error: jnp.ndarray  # |c_xy - v_xy| (m/s)
     yaw_rate_error: jnp.ndarray  # |c_wz - w_z| (rad/s)
     lateral: jnp.ndarray  # [T, B, 2] (c_y, v_y) (m/s), base frame: the per-gait lateral gain's inputs
+    longitudinal: jnp.ndarray  # [T, B, 2] (c_x, v_x) (m/s), base frame: with lateral, the planar gain's
     clip_direction: jnp.ndarray  # [T, B] the reference's s_x (+1 forward, -1 time-reversed)
     nonfinite: jnp.ndarray
     gate: jnp.ndarray
@@ -227,6 +232,7 @@ class Trainer:
             control_steps=jnp.asarray(0.0, dtype=jnp.float32),
             learning_rate=jnp.asarray(self.config.ppo.learning_rate, dtype=jnp.float32),
             amp=None if self.amp is None else self.amp.init(k_amp),
+            expansion=jnp.zeros((len(GAITS), 2), dtype=jnp.float32),
         )
         return self.shard(state)
 
@@ -282,6 +288,7 @@ class Trainer:
                 lin_vel_error=jnp.linalg.norm(env_state.command[:, :2] - nxt.base_velocity[:, :2], axis=-1),
                 yaw_rate_error=jnp.abs(env_state.command[:, 2] - nxt.base_velocity[:, 2]),
                 lateral=jnp.stack([env_state.command[:, 1], nxt.base_velocity[:, 1]], axis=-1),
+                longitudinal=jnp.stack([env_state.command[:, 0], nxt.base_velocity[:, 0]], axis=-1),
                 clip_direction=condition_signs(env_state.ref.condition)[:, 0],
                 nonfinite=nxt.nonfinite,
                 gate=nxt.physics.gate,
@@ -298,7 +305,7 @@ class Trainer:
     def rollout_params(state: TrainState, run: RunParams) -> EnvParams:
         """The env parameters of this iteration's rollout: the state's envs at its progress (iteration and
         control steps: the schedules and DOCE's range stand there), with the run's settings and tables."""
-        progress = Progress.at(state.iteration, state.control_steps)
+        progress = Progress.at(state.iteration, state.control_steps, state.expansion)
         return state.env_params.replace(progress=progress, settings=run.env, tables=run.tables)
 
     def iteration(self, state: TrainState, run: RunParams):
@@ -341,11 +348,19 @@ class Trainer:
         sched = schedules.at(env_cfg, env_params.progress)
         by_gait = gait_metrics.gait_metrics(
             traj.lateral,
+            traj.longitudinal,
             traj.clip_direction,
             traj.lin_vel_error,
             traj.yaw_rate_error,
             traj.done * (1 - traj.truncated),
             traj.obs[..., term_slice("gait_one_hot", self.env.actor_obs_terms)],
+            sched.expansion_p,
+        )
+        planar = jnp.stack(
+            [by_gait.planar_gain_forward.as_array(), by_gait.planar_gain_reversed.as_array()], axis=-1
+        )
+        new_state = new_state.replace(
+            expansion=doce.gated_expansion(state.expansion, planar, env_cfg.command.expansion_gate)
         )
         metrics = _iteration_metrics(state, traj, sched, params, lr, loss_parts, kl, by_gait, amp_metrics)
         return new_state, metrics
