@@ -77,7 +77,10 @@ def plot_curves(rows: list[dict], path: Path) -> None:
         return np.array([r.get(key, np.nan) for r in rows], dtype=float)
 
     by_gait = [g for g in GAITS if f"{gait_metrics.GROUP}/lateral_gain/{g}" in rows[-1]]
-    fig, axes = plt.subplots(3 if by_gait else 2, 3, figsize=(16, 12.5 if by_gait else 8.5))
+    # DOCE per clip (planar gain and p of each gait's forward and reversed clips), where the run logs it.
+    per_clip = bool(by_gait) and f"{gait_metrics.GROUP}/planar_gain_forward/{by_gait[0]}" in rows[-1]
+    n_rows = 2 + bool(by_gait) + per_clip
+    fig, axes = plt.subplots(n_rows, 3, figsize=(16, 4.25 * n_rows))
     ax = axes[0, 0]
     ax.plot(it, series("style_reward"), label="style group")
     ax.plot(it, series("task_reward"), label="task group")
@@ -114,12 +117,21 @@ def plot_curves(rows: list[dict], path: Path) -> None:
         ("lin_vel_error", (("", "-", ""),), "|c_xy - v_xy| (m/s) per gait, 25-iteration mean"),
         ("yaw_rate_error", (("", "-", ""),), "|c_wz - w_z| (rad/s) per gait, 25-iteration mean"),
     )
-    if by_gait:
-        for ax, (metric, lines, title) in zip(axes[2], per_gait_panels, strict=True):
+    directions = (("_forward", "-", " fwd"), ("_reversed", "--", " rev"))
+    per_clip_panels = (
+        ("planar_gain", directions, "planar gain sum(c . v) / sum(|c|^2), 25-iteration mean"),
+        ("expansion_p", directions, "DOCE's p per clip (env.command.expansion_gate)"),
+        ("failures_per_1000", (("", "-", ""),), "failures per 1,000 steps per gait, 25-iteration mean"),
+    )
+    panel_rows = [(axes[2], per_gait_panels)] if by_gait else []
+    panel_rows += [(axes[3], per_clip_panels)] if per_clip else []
+    for panel_axes, panels in panel_rows:
+        for ax, (metric, lines, title) in zip(panel_axes, panels, strict=True):
             for colour, g in enumerate(by_gait):
                 for suffix, style, tag in lines:
                     key = f"{gait_metrics.GROUP}/{metric}{suffix}/{g}"
-                    ax.plot(it, _running_mean(series(key), 25), style, color=f"C{colour}", label=g + tag)
+                    y = series(key) if metric == "expansion_p" else _running_mean(series(key), 25)
+                    ax.plot(it, y, style, color=f"C{colour}", label=g + tag)
             ax.set_title(title)
             ax.set_xlim(it[0], it[-1])  # where the run began logging them shows against its whole length
     for ax in axes.flat:

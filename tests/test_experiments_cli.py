@@ -151,6 +151,20 @@ def test_training_summary_and_curves_take_a_run_continued_across_the_per_gait_me
     ]
     plot_curves(old + new + [dict(new[-1], iteration=5, **split)], tmp_path / "split.png")
     assert (tmp_path / "split.png").stat().st_size > 0
+    # Rows with DOCE per clip (planar gain, p, failures) get a fourth row of panels: a taller figure.
+    per_clip = {
+        f"by_gait/{m}_{d}/pronk": 0.5 for m in ("planar_gain", "expansion_p") for d in ("forward", "reversed")
+    }
+    rows = (
+        old
+        + new
+        + [dict(new[-1], iteration=6, **split, **per_clip, **{"by_gait/failures_per_1000/pronk": 3})]
+    )
+    plot_curves(rows, tmp_path / "per_clip.png")
+    from PIL import Image
+
+    heights = [Image.open(tmp_path / f).size[1] for f in ("split.png", "per_clip.png")]
+    assert heights[1] > heights[0] * 1.2
 
 
 def test_the_shipped_model_card_is_generated_from_the_results_files():
