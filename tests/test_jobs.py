@@ -462,17 +462,17 @@ def test_the_full_budget_check_changes_one_thing_each_from_the_decay_099_run(tmp
 
 def test_the_floor_pair_changes_one_thing_each_from_the_pairs_floor_run(tmp_path):
     """lateral_floor_pair.sh: the full-budget pair's v1 (decay 0.99, floor 0.3) with the guidance's command
-    gate, and with DOCE's I_c at 1,200 (rho's and alpha's schedules left at 2,000), otherwise the pair's
-    settings; each differs from v1 in one field."""
+    gate, and with DOCE's expansion gated per clip at 0.6, otherwise the pair's settings; each differs from
+    v1 in one field."""
     cfgs = [v["config"] for v in sweep_of("lateral_floor_pair.sh", tmp_path)]
-    got = [(c.env.guidance.command_gate, c.env.command.curriculum_iterations) for c in cfgs]
-    assert got == [(1.0, 2000.0), (0.0, 1200.0)]
+    got = [(c.env.guidance.command_gate, c.env.command.expansion_gate) for c in cfgs]
+    assert got == [(1.0, 0.0), (0.0, 0.6)]
     assert {(c.env.guidance.decay_base, c.env.guidance.decay_floor, c.seed) for c in cfgs} == {(0.99, 0.3, 0)}
-    assert {(c.env.guidance.alpha_stop, c.env.physics_reward.rho_stop) for c in cfgs} == {(2000.0, 2000.0)}
     assert {(c.policy_history_every, c.checkpoint_every) for c in cfgs} == {(400, 200)}
-    assert {(c.num_envs, c.iterations, c.env.sigmas.lin_vel_tracking_wide) for c in cfgs} == {
-        (4096, 2400, 0.0)
+    assert {(c.num_envs, c.iterations, c.env.command.curriculum_iterations) for c in cfgs} == {
+        (4096, 2400, 2000)
     }
+    assert {c.env.sigmas.lin_vel_tracking_wide for c in cfgs} == {0.0}
     floor = ["env.guidance.decay_base=0.99", "env.guidance.decay_floor=0.3"]
     base = configs.requested("trot_pace_canter_pronk", floor, num_envs=4096)
     for cfg, changed in zip(cfgs, ("guidance", "command"), strict=True):

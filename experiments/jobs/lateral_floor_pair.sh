@@ -14,23 +14,26 @@
 # the guidance torque by the command's compatibility g_cmd (1 at the clip's own command, 0.26 for 1 m/s
 # sideways off it, 0.005 for 2 m/s), so the prior stays where the reference protocol measures fidelity.
 # Two variants of the pair's v1 (decay 0.99, floor 0.3), one change each:
-#   0 command_gate 1            the guidance leaves the commands the clip cannot serve (a fix candidate)
-#   1 curriculum_iterations 1200  I_c 1,200: p reaches 1 while rho's ramp and alpha's decay still run to
-#                               2,000 (a diagnostic, for trot's and pronk's loss both)
-# Arm 1 replaced the rule's wide lin-vel kernel before the program started (2026-12-24, stop 66): the
-# wide kernel did not keep pronk's response without the floor (full_budget_pair v0), and the advantage
-# probe at the kept exports says the responses went while the task slope at a 1 m/s command still
-# outweighed imitation's 2 to 5 times, together with p 0.6 -> 1, rho 0.38 -> 1 and alpha 0.31 -> 0 (all
-# over iterations 1,200 to 2,000). Which of them takes the response is what arm 1 tells.
-# The rule, fixed before the result: arm 0 rescues the floor's lateral steps if it succeeds in >= 7 of
+#   0 command_gate 1      the guidance leaves the commands the clip cannot serve
+#   1 expansion_gate 0.6  DOCE's p of each gait's forward and reversed clips advances only while that clip
+#                         follows >= 0.6 of its planar command (a tracking-gated curriculum; 0.6 read off
+#                         training_gain_probe.py: every forward trot and pronk clip later lost read
+#                         0.59-0.62 at p = 0.6, the clips that kept their response 0.63-0.84 at p = 1)
+# Arm 1 replaced, before the program started (2026-12-24, stop 66), first the rule's wide lin-vel kernel
+# (it did not keep pronk's response without the floor) by I_c 1,200, then that by the gate: the advantage
+# probe put the push against the sideways steps at the far commands that only p > 0.8 draws, and a clip
+# whose p is held while rho and alpha run on to 2,000 both tests that (as I_c 1,200 would have) and may
+# keep the response, which I_c could not.
+# The rule, fixed before the result: a variant rescues the floor's lateral steps if it succeeds in >= 7 of
 # 8 qualitative commands with trot's forward v_y / c_y >= 0.8 at 1 m/s (lateral_magnitude_probe.py), while
 # pronk keeps the floor's hop (pair_rule.py's floor test: period within 0.01 s of the clip's, height
 # correlation >= +0.5, both clips) and q / h stay at or below the paper's 0.263 / 0.036. A variant meeting
 # #43's bars gets seed 1 next (the default needs a second seed's Grid-9^3 <= 0.288 and 8 of 8).
 # Arm 1, per gait (trot, pronk), from by_gait/lateral_gain_forward (g(i): its mean over iterations
-# i - 100 to i): "p-linked" if g(1,300) <= g(700) / 2 (lost by the time p reached 1, rho <= 0.44);
-# "schedule-linked" if not, and g(2,100) <= g(1,300) / 2 (lost at p = 1, while rho rose to 1); "neither"
-# otherwise. The control is full_budget_pair's v1 (the same settings with I_c 2,000).
+# i - 100 to i) and by_gait/expansion_p_forward at 2,100: "held, kept" if that p <= 0.9 and g(2,100) >
+# g(1,300) / 2 (holding p keeps the response: the far commands take it); "held, lost" if p <= 0.9 and
+# g(2,100) <= g(1,300) / 2 (not p alone: the schedules or the prior); "not held" if p > 0.9. The control
+# is full_budget_pair's v1 (the same settings ungated: trot 0.34 -> 0.03, pronk 0.36 -> 0.05).
 # The pair's settings otherwise: seed 0, the paper's envs, I_c and budget, an export kept every 400
 # iterations; 2 x 4,096 envs as one program, about 0.33 s an iteration on one H100, so 2,400 iterations
 # take two chained calls (the pair's two: 560 s from 1,173 to 2,359) that resume what they find
@@ -45,4 +48,4 @@ shift 2
 exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
   --set env.guidance.decay_base=0.99 --set env.guidance.decay_floor=0.3 --set policy_history_every=400 \
   --set checkpoint_every=200 --vary 'env.guidance.command_gate=1.0,0.0' \
-  --vary 'env.command.curriculum_iterations=2000,1200' "$@"
+  --vary 'env.command.expansion_gate=0.0,0.6' "$@"

@@ -19,9 +19,10 @@ same files and the run's ``metrics.jsonl.gz``:
 
 * a variant rescues the floor's lateral steps: >= 7 of 8 qualitative commands, trot's forward clip
   follows >= 0.8 of a 1 m/s lateral command, the floor's pronk hop (above) and q / h <= 0.263 / 0.036;
-* when trot's and pronk's forward responses go (the I_c arm), with g(i) the mean of
-  ``by_gait/lateral_gain_forward/<gait>`` over iterations i - 100 to i: "p-linked" if g(1,300) <= g(700)
-  / 2, else "schedule-linked" if g(2,100) <= g(1,300) / 2, else "neither".
+* the gated arm's reading for trot's and pronk's forward clips, with g(i) the mean of
+  ``by_gait/lateral_gain_forward/<gait>`` over iterations i - 100 to i and p its clip's
+  ``by_gait/expansion_p_forward/<gait>`` over the same window at 2,100: "held, kept" if p <= 0.9 and
+  g(2,100) > g(1,300) / 2, "held, lost" if p <= 0.9 and g(2,100) <= g(1,300) / 2, "not held" if p > 0.9.
 
 A measurement that is missing is reported as missing and fails nothing, but a verdict that needs it says
 "not measured". Prints one markdown row per RUN (the pair table's columns, then the verdicts)."""
@@ -39,8 +40,8 @@ BARS = {"grid9": 0.288, "fine_vy": 86.0, "q": 0.263, "h": 0.036, "x_ee": 0.057, 
 WIDE_GAIN = 0.5  # forward pronk v_y / c_y at c_y = 1 m/s
 FLOOR_PERIOD_TOL, FLOOR_CORRELATION = 0.01, 0.5  # s; height correlation with the clip
 RESCUE = {"qualitative": 7, "trot_forward_ratio": 0.8, "q": 0.263, "h": 0.036}  # the floor pair's rule
-TIMING_AT, TIMING_WINDOW = (700, 1300, 2100), 100  # iterations g(i) is read at; its averaging window
-TIMING_GAITS = ("trot", "pronk")
+TIMING_AT, TIMING_WINDOW = (1300, 2100), 100  # iterations g(i) is read at; its averaging window
+TIMING_GAITS, HELD_P = ("trot", "pronk"), 0.9
 
 
 def gain_at(rows: list[dict], key: str, i: int, window: int = TIMING_WINDOW) -> float | None:
@@ -50,15 +51,14 @@ def gain_at(rows: list[dict], key: str, i: int, window: int = TIMING_WINDOW) -> 
     return sum(values) / len(values) if 2 * len(values) >= window else None
 
 
-def loss_timing(g700: float | None, g1300: float | None, g2100: float | None) -> str | None:
-    """The I_c arm's reading of one gait's forward lateral gain g at iterations 700 / 1,300 / 2,100."""
-    if g700 is None or g1300 is None:
+def gated_reading(g1300: float | None, g2100: float | None, p2100: float | None) -> str | None:
+    """The gated arm's reading of one gait's forward clip: its lateral gain g at 1,300 and 2,100 and its
+    DOCE p at 2,100 (None where one is missing, as in a run logged before the per-clip p)."""
+    if g1300 is None or g2100 is None or p2100 is None:
         return None
-    if g1300 <= g700 / 2:
-        return "p-linked"
-    if g2100 is None:
-        return None
-    return "schedule-linked" if g2100 <= g1300 / 2 else "neither"
+    if p2100 > HELD_P:
+        return "not held"
+    return "held, kept" if g2100 > g1300 / 2 else "held, lost"
 
 
 def _metrics_rows(run: Path) -> list[dict]:
@@ -133,6 +133,7 @@ def measurements(run: Path) -> dict:
     out["forward_gain"] = {
         g: [gain_at(rows, f"by_gait/lateral_gain_forward/{g}", i) for i in TIMING_AT] for g in TIMING_GAITS
     }
+    out["forward_p"] = {g: gain_at(rows, f"by_gait/expansion_p_forward/{g}", 2100) for g in TIMING_GAITS}
     sim = _read(run / "sim2sim.json")
     if sim is not None:
         out["sim2sim"] = {
@@ -181,7 +182,10 @@ def verdicts(m: dict) -> dict:
             and m["trot_forward_ratio"].get(1.0, -math.inf) >= RESCUE["trot_forward_ratio"]
             and all(m["reference"][k] <= RESCUE[k] for k in ("q", "h"))
         )
-    timing = {g: loss_timing(*m.get("forward_gain", {}).get(g, [None] * 3)) for g in TIMING_GAITS}
+    timing = {
+        g: gated_reading(*m.get("forward_gain", {}).get(g, [None] * 2), m.get("forward_p", {}).get(g))
+        for g in TIMING_GAITS
+    }
     missing = [k for k in (*BARS, "native_falls") if k not in checks]
     failed = [k for k, ok in checks.items() if not ok]
     bars = False if failed else (None if missing else True)
@@ -190,7 +194,7 @@ def verdicts(m: dict) -> dict:
         "keeps_floor_gain": floor,
         "meets_bars": bars,
         "rescues_floor": rescue,
-        "loss_timing": timing,
+        "gated_reading": timing,
         "failed": failed,
         "missing": missing,
     }
@@ -239,8 +243,8 @@ def row(m: dict, v: dict) -> str:
         _answer(v["rescues_floor"]),
         ", ".join(
             f"{g} "
-            + " / ".join(_cell(x, "{:.2f}") for x in m.get("forward_gain", {}).get(g, [None] * 3))
-            + f": {v['loss_timing'][g] or 'n/m'}"
+            + " / ".join(_cell(x, "{:.2f}") for x in m.get("forward_gain", {}).get(g, [None] * 2))
+            + f", p {_cell(m.get('forward_p', {}).get(g), '{:.2f}')}: {v['gated_reading'][g] or 'n/m'}"
             for g in TIMING_GAITS
         ),
         bars,
@@ -252,7 +256,7 @@ HEADER = (
     "| run | Grid-9^3 | fine vx / vy / wz % | q / h / x_ee | pronk q / h | pronk hop period fwd / rev (s), "
     "correlation | forward pronk v_y / c_y at 0.25 / 1 / 1.5 m/s | qualitative | sim2sim MJX / native | "
     "wide keeps gain | floor keeps gain | forward trot v_y / c_y at 1 m/s | rescues the floor | "
-    "forward gain g(700) / g(1,300) / g(2,100): when it goes | #43's bars |\n" + "|---" * 15 + "|"
+    "forward gain g(1,300) / g(2,100), p at 2,100: gated reading | #43's bars |\n" + "|---" * 15 + "|"
 )
 
 
