@@ -29,13 +29,19 @@ def gait_means(values, gait_code):
     return _gait_sums(values, gait_code) / jnp.maximum(_gait_sums(jnp.ones_like(values), gait_code), 1.0)
 
 
+def _gain(command_dot_velocity, command_squared, gait_code):
+    """Per gait [G], sum(c . v) / sum(|c|^2) of the per-transition products [T, B]; 0 where a gait got no
+    command (0, not 0 / 0)."""
+    num = _gait_sums(command_dot_velocity, gait_code)
+    den = _gait_sums(command_squared, gait_code)
+    return jnp.where(den > 0, num / jnp.where(den > 0, den, 1.0), 0.0)
+
+
 def lateral_gain(command_y, velocity_y, gait_code):
     """Per gait [G], sum(c_y v_y) / sum(c_y^2) over its transitions: the least-squares slope through 0 of
     the base's lateral velocity v_y (m/s) on the lateral command c_y (m/s). 1 follows the command, 0
     ignores it, negative steps the other way; 0 where a gait got no lateral command."""
-    num = _gait_sums(command_y * velocity_y, gait_code)
-    den = _gait_sums(command_y * command_y, gait_code)
-    return jnp.where(den > 0, num / jnp.where(den > 0, den, 1.0), 0.0)
+    return _gain(command_y * velocity_y, command_y * command_y, gait_code)
 
 
 def planar_gain(command_xy, velocity_xy, gait_code):
@@ -43,22 +49,16 @@ def planar_gain(command_xy, velocity_xy, gait_code):
     velocity v ([T, B, 2] each, m/s, base frame): the share of the commanded planar velocity followed
     (1 follows, 0 ignores; a policy that follows v_x and ignores c_y scores about 1/2 over DOCE's full
     box); 0 where a gait got no planar command."""
-    num = _gait_sums(jnp.sum(command_xy * velocity_xy, axis=-1), gait_code)
-    den = _gait_sums(jnp.sum(command_xy * command_xy, axis=-1), gait_code)
-    return jnp.where(den > 0, num / jnp.where(den > 0, den, 1.0), 0.0)
+    return _gain(jnp.sum(command_xy * velocity_xy, axis=-1), jnp.sum(command_xy**2, axis=-1), gait_code)
 
 
-def planar_gain_by_direction(command_xy, velocity_xy, clip_direction, gait_code):
-    """[G, 2]: :func:`planar_gain` of each gait over its forward-clip (s_x = +1) and its time-reversed
-    (s_x = -1) transitions, the per-clip signal of DOCE's gated expansion (``doce.gated_expansion``)."""
+def by_direction(gain, command, velocity, clip_direction, gait_code):
+    """[G, 2]: ``gain(command, velocity, code)`` (:func:`lateral_gain`, :func:`planar_gain`) of each gait
+    over its forward-clip (s_x = +1) and its time-reversed (s_x = -1) transitions; ``clip_direction``
+    [T, B]. The per-clip planar gain is the signal of DOCE's gated expansion (``doce.gated_expansion``)."""
     forward = (clip_direction > 0)[..., None].astype(gait_code.dtype)
-    return jnp.stack(
-        [
-            planar_gain(command_xy, velocity_xy, gait_code * forward),
-            planar_gain(command_xy, velocity_xy, gait_code * (1.0 - forward)),
-        ],
-        axis=-1,
-    )
+    codes = (gait_code * forward, gait_code * (1.0 - forward))
+    return jnp.stack([gain(command, velocity, code) for code in codes], axis=-1)
 
 
 @struct.dataclass
@@ -107,14 +107,14 @@ def gait_metrics(
     and clip direction. Every gait gets a value, trained or not (a stacked program's runs may train
     different gaits with one env config): :func:`keep_gaits` drops the others from a run's logged row."""
     c_y, v_y = lateral[..., 0], lateral[..., 1]
-    forward = (clip_direction > 0)[..., None].astype(gait_code.dtype)
     command_xy = jnp.stack([longitudinal[..., 0], c_y], axis=-1)
     velocity_xy = jnp.stack([longitudinal[..., 1], v_y], axis=-1)
-    planar = planar_gain_by_direction(command_xy, velocity_xy, clip_direction, gait_code)
+    lateral_split = by_direction(lateral_gain, c_y, v_y, clip_direction, gait_code)
+    planar = by_direction(planar_gain, command_xy, velocity_xy, clip_direction, gait_code)
     return GaitMetrics(
         lateral_gain=PerGait.of(lateral_gain(c_y, v_y, gait_code)),
-        lateral_gain_forward=PerGait.of(lateral_gain(c_y, v_y, gait_code * forward)),
-        lateral_gain_reversed=PerGait.of(lateral_gain(c_y, v_y, gait_code * (1.0 - forward))),
+        lateral_gain_forward=PerGait.of(lateral_split[:, 0]),
+        lateral_gain_reversed=PerGait.of(lateral_split[:, 1]),
         lin_vel_error=PerGait.of(gait_means(lin_vel_error, gait_code)),
         yaw_rate_error=PerGait.of(gait_means(yaw_rate_error, gait_code)),
         failures_per_1000=PerGait.of(1000.0 * gait_means(failed, gait_code)),

@@ -28,13 +28,13 @@ A measurement that is missing is reported as missing and fails nothing, but a ve
 "not measured". Prints one markdown row per RUN (the pair table's columns, then the verdicts)."""
 
 import argparse
-import gzip
 import json
 import math
 from pathlib import Path
 
 from experiments.sweep import evaluation_scores
 from omnimimic_jax.evaluation.metrics import meets_at_least
+from omnimimic_jax.experiment.run import RunError, read_metrics
 
 BARS = {"grid9": 0.288, "fine_vy": 86.0, "q": 0.263, "h": 0.036, "x_ee": 0.057, "qualitative": 8}
 WIDE_GAIN = 0.5  # forward pronk v_y / c_y at c_y = 1 m/s
@@ -62,14 +62,11 @@ def gated_reading(g1300: float | None, g2100: float | None, p2100: float | None)
 
 
 def _metrics_rows(run: Path) -> list[dict]:
-    path = run / "metrics.jsonl.gz"
-    if not path.is_file():
-        path = run / "metrics.jsonl"
-    if not path.is_file():
+    """The run's metrics rows (``read_metrics``: metrics.jsonl or a committed run's .gz), none without."""
+    try:
+        return read_metrics(run)
+    except RunError:
         return []
-    opener = gzip.open if path.suffix == ".gz" else open
-    with opener(path, "rt") as f:
-        return [json.loads(line) for line in f if line.strip()]
 
 
 def _read(path: Path):

@@ -53,20 +53,12 @@ def probe(source: str) -> dict:
         return jax.lax.scan(one, s0, jax.random.split(k_noise, SETTLE + STEPS))[1]
 
     command, velocity, direction, code = (x[SETTLE:] for x in run(jax.random.PRNGKey(0)))
-    planar = gait_metrics.planar_gain_by_direction(command, velocity, direction, code)
-    forward = (direction > 0)[..., None].astype(code.dtype)
-    lateral = jnp.stack(
-        [
-            gait_metrics.lateral_gain(command[..., 1], velocity[..., 1], code * forward),
-            gait_metrics.lateral_gain(command[..., 1], velocity[..., 1], code * (1 - forward)),
-        ],
-        axis=-1,
+    planar = gait_metrics.by_direction(gait_metrics.planar_gain, command, velocity, direction, code)
+    lateral = gait_metrics.by_direction(
+        gait_metrics.lateral_gain, command[..., 1], velocity[..., 1], direction, code
     )
-    blocks = [
-        np.asarray(gait_metrics.planar_gain_by_direction(*(x[:, b::BLOCKS] for x in (command, velocity)),
-                                                         direction[:, b::BLOCKS], code[:, b::BLOCKS]))
-        for b in range(BLOCKS)
-    ]  # fmt: skip
+    per_block = ((x[:, b::BLOCKS] for x in (command, velocity, direction, code)) for b in range(BLOCKS))
+    blocks = [np.asarray(gait_metrics.by_direction(gait_metrics.planar_gain, *xs)) for xs in per_block]
     se = np.std(blocks, axis=0, ddof=1) / np.sqrt(BLOCKS)
     gaits = [g for g in GAITS if g in ev.gaits]
     rows = []
