@@ -265,6 +265,7 @@ def _sweep_call(tmp_path, runs, out, variants, state_mb, state_dir=None, done=1,
     fake.chmod(0o755)
     env = dict(os.environ, PYTHON=str(fake), PYTHONPATH=str(REPO), OUT=str(out))
     env |= {"FAKE_VARIANTS": str(variants), "FAKE_STATE_MB": str(state_mb), "FAKE_DONE": str(done)}
+    env["JAX_COMPILATION_CACHE_DIR"] = str(runs) + "_jax_cache"  # each fake machine its own cache
     env |= extra_env
     env.pop("STATE_DIR", None)
     if state_dir is not None:
@@ -305,6 +306,25 @@ def test_sweep_packs_in_parts_that_come_back_and_restore_on_another_machine(tmp_
 
     out = _sweep_call(tmp_path, tmp_path / "m3", tmp_path / "packs3", variants=9, state_mb=7.4)
     assert "over what a device call brings back" in out
+
+
+def test_the_compile_cache_comes_back_and_a_fresh_machine_starts_from_it(tmp_path):
+    """The call's compile cache comes back as OUT/jax_cache.tgz beside the pack, and a machine given it in
+    STATE_DIR starts with the same entries; a cache over 15 MiB is left behind, saying so."""
+    cache = tmp_path / "m1_jax_cache"
+    (cache / "xla").mkdir(parents=True)
+    (cache / "xla" / "entry-a").write_bytes(b"compiled program")
+    _sweep_call(tmp_path, tmp_path / "m1", tmp_path / "packs", variants=2, state_mb=0.1)
+    assert (tmp_path / "packs" / "jax_cache.tgz").is_file()
+    out = _sweep_call(tmp_path, tmp_path / "m2", tmp_path / "packs2", 2, 0.1, state_dir=tmp_path / "packs")
+    assert "restored the compile cache (1 entries)" in out
+    assert (tmp_path / "m2_jax_cache" / "xla" / "entry-a").read_bytes() == b"compiled program"
+
+    big = tmp_path / "m3_jax_cache"
+    big.mkdir()
+    (big / "entry-b").write_bytes(os.urandom(16 * 1048576))
+    out = _sweep_call(tmp_path, tmp_path / "m3", tmp_path / "packs3", variants=2, state_mb=0.1)
+    assert "the compile cache is over 15 MiB" in out and not (tmp_path / "packs3" / "jax_cache.tgz").exists()
 
 
 def test_a_dry_run_restores_the_state_and_asks_the_continuation_only(tmp_path):

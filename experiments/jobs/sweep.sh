@@ -9,7 +9,8 @@
 # Adam's two moments), so at most 8 unfinished variants come back whole; a finished one's is about 1 MB
 # (evaluation reads its export, and experiments.sweep counts it finished by that), so a sweep sized to
 # finish in its call may have several times more variants. Past the limit the script says so. Parts
-# found in STATE_DIR are unpacked first, so a machine continues the sweep from what came back; but the
+# found in STATE_DIR are unpacked first, so a machine continues the sweep from what came back (and the
+# compile cache, OUT/jax_cache.tgz when it fits 15 MiB, spares a fresh machine the compile); but the
 # working tree that travels is 64 MiB with the wheels, the label bank and the clips (about 45 MB), so a
 # fresh machine can be handed only two or three unfinished variants' states: size a call of a larger
 # sweep to finish, or continue it on the same warm machine (its RUNS_DIR stays between calls).
@@ -40,6 +41,12 @@ parts=("${STATE_DIR:-/nonexistent}/sweep_$name.tgz.part"*)
 if [ -f "${parts[0]}" ]; then
   cat "${parts[@]}" | tar xzf - -C "$runs" && echo "restored ${#parts[@]} part(s) of sweep_$name.tgz"
 fi
+# A fresh machine compiles the program again (about a minute of the call); the compile cache a call
+# brought back (OUT/jax_cache.tgz) spares that where the program is the same (same code, JAX and GPU).
+if [ -z "${DRY_RUN:-}" ] && [ -f "${STATE_DIR:-/nonexistent}/jax_cache.tgz" ]; then
+  mkdir -p "$JAX_COMPILATION_CACHE_DIR" && tar xzf "$STATE_DIR/jax_cache.tgz" -C "$JAX_COMPILATION_CACHE_DIR" &&
+    echo "restored the compile cache ($(ls "$JAX_COMPILATION_CACHE_DIR" | wc -l) entries)"
+fi
 if [ -n "${DRY_RUN:-}" ]; then
   exec "$python" -m experiments.sweep "$name" --runs-dir "$runs" --continue --dry-run "$@"
 fi
@@ -67,6 +74,15 @@ rm -f "$out/sweep_$name.tgz.part"*
 tar czf - -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards -X <(printf '%s' "$left") "$rel" |
   split -b 15m -d -a 2 - "$out/sweep_$name.tgz.part"
 packed=("$out/sweep_$name.tgz.part"*)
+# The compile cache travels back too when it fits one returned file (it is not part of the pack).
+rm -f "$out/jax_cache.tgz"
+if [ -d "$JAX_COMPILATION_CACHE_DIR" ] && [ "${#packed[@]}" -le 5 ]; then
+  tar czf "$out/jax_cache.tgz" -C "$JAX_COMPILATION_CACHE_DIR" .
+  if [ "$(stat -c %s "$out/jax_cache.tgz")" -gt $((15 * 1048576)) ]; then
+    echo "sweep.sh: the compile cache is over 15 MiB ($(du -h "$out/jax_cache.tgz" | cut -f1)); not brought back"
+    rm -f "$out/jax_cache.tgz"
+  fi
+fi
 count=${#packed[@]}
 size=$(stat -c %s "${packed[@]}" | awk '{ total += $1 } END { print total }')
 echo "packed $rel: $((size / 1048576)) MiB in $count part(s) of at most 15 MiB;" \
