@@ -98,6 +98,7 @@ def queue(tmp_path):
             FAKE_ITERATIONS="3",
             FAKE_STEP="2",
             JAX_PLATFORMS="cpu",
+            JAX_COMPILATION_CACHE_DIR=f"{runs_dir}_jax_cache",  # each machine its own (none unless made)
             **extra_env,
         )
         env.pop("STATE_DIR", None)
@@ -120,6 +121,21 @@ def queue(tmp_path):
 def packed_names(pack: Path) -> set[str]:
     with tarfile.open(pack) as tar:
         return set(tar.getnames())
+
+
+def test_queue_brings_the_compile_cache_back_and_a_fresh_machine_starts_from_it(queue, tmp_path):
+    """Beside the packs comes the compile cache (OUT/jax_cache.tgz); given as STATE_DIR, a fresh machine
+    unpacks it into its cache, not as a run, and resumes the runs from the packs."""
+    (tmp_path / "machine1_jax_cache").mkdir()
+    (tmp_path / "machine1_jax_cache" / "entry").write_bytes(b"compiled")
+    out, packs = queue(1000, tmp_path / "machine1")
+    assert sorted(p.name for p in packs.glob("*.tgz")) == sorted(
+        ["jax_cache.tgz", *(f"{n}.tgz" for n in TRACKING)]
+    )
+    out, _ = queue(1000, tmp_path / "machine2", state_dir=packs)
+    assert "restored the compile cache (1 entries)" in out and "restored jax_cache" not in out
+    assert (tmp_path / "machine2_jax_cache" / "entry").read_bytes() == b"compiled"
+    assert "restored tracking_trot" in out and not (tmp_path / "machine2" / "entry").exists()
 
 
 def test_queue_resumes_across_calls_and_machines(queue, tmp_path):

@@ -31,10 +31,14 @@ export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}  #
 jobs=$(dirname "$0")
 left() { echo $((budget - ($(date +%s) - t0))); }
 log() { echo "[$(date -u +%H:%M:%S) +$(($(date +%s) - t0)) s] $*"; }
+source "$jobs/compile_cache.sh"
 mkdir -p "$runs/logs" "$out"
+restore_compile_cache "${STATE_DIR:-/nonexistent}"
+trap 'pack_compile_cache "$out"' EXIT  # whichever step the call stops at
 for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
   [ -f "$pack" ] || continue
   name=$(basename "$pack" .tgz)
+  [ "$name" != jax_cache ] || continue  # the compile cache, restored above
   [ -d "$runs/$name" ] || { tar xzf "$pack" -C "$runs"; log "restored $name from $pack"; }
 done
 # finished NAME...: exit status 0 when the latest run of every NAME has reached its config's iterations.

@@ -35,18 +35,14 @@ out=${OUT:-$runs/packed}
 python=${PYTHON:-python3}
 export PYTHONUNBUFFERED=1
 export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
+source "$(dirname "$0")/compile_cache.sh"
 mkdir -p "$runs"
 [ -n "${DRY_RUN:-}" ] || mkdir -p "$out"
 parts=("${STATE_DIR:-/nonexistent}/sweep_$name.tgz.part"*)
 if [ -f "${parts[0]}" ]; then
   cat "${parts[@]}" | tar xzf - -C "$runs" && echo "restored ${#parts[@]} part(s) of sweep_$name.tgz"
 fi
-# A fresh machine compiles the program again (about a minute of the call); the compile cache a call
-# brought back (OUT/jax_cache.tgz) spares that where the program is the same (same code, JAX and GPU).
-if [ -z "${DRY_RUN:-}" ] && [ -f "${STATE_DIR:-/nonexistent}/jax_cache.tgz" ]; then
-  mkdir -p "$JAX_COMPILATION_CACHE_DIR" && tar xzf "$STATE_DIR/jax_cache.tgz" -C "$JAX_COMPILATION_CACHE_DIR" &&
-    echo "restored the compile cache ($(ls "$JAX_COMPILATION_CACHE_DIR" | wc -l) entries)"
-fi
+[ -n "${DRY_RUN:-}" ] || restore_compile_cache "${STATE_DIR:-/nonexistent}"
 if [ -n "${DRY_RUN:-}" ]; then
   exec "$python" -m experiments.sweep "$name" --runs-dir "$runs" --continue --dry-run "$@"
 fi
@@ -74,15 +70,7 @@ rm -f "$out/sweep_$name.tgz.part"*
 tar czf - -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards -X <(printf '%s' "$left") "$rel" |
   split -b 15m -d -a 2 - "$out/sweep_$name.tgz.part"
 packed=("$out/sweep_$name.tgz.part"*)
-# The compile cache travels back too when it fits one returned file (it is not part of the pack).
-rm -f "$out/jax_cache.tgz"
-if [ -d "$JAX_COMPILATION_CACHE_DIR" ] && [ "${#packed[@]}" -le 5 ]; then
-  tar czf "$out/jax_cache.tgz" -C "$JAX_COMPILATION_CACHE_DIR" .
-  if [ "$(stat -c %s "$out/jax_cache.tgz")" -gt $((15 * 1048576)) ]; then
-    echo "sweep.sh: the compile cache is over 15 MiB ($(du -h "$out/jax_cache.tgz" | cut -f1)); not brought back"
-    rm -f "$out/jax_cache.tgz"
-  fi
-fi
+pack_compile_cache "$out"  # beside the pack, not in it
 count=${#packed[@]}
 size=$(stat -c %s "${packed[@]}" | awk '{ total += $1 } END { print total }')
 echo "packed $rel: $((size / 1048576)) MiB in $count part(s) of at most 15 MiB;" \

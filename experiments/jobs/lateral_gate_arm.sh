@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Issue #43: the floor pair's arm 1 (lateral_floor_pair.sh, whose header gives the why and the rule),
+# decay 0.99 + floor 0.3 + DOCE's expansion gated per clip at 0.6, trained alone. The pair trains both
+# arms as one program (0.33 s an iteration, about 940 s of GPU for both), so neither has a result before
+# two machines have come; alone an arm costs 0.218 s an iteration (full_budget_decay_099's solo run),
+# 2,400 iterations in one 560-s call plus about 2 minutes on the warm machine after it (or on a fresh
+# one from the call's pack and compile cache), and its result does not wait for the other arm. With
+# machines scarce (none in 31 asks over the last two sessions), a whole result per call is worth more
+# than the pair's saving. Same settings as the pair's variant v1 (a sweep's variant equals its solo run
+# up to float rounding, tests/test_sweep.py): seed 0, 4,096 envs, 2,400 iterations, I_c 2,000, an
+# export kept every 400 iterations. The other arm (command gate 1) is the same job with ARM=command_gate.
+#
+#   experiments/jobs/lateral_gate_arm.sh BUDGET_S RUNS_DIR   (ARM=expansion_gate or command_gate;
+#   what gpu_queue.sh takes: OUT, STATE_DIR, PYTHON; run with the call's timeout >= BUDGET_S + 30)
+set -u
+budget=${1:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
+runs=${2:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
+case "${ARM:-expansion_gate}" in
+  expansion_gate) arm="--set env.command.expansion_gate=0.6" ;;
+  command_gate) arm="--set env.guidance.command_gate=1.0" ;;
+  *) echo "lateral_gate_arm.sh: ARM=$ARM: expected expansion_gate or command_gate" >&2; exit 2 ;;
+esac
+export TRACKING="" PROTOCOLS="" EXPERIMENTS=trot_pace_canter_pronk
+export TRAIN_ARGS="--num-envs 4096 --iterations 2400 --seed 0 --set env.guidance.decay_base=0.99
+  --set env.guidance.decay_floor=0.3 $arm --set policy_history_every=400 --set checkpoint_every=200"
+exec "$(dirname "$0")/gpu_queue.sh" "$budget" "$runs"
