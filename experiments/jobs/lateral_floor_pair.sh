@@ -40,6 +40,9 @@
 # (--continue; a fresh machine needs STATE_DIR with the first call's parts), then followup.sh here (grid9,
 # fine_sample and the probes, where the GPU ran none of them).
 #
+# From stop 67 each arm trains alone (lateral_gate_arm.sh: a whole result per call while machines are
+# scarce); this job stays for a session that can chain its two calls on one warm machine.
+#
 #   experiments/jobs/lateral_floor_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 set -u
 limit=${1:?usage: lateral_floor_pair.sh LIMIT_S RUNS_DIR}
