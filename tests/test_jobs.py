@@ -138,6 +138,16 @@ def test_queue_brings_the_compile_cache_back_and_a_fresh_machine_starts_from_it(
     assert "restored tracking_trot" in out and not (tmp_path / "machine2" / "entry").exists()
 
 
+def test_queue_without_evaluation_trains_in_a_short_call(queue, tmp_path):
+    """PROTOCOLS="": no evaluation to keep time for, so a call of 150 s trains (the last 30 s for the
+    checkpoint and the pack, 90 s for the start and the compile); 110 s is too short and waits."""
+    env = {"PROTOCOLS": "", "TRACKING": "", "EXPERIMENTS": "apex_baseline"}
+    out, _ = queue(110, tmp_path / "machine1", **env)
+    assert "apex_baseline waits for the next call" in out
+    out, packs = queue(150, tmp_path / "machine1", **env)
+    assert "train_and_evaluate.sh apex_baseline" in out and (packs / "apex_baseline.tgz").is_file()
+
+
 def test_queue_resumes_across_calls_and_machines(queue, tmp_path):
     # Call 1: the tracking runs get 2 of their 3 iterations; the queue stops there and packs all four.
     out, packs = queue(1000, tmp_path / "machine1")

@@ -81,7 +81,11 @@ for group in ${EXPERIMENTS-apex_baseline}; do
   if finished "${names[@]}" && evaluated "${names[@]}"; then
     continue  # trained (and evaluated) by an earlier call
   fi
-  if [ "$(left)" -lt 240 ]; then log "$(left) s left: $group waits for the next call"; exit 0; fi
+  # 90 s: the start (about 20 s) and the compile (about 70 s, seconds from a warm cache) before training.
+  if [ "$(left)" -lt $((reserve * ${#names[@]} + 90)) ]; then
+    log "$(left) s left: $group waits for the next call"
+    exit 0
+  fi
   limit=$(($(left) - reserve * ${#names[@]}))
   log "train_and_evaluate.sh $group $limit"
   "$jobs/train_and_evaluate.sh" "$group" "$limit" "$runs" 2>&1 | tee -a "$runs/logs/$group.log" |

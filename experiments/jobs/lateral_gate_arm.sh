@@ -9,8 +9,10 @@
 # than the pair's saving. Same settings as the pair's variant v1 (a sweep's variant equals its solo run
 # up to float rounding, tests/test_sweep.py): seed 0, 4,096 envs, 2,400 iterations, I_c 2,000, an
 # export kept every 400 iterations. The other arm (command gate 1) is the same job with ARM=command_gate.
+# The gated arm ran first (stop 67, floor_pair/v1_expansion_gate-0.6: held, kept; no rescue); ARM=both
+# adds the command gate to it, the next run (the README's floor-pair section says why).
 #
-#   experiments/jobs/lateral_gate_arm.sh BUDGET_S RUNS_DIR   (ARM=expansion_gate or command_gate;
+#   experiments/jobs/lateral_gate_arm.sh BUDGET_S RUNS_DIR   (ARM=expansion_gate, command_gate or both;
 #   what gpu_queue.sh takes: OUT, STATE_DIR, PYTHON; run with the call's timeout >= BUDGET_S + 30)
 set -u
 budget=${1:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
@@ -18,7 +20,8 @@ runs=${2:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
 case "${ARM:-expansion_gate}" in
   expansion_gate) arm="--set env.command.expansion_gate=0.6" ;;
   command_gate) arm="--set env.guidance.command_gate=1.0" ;;
-  *) echo "lateral_gate_arm.sh: ARM=$ARM: expected expansion_gate or command_gate" >&2; exit 2 ;;
+  both) arm="--set env.command.expansion_gate=0.6 --set env.guidance.command_gate=1.0" ;;
+  *) echo "lateral_gate_arm.sh: ARM=$ARM: expected expansion_gate, command_gate or both" >&2; exit 2 ;;
 esac
 export TRACKING="" PROTOCOLS="" EXPERIMENTS=trot_pace_canter_pronk
 export TRAIN_ARGS="--num-envs 4096 --iterations 2400 --seed 0 --set env.guidance.decay_base=0.99
