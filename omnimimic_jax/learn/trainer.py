@@ -314,24 +314,29 @@ class Trainer:
         cfg = run.learner.ppo
         env_cfg = run.env
         env_params = self.rollout_params(state, run)
-        env_state, key, traj = self.rollout(state, env_params)
+        # The named scopes label the compiled program's kernels by phase (benchmarks/kernel_time.py).
+        with jax.named_scope("rollout"):
+            env_state, key, traj = self.rollout(state, env_params)
         amp_state, amp_metrics = state.amp, None
         if self.amp is not None:
             key, k_amp = jax.random.split(key)
-            traj, amp_state, amp_metrics = self._amp_style(state.amp, traj, k_amp)
+            with jax.named_scope("amp"):
+                traj, amp_state, amp_metrics = self._amp_style(state.amp, traj, k_amp)
 
-        flat = self.minibatch_source(state, traj, cfg)
+        with jax.named_scope("advantage"):
+            flat = self.minibatch_source(state, traj, cfg)
         key, k_update = jax.random.split(key)
-        params, opt_state, lr, loss_parts, kl = self.update(
-            state.params,
-            state.opt_state,
-            state.learning_rate,
-            flat,
-            state.params.log_std,
-            k_update,
-            state.actor_stats,
-            cfg,
-        )
+        with jax.named_scope("update"):
+            params, opt_state, lr, loss_parts, kl = self.update(
+                state.params,
+                state.opt_state,
+                state.learning_rate,
+                flat,
+                state.params.log_std,
+                k_update,
+                state.actor_stats,
+                cfg,
+            )
 
         new_state = state.replace(
             params=params,
