@@ -12,8 +12,10 @@
 # The gated arm ran first (stop 67, floor_pair/v1_expansion_gate-0.6: held, kept; no rescue); ARM=both
 # adds the command gate to it, the next run (the README's floor-pair section says why).
 #
+# ARM=both met the rescue rule (floor_pair/v1_both_gates); SEED=1 is its second seed, the default's test.
+#
 #   experiments/jobs/lateral_gate_arm.sh BUDGET_S RUNS_DIR   (ARM=expansion_gate, command_gate or both;
-#   what gpu_queue.sh takes: OUT, STATE_DIR, PYTHON; run with the call's timeout >= BUDGET_S + 30)
+#   SEED, default 0; what gpu_queue.sh takes: OUT, STATE_DIR, PYTHON; the call's timeout >= BUDGET_S + 30)
 set -u
 budget=${1:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
 runs=${2:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
@@ -23,7 +25,8 @@ case "${ARM:-expansion_gate}" in
   both) arm="--set env.command.expansion_gate=0.6 --set env.guidance.command_gate=1.0" ;;
   *) echo "lateral_gate_arm.sh: ARM=$ARM: expected expansion_gate, command_gate or both" >&2; exit 2 ;;
 esac
+case "${SEED:-0}" in *[!0-9]* | "") echo "lateral_gate_arm.sh: SEED=$SEED: expected an integer" >&2; exit 2 ;; esac
 export TRACKING="" PROTOCOLS="" EXPERIMENTS=trot_pace_canter_pronk
-export TRAIN_ARGS="--num-envs 4096 --iterations 2400 --seed 0 --set env.guidance.decay_base=0.99
+export TRAIN_ARGS="--num-envs 4096 --iterations 2400 --seed ${SEED:-0} --set env.guidance.decay_base=0.99
   --set env.guidance.decay_floor=0.3 $arm --set policy_history_every=400 --set checkpoint_every=200"
 exec "$(dirname "$0")/gpu_queue.sh" "$budget" "$runs"
