@@ -645,18 +645,25 @@ def test_a_sweep_pack_unpacks_flat_into_a_new_folder(tmp_path):
     assert not (tmp_path / "other").exists() and [p.name for p in dest.parent.iterdir()] == ["screening"]
 
 
-def test_artifacts_go_aside_for_a_device_call_and_come_back_whole(tmp_path):
-    """aside.sh moves artifacts/ into the ignored .aside/ and back, byte for byte, and refuses to move
-    it twice or to overwrite a restored one (the second copy would be lost)."""
+def _aside_checkout(tmp_path):
+    """A checkout with aside.sh and one artifact; the function that runs ``aside.sh VERB`` in it."""
     (tmp_path / "experiments" / "jobs").mkdir(parents=True)
     script = tmp_path / "experiments" / "jobs" / "aside.sh"
     shutil.copy(JOBS / "aside.sh", script)
     (tmp_path / "artifacts" / "run").mkdir(parents=True)
     (tmp_path / "artifacts" / "run" / "policy.npz").write_bytes(b"\x00weights")
 
-    def aside(verb):
-        return subprocess.run(["bash", str(script), verb], capture_output=True, text=True)
+    def aside(verb, **env):
+        run_env = {**os.environ, **env}
+        return subprocess.run(["bash", str(script), verb], capture_output=True, text=True, env=run_env)
 
+    return aside
+
+
+def test_artifacts_go_aside_for_a_device_call_and_come_back_whole(tmp_path):
+    """aside.sh moves artifacts/ into the ignored .aside/ and back, byte for byte, and refuses to move
+    it twice or to overwrite a restored one (the second copy would be lost)."""
+    aside = _aside_checkout(tmp_path)
     assert aside("out").returncode == 0
     assert not (tmp_path / "artifacts").exists()
     assert (tmp_path / ".aside" / "artifacts" / "run" / "policy.npz").read_bytes() == b"\x00weights"
@@ -670,6 +677,23 @@ def test_artifacts_go_aside_for_a_device_call_and_come_back_whole(tmp_path):
     assert clash.returncode == 1 and "artifacts/ exists" in clash.stderr
     assert (tmp_path / "artifacts" / "run" / "policy.npz").exists()
     assert aside("sideways").returncode == 2
+
+
+def test_artifacts_stay_while_a_job_of_the_checkout_names_them(tmp_path):
+    """A process working in the checkout with artifacts/ on its command line (followup.sh, evaluate) keeps
+    aside.sh from moving the folder away under it, named by its pid; ASIDE_FORCE=1 moves it anyway."""
+    aside = _aside_checkout(tmp_path)
+    job = subprocess.Popen(["bash", "-c", "sleep 60; : artifacts/run"], cwd=tmp_path)
+    try:
+        refused = aside("out")
+        assert refused.returncode == 1 and str(job.pid) in refused.stderr
+        assert (tmp_path / "artifacts" / "run" / "policy.npz").is_file()
+        assert aside("out", ASIDE_FORCE="1").returncode == 0
+        assert aside("back").returncode == 0
+    finally:
+        job.kill()
+        job.wait()
+    assert aside("out").returncode == 0 and not (tmp_path / "artifacts").exists()
 
 
 # Stands in for python3 in sweep_fine.sh: -m experiments.runs is the real module; -m experiments.evaluate
