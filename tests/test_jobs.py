@@ -527,13 +527,13 @@ def test_the_floor_pair_changes_one_thing_each_from_the_pairs_floor_run(tmp_path
         assert [f.name for f in fields if getattr(cfg.env, f.name) != getattr(base.env, f.name)] == [changed]
 
 
-def test_the_floor_seeds_change_only_the_floor_from_both_gates_on_two_seeds(tmp_path):
-    """lateral_floor_seeds.sh: lateral_gate_arm.sh's ARM=both run (decay 0.99, floor 0.3, both gates) with
-    the floor at 0.5, on seeds 0 and 1 as one program; against that run only the floor differs."""
-    cfgs = [v["config"] for v in sweep_of("lateral_floor_seeds.sh", tmp_path)]
-    assert [c.seed for c in cfgs] == [0, 1]
-    assert {(c.env.guidance.decay_floor, c.env.guidance.command_gate) for c in cfgs} == {(0.5, 1.0)}
-    assert {(c.policy_history_every, c.checkpoint_every) for c in cfgs} == {(400, 200)}
+def test_the_cadence_pair_changes_one_thing_each_from_both_gates(tmp_path):
+    """lateral_cadence_pair.sh: lateral_gate_arm.sh's ARM=both run (decay 0.99, floor 0.3, both gates, seed
+    0) with the command gate at 0.5, and with the floor at 0.5; each differs from that run in one field."""
+    cfgs = [v["config"] for v in sweep_of("lateral_cadence_pair.sh", tmp_path)]
+    got = [(c.env.guidance.command_gate, c.env.guidance.decay_floor) for c in cfgs]
+    assert got == [(0.5, 0.3), (1.0, 0.5)]
+    assert {(c.seed, c.policy_history_every, c.checkpoint_every) for c in cfgs} == {(0, 400, 200)}
     both_gates = [
         "env.guidance.decay_base=0.99",
         "env.guidance.decay_floor=0.3",
@@ -541,11 +541,10 @@ def test_the_floor_seeds_change_only_the_floor_from_both_gates_on_two_seeds(tmp_
         "env.guidance.command_gate=1.0",
     ]
     base = configs.requested("trot_pace_canter_pronk", both_gates, num_envs=4096)
-    for cfg in cfgs:
+    for cfg, changed in zip(cfgs, ("env.guidance.command_gate", "env.guidance.decay_floor"), strict=True):
         assert (cfg.num_envs, cfg.iterations) == (base.num_envs, base.iterations) == (4096, 2400)
-        differ = [d[0] for d in configs.config_differences(cfg, base) if d[0] not in ("name", "seed")]
-        assert set(differ) <= {"env.guidance.decay_floor", "policy_history_every", "checkpoint_every"}
-        assert "env.guidance.decay_floor" in differ
+        differ = {d[0] for d in configs.config_differences(cfg, base)}
+        assert differ - {"name", "policy_history_every", "checkpoint_every"} == {changed}
 
 
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):
