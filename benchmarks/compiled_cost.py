@@ -27,10 +27,9 @@ from pathlib import Path
 
 import jax
 
-from benchmarks import hlo_bytes
+from benchmarks import hlo_bytes, program_header
 from benchmarks.train_throughput import PHASE_BATCHED_ARGS, phase_functions, sweep_configs
 from experiments import cli, configs
-from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment.run import build_trainer
 from omnimimic_jax.learn.stacked import StackedTrainer
@@ -112,17 +111,13 @@ def main(argv=None) -> dict:
     parser.add_argument("--out", type=Path, help="write the rows as JSON here")
     cli.add_config_options(parser, "the compiled runs")
     args = parser.parse_args(argv)
-    device = jax.devices()[0].device_kind
     result = {
-        "device": device,
-        "backend": jax.default_backend(),
-        "commit": provenance.commit(),
-        "experiment": args.experiment,
-        "overrides": args.set,
+        **program_header(args.experiment, args.set),
         "phase": args.phase,
         "envs": args.envs,
         "rows": [],
     }
+    device = result["device"]
     print(f"{args.phase} of {args.experiment}, {args.envs} envs a run, compiled for {device}", flush=True)
     cfg = configs.requested(args.experiment, args.set, num_envs=args.envs, bank_dir=args.bank)
     one = single_cost(cfg, args.phase)

@@ -32,10 +32,9 @@ from pathlib import Path
 
 import jax
 
-from benchmarks import hlo_bytes
+from benchmarks import hlo_bytes, program_header
 from benchmarks.train_throughput import sweep_configs
 from experiments import cli, configs
-from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment.run import build_trainer
 from omnimimic_jax.learn.stacked import StackedTrainer
@@ -202,18 +201,13 @@ def main(argv=None) -> dict:
     parser.add_argument("--out", type=Path, help="write the rows as JSON here (after each row)")
     cli.add_config_options(parser, "the profiled runs")
     args = parser.parse_args(argv)
-    device = jax.devices()[0].device_kind
     result = {
-        "device": device,
-        "backend": jax.default_backend(),
-        "jax": jax.__version__,
-        "commit": provenance.commit(),
-        "experiment": args.experiment,
-        "overrides": args.set,
+        **program_header(args.experiment, args.set),
         "envs": args.envs,
         "iterations": args.iterations,
         "rows": [],
     }
+    device = result["device"]
     print(f"{args.experiment}, {args.envs} envs a run, {args.iterations} traced iterations on {device}")
 
     def save():
