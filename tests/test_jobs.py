@@ -693,6 +693,11 @@ def test_artifacts_stay_while_a_job_of_the_checkout_names_them(tmp_path):
         job.kill()
         job.wait()
     assert aside("out").returncode == 0 and not (tmp_path / "artifacts").exists()
+    # a second artifacts/ made while the first is aside does not go over it
+    (tmp_path / "artifacts").mkdir()
+    over = aside("out")
+    assert over.returncode == 1 and ".aside/artifacts exists" in over.stderr
+    assert (tmp_path / ".aside" / "artifacts" / "run" / "policy.npz").read_bytes() == b"\x00weights"
 
 
 # Stands in for python3 in sweep_fine.sh: -m experiments.runs is the real module; -m experiments.evaluate

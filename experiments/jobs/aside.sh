@@ -12,6 +12,7 @@ cd "$(dirname "$0")/../.."
 case "${1:-}" in
   out)
     [ -d artifacts ] || { echo "aside.sh: artifacts/ is not here (already aside in .aside/?)" >&2; exit 1; }
+    [ ! -e .aside/artifacts ] || { echo "aside.sh: .aside/artifacts exists; run 'aside.sh back' first" >&2; exit 1; }
     # A CPU job writing into artifacts/ (followup.sh, evaluate) would fail while it is away (stop 68 lost a
     # followup's last steps so): refuse while a process of this checkout (its working directory in it, or
     # its command line naming this artifacts/ by its full path) names artifacts/, unless ASIDE_FORCE=1.
