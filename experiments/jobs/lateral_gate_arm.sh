@@ -12,7 +12,8 @@
 # The gated arm ran first (stop 67, floor_pair/v1_expansion_gate-0.6: held, kept; no rescue); ARM=both
 # adds the command gate to it, the next run (the README's floor-pair section says why).
 #
-# ARM=both met the rescue rule (floor_pair/v1_both_gates); SEED=1 is its second seed, the default's test.
+# ARM=both ran on seeds 0 and 1 (floor_pair/v1_both_gates, v1_both_gates_seed1, stop 68): 8/8 on both, the
+# floor pair's rescue rule not met (pronk's hop), seed 1 short of the h and x_ee bars; SEED picks the seed.
 #
 #   experiments/jobs/lateral_gate_arm.sh BUDGET_S RUNS_DIR   (ARM=expansion_gate, command_gate or both;
 #   SEED, default 0; what gpu_queue.sh takes: OUT, STATE_DIR, PYTHON; the call's timeout >= BUDGET_S + 30)
