@@ -27,7 +27,7 @@ from pathlib import Path
 
 import jax
 
-from benchmarks import hlo_bytes, program_header
+from benchmarks import excess, hlo_bytes, program_header
 from benchmarks.train_throughput import PHASE_BATCHED_ARGS, phase_functions, sweep_configs
 from experiments import cli, configs
 from omnimimic_jax.core.atomic import write_atomic
@@ -56,12 +56,15 @@ def compiled_cost(fn, *args) -> dict:
 def excess_by_kind(row: dict, one: dict, k: int) -> list[tuple[str, int, int, int]]:
     """``(kind, bytes of the K-variant program, K x the single run's, count)`` per instruction kind,
     largest excess first (a kind the single run lacks counts 0 there)."""
-    rows = []
-    for kind in set(row["bytes_by_kind"]) | set(one["bytes_by_kind"]):
-        mine = row["bytes_by_kind"].get(kind, {"count": 0, "bytes": 0})
-        solo = one["bytes_by_kind"].get(kind, {"bytes": 0})
-        rows.append((kind, mine["bytes"], k * solo["bytes"], mine["count"]))
-    return sorted(rows, key=lambda r: -(r[1] - r[2]))
+
+    def bytes_of(r):
+        return {kind: t["bytes"] for kind, t in r["bytes_by_kind"].items()}
+
+    counts = {kind: t["count"] for kind, t in row["bytes_by_kind"].items()}
+    return [
+        (kind, mine, solo, counts.get(kind, 0))
+        for kind, mine, solo in excess(bytes_of(row), bytes_of(one), k)
+    ]
 
 
 def phase_inputs(phase: str, functions: dict, state, run):

@@ -32,20 +32,15 @@ from pathlib import Path
 
 import jax
 
-from benchmarks import hlo_bytes, program_header
-from benchmarks.train_throughput import sweep_configs
+from benchmarks import excess, hlo_bytes, program_header
+from benchmarks.train_throughput import stacked_program, sweep_configs
 from experiments import cli, configs
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment.run import build_trainer
-from omnimimic_jax.learn.stacked import StackedTrainer
 
 PHASES = ("rollout", "amp", "advantage", "update")
 _PHASE = re.compile(r"\b(" + "|".join(PHASES) + r")\b")
 _CONTROL_FLOW = re.compile(r"^\s*(?:ROOT\s+)?%?([\w.\-]+)\s*=.*?\s(?:while|conditional|call)\(", re.MULTILINE)
-
-
-def _stats(event) -> dict:
-    return dict(event.stats)
 
 
 def op_seconds(xspace_path: str) -> dict[str, float]:
@@ -66,7 +61,7 @@ def op_seconds(xspace_path: str) -> dict[str, float]:
             if on_device and not line.name.startswith("Stream"):
                 continue
             for event in line.events:
-                stats = _stats(event)
+                stats = dict(event.stats)
                 if on_device:
                     device[str(stats.get("hlo_op") or event.name)] += event.duration_ns * 1e-9
                 elif "hlo_op" in stats:
@@ -81,9 +76,9 @@ def _normalized(name: str) -> str:
 
 def attribute(seconds: dict[str, float], hlo_text: str, iterations: int) -> list[dict]:
     """One row per traced instruction but loops and branches, largest first: ``name``, ``seconds`` per
-    iteration, ``kind``
-    (``hlo_bytes``'s; ``kernel`` for a kernel no instruction of ``hlo_text`` names), ``phase`` (the first
-    of :data:`PHASES` in its JAX op name, else ``other``) and ``primitive`` (the op name's last part)."""
+    iteration, ``kind`` (``hlo_bytes``'s; ``kernel`` for a kernel no instruction of ``hlo_text`` names),
+    ``phase`` (the first of :data:`PHASES` in its JAX op name, else ``other``) and ``primitive`` (the op
+    name's last part)."""
     by_name = {}
     for ins in hlo_bytes.instructions(hlo_text):
         by_name[ins.name] = ins
@@ -117,14 +112,6 @@ def totals(rows: list[dict], key: str) -> dict[str, float]:
     for r in rows:
         out[r[key]] += r["seconds"]
     return dict(sorted(out.items(), key=lambda kv: -kv[1]))
-
-
-def excess(row: dict, one: dict, k: int, key: str) -> list[tuple[str, float, float]]:
-    """``(name, seconds of the K-variant program, K x the single run's)`` per ``key`` group (``by_phase``,
-    ``by_kind``), largest excess first (a group the single run lacks counts 0 there)."""
-    names = set(row[key]) | set(one[key])
-    out = [(n, row[key].get(n, 0.0), k * one[key].get(n, 0.0)) for n in names]
-    return sorted(out, key=lambda r: -(r[1] - r[2]))
 
 
 def profile(fn, state, run, iterations: int, top: int) -> dict:
@@ -164,9 +151,7 @@ def single(cfg, iterations: int, top: int) -> dict:
 
 
 def sweep(cfgs: list, iterations: int, top: int) -> dict:
-    trainers = [build_trainer(cfg) for cfg in cfgs]
-    program = StackedTrainer(trainers)
-    state = program.stack([t.init(jax.random.PRNGKey(c.seed)) for t, c in zip(trainers, cfgs, strict=True)])
+    program, state = stacked_program(cfgs)
     fn = program.over_policies(program.base.iteration)
     return profile(fn, state, program.run_params, iterations, top)
 
@@ -187,7 +172,7 @@ def _print_row(row: dict, one: dict | None, shown: int) -> None:
             print(f"    {r['seconds'] * 1e3:8.2f} ms  {r['phase']:9s} {r['kind']:32s} {r['name']}")
         return
     for key in ("by_phase", "by_kind"):
-        for name, mine, solo in excess(row, one, k, key)[:shown]:
+        for name, mine, solo in excess(row[key], one[key], k)[:shown]:
             print(f"    {name:40s} {mine * 1e3:8.2f} ms against {k} x one run {solo * 1e3:8.2f} ms")
 
 

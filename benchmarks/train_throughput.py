@@ -86,14 +86,19 @@ def timing_row(
     }
 
 
+def stacked_program(cfgs: list, share_common: bool = True) -> tuple[StackedTrainer, object]:
+    """The runs ``cfgs`` as one program (:class:`StackedTrainer`) and its stacked initial state, each run
+    from its own seed."""
+    trainers = [build_trainer(cfg) for cfg in cfgs]
+    program = StackedTrainer(trainers, share_common_settings=share_common)
+    state = program.stack([t.init(jax.random.PRNGKey(c.seed)) for t, c in zip(trainers, cfgs, strict=True)])
+    return program, state
+
+
 def measure_stacked(names, num_envs: int, iterations: int, bank: str | None, overrides=()) -> dict:
     """Time one iteration of ``names`` (``num_envs`` envs each) trained together."""
     cfgs = [configs.requested(name, overrides, num_envs=num_envs, bank_dir=bank) for name in names]
-    trainers = [build_trainer(cfg) for cfg in cfgs]
-    program = StackedTrainer(trainers)
-    state = program.stack(
-        [t.init(jax.random.PRNGKey(cfg.seed)) for t, cfg in zip(trainers, cfgs, strict=True)]
-    )
+    program, state = stacked_program(cfgs)
     _, compile_s, per_iter = _time_iterations(program, state, iterations)
     steps = len(names) * num_envs * cfgs[0].learner.ppo.steps_per_env  # all policies together
     return timing_row(
@@ -127,11 +132,7 @@ def measure_sweep(cfgs: list, iterations: int, phases: bool = False, share_commo
     ``phases``, also their rollout, advantage and update, each mapped over the variants and timed alone.
     ``share_common=False`` batches every setting, also those all variants share (how sweeps ran up to
     commit 1f80ef6: a ``lax.cond`` on a shared setting then runs both branches)."""
-    trainers = [build_trainer(cfg) for cfg in cfgs]
-    program = StackedTrainer(trainers, share_common_settings=share_common)
-    state = program.stack(
-        [t.init(jax.random.PRNGKey(cfg.seed)) for t, cfg in zip(trainers, cfgs, strict=True)]
-    )
+    program, state = stacked_program(cfgs, share_common)
     state, compile_s, per_iter = _time_iterations(program, state, iterations)
     k, num_envs = len(cfgs), cfgs[0].num_envs
     steps = k * num_envs * cfgs[0].learner.ppo.steps_per_env

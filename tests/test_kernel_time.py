@@ -7,6 +7,7 @@ import jax
 import jax.numpy as jnp
 import pytest
 
+import benchmarks
 from benchmarks import kernel_time
 
 HLO = """HloModule m
@@ -36,13 +37,13 @@ def test_attribute_names_phase_kind_and_primitive_and_skips_loops():
     rows = kernel_time.attribute(seconds, HLO, iterations=2)
     assert [r["name"] for r in rows] == ["sort.2", "loop_negate_fusion_3", "copy.1", "memset"]
     by_name = {r["name"]: r for r in rows}
-    assert by_name["sort.2"] | {"op_name": ""} == {
+    assert by_name["sort.2"] == {
         "name": "sort.2",
         "seconds": 0.005,
         "kind": "sort",
         "phase": "update",
         "primitive": "sort",
-        "op_name": "",
+        "op_name": "jit(iteration)/update/sort",
     }
     fusion = by_name["loop_negate_fusion_3"]
     assert (fusion["kind"], fusion["phase"], fusion["primitive"]) == ("fusion:kLoop", "rollout", "neg")
@@ -56,7 +57,7 @@ def test_excess_against_k_times_one_run_by_hand():
     one = {"by_phase": {"rollout": 0.10, "update": 0.05}}
     four = {"by_phase": {"rollout": 0.24, "update": 0.22, "other": 0.01}}
     # update 0.22 against 0.20 (+0.02), other 0.01 against 0 (+0.01), rollout 0.24 against 0.40 (-0.16)
-    rows = kernel_time.excess(four, one, 4, "by_phase")
+    rows = benchmarks.excess(four["by_phase"], one["by_phase"], 4)
     assert [name for name, _, _ in rows] == ["update", "other", "rollout"]
     values = [value for _, *pair in rows for value in pair]
     assert values == pytest.approx([0.22, 0.20, 0.01, 0.0, 0.24, 0.40])
