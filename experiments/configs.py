@@ -88,6 +88,11 @@ VARIANT_CHANGES = {
     # 52 = 49 + 3, noise 0.1 m/s), as legged_gym's and MuJoCo Playground's joystick policies do; the
     # paper's actor cannot sense a lateral velocity, so it can follow c_y only open loop (#43).
     "trot_pace_canter_pronk_lin_vel_obs": {"env.actor_base_lin_vel": True},
+    # Not in the paper: the full method whose actor also sees a clock, the reference's cycle progress
+    # (observation 51 = 49 + 2; at deployment the clock runs at each gait's mean stride), so that a gait's
+    # cadence can lock to its clip's instead of running free (#43: pronk's hop drifted to 0.48 s against
+    # the clip's 0.50 under the command gate; the paper's actor observes no phase).
+    "trot_pace_canter_pronk_clock": {"env.actor_clip_clock": True},
     # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
     "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
     "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},

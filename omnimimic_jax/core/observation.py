@@ -41,6 +41,16 @@ ACTOR_OBS_SIZE = sum(t.size for t in ACTOR_OBS_TERMS)  # 49
 # closes every actor observation (the SMP actor's gate reads the last four entries).
 BASE_LIN_VEL_TERM = ObsTerm("base_lin_vel", 3, LIN_VEL_OBS_SCALE, "base linear velocity, base frame, m/s")
 
+# Not in the paper (#43): the actor may also see a clock, the reference's cycle progress p in [0, 1)
+# (env.actor_clip_clock), as (sin 2 pi p, cos 2 pi p), so that its cadence can lock to the clip's instead
+# of running free: the paper's actor observes no phase, and a gait trained unguided on far commands
+# drifts off the clip's stride (pronk's hop at 0.48 s against 0.50). It goes after the base linear
+# velocity (where both are on), before the gait code. At deployment the clock runs at the gait's mean
+# stride (policy.json's clock.stride_period_s).
+CLIP_CLOCK_TERM = ObsTerm(
+    "clip_clock", 2, 1.0, "(sin 2 pi p, cos 2 pi p) of the reference's cycle progress p in [0, 1)"
+)
+
 
 def term_slice(name: str, terms=ACTOR_OBS_TERMS) -> slice:
     """Where term ``name`` lies in an observation laid out as ``terms`` (e.g. the gait code,
@@ -62,9 +72,11 @@ def actor_terms(
     command,
     gait_one_hot,
     lin_vel_body=None,
+    cycle_progress=None,
 ):
     """The scaled terms of :data:`ACTOR_OBS_TERMS`, in order (concatenate them for the [49] observation);
-    with ``lin_vel_body``, the layout of ``actor_obs_terms(base_lin_vel=True)`` [52].
+    with ``lin_vel_body``, the layout of ``actor_obs_terms(base_lin_vel=True)`` [52]; with
+    ``cycle_progress`` (a scalar p in [0, 1)), that of ``actor_obs_terms(clip_clock=True)`` (both: [54]).
 
     ang_vel_body [3] rad/s (MuJoCo free-joint ``qvel[3:6]``), quat_wxyz [4] base orientation,
     joint_pos_rel [12] q - q_default (rad), joint_vel [12] rad/s, last_action [12], command [3]
@@ -81,7 +93,9 @@ def actor_terms(
         command * xp.asarray(COMMAND_OBS_SCALE),
         gait_one_hot,
     ]
-    return terms if lin_vel_body is None else with_base_lin_vel(terms, lin_vel_body)
+    if lin_vel_body is not None:
+        terms = with_base_lin_vel(terms, lin_vel_body)
+    return terms if cycle_progress is None else with_clip_clock(terms, cycle_progress)
 
 
 def _before_gait_code(items, item) -> list:
@@ -94,6 +108,20 @@ def with_base_lin_vel(terms: list, lin_vel_body) -> list:
     """The actor terms ``terms`` (:data:`ACTOR_OBS_TERMS`' layout) with :data:`BASE_LIN_VEL_TERM` from
     ``lin_vel_body`` [3] (m/s, base frame) inserted before the closing gait code."""
     return _before_gait_code(terms, lin_vel_body * LIN_VEL_OBS_SCALE)
+
+
+def clip_clock(cycle_progress):
+    """:data:`CLIP_CLOCK_TERM`'s value [..., 2], (sin 2 pi p, cos 2 pi p), for cycle progress p [...]
+    (dimensionless, in [0, 1)); NumPy or JAX."""
+    xp = frames._xp(cycle_progress)
+    angle = 2.0 * xp.pi * xp.asarray(cycle_progress)
+    return xp.stack([xp.sin(angle), xp.cos(angle)], axis=-1)
+
+
+def with_clip_clock(terms: list, cycle_progress) -> list:
+    """The actor terms ``terms`` (with or without :data:`BASE_LIN_VEL_TERM`) with :data:`CLIP_CLOCK_TERM`
+    of ``cycle_progress`` p inserted before the closing gait code."""
+    return _before_gait_code(terms, clip_clock(cycle_progress))
 
 
 # The AMP discriminator's motion features of one state (Escontrela et al. 2022's choice for legged
@@ -140,11 +168,17 @@ REFERENCE_OBS_TERMS = (
 )
 
 
-def actor_obs_terms(reference_observation: bool = False, base_lin_vel: bool = False) -> tuple[ObsTerm, ...]:
-    """The actor observation's terms: :data:`ACTOR_OBS_TERMS` (with :data:`BASE_LIN_VEL_TERM` before the
-    gait code if ``base_lin_vel``), plus :data:`REFERENCE_OBS_TERMS` for a reference-conditioned tracking
-    policy."""
-    terms = tuple(_before_gait_code(ACTOR_OBS_TERMS, BASE_LIN_VEL_TERM)) if base_lin_vel else ACTOR_OBS_TERMS
+def actor_obs_terms(
+    reference_observation: bool = False, base_lin_vel: bool = False, clip_clock: bool = False
+) -> tuple[ObsTerm, ...]:
+    """The actor observation's terms: :data:`ACTOR_OBS_TERMS` (with :data:`BASE_LIN_VEL_TERM` and then
+    :data:`CLIP_CLOCK_TERM` before the gait code, each where asked), plus :data:`REFERENCE_OBS_TERMS` for
+    a reference-conditioned tracking policy."""
+    terms = ACTOR_OBS_TERMS
+    if base_lin_vel:
+        terms = tuple(_before_gait_code(terms, BASE_LIN_VEL_TERM))
+    if clip_clock:
+        terms = tuple(_before_gait_code(terms, CLIP_CLOCK_TERM))
     return terms + (REFERENCE_OBS_TERMS if reference_observation else ())
 
 
@@ -175,6 +209,9 @@ _TERM_REFLECTIONS = {
     "command": reflection.reflect_command,
     "gait_one_hot": _same,  # a gait's mirror image is the same gait (its other lead)
     "base_lin_vel": reflection.reflect_linear,
+    # The mirror image of a frame keeps its cycle progress (motion.augment's convention: p labels the
+    # motion stage; the reflected state says which lead), so the clock reflects to itself.
+    "clip_clock": _same,
     "base_height": _same,
     "feet": _reflect_feet,
     "reference_features": _reflect_motion_features,

@@ -196,7 +196,13 @@ class DomainRandomizationConfig:
 
 
 @sweepable(
-    "gaits", "substeps", "solver", "reference_observation", "actor_base_lin_vel", "step_mean_foot_force"
+    "gaits",
+    "substeps",
+    "solver",
+    "reference_observation",
+    "actor_base_lin_vel",
+    "actor_clip_clock",
+    "step_mean_foot_force",
 )
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
@@ -226,6 +232,11 @@ class EnvConfig:
     # with noise.lin_vel), as legged_gym's and MuJoCo Playground's joystick policies do; the paper's
     # actor has none, so it can follow a lateral command only open loop. Structural: the actor's size.
     actor_base_lin_vel: bool = False
+    # Not in the paper (#43): the actor also sees the reference's cycle progress as a clock
+    # (observation.CLIP_CLOCK_TERM), so that a gait's cadence can lock to its clip's stride instead of
+    # running free (pronk's hop drifted to 0.48 s against the clip's 0.50 under the command gate).
+    # Structural: the actor's size.
+    actor_clip_clock: bool = False
     # Measure contact forces over the whole control step: keep each foot's force averaged over the
     # step's substeps (its contact impulse / dt, consistent with the step-mean qacc and torque) in
     # EnvState.foot_force_step_mean, and let the physics terms read it instead of the last substep's

@@ -33,6 +33,7 @@ from omnimimic_jax.core.observation import (
     actor_terms,
     motion_features,
     with_base_lin_vel,
+    with_clip_clock,
 )
 from omnimimic_jax.env import doce, guidance, rewards, schedules
 from omnimimic_jax.env.config import EnvConfig
@@ -132,7 +133,9 @@ class Go2Env:
     def __init__(self, config: EnvConfig, tables: ReferenceTables, mj_model: mujoco.MjModel | None = None):
         self.config = config
         self.tables = tables
-        self.actor_obs_terms = actor_obs_terms(config.reference_observation, config.actor_base_lin_vel)
+        self.actor_obs_terms = actor_obs_terms(
+            config.reference_observation, config.actor_base_lin_vel, config.actor_clip_clock
+        )
         self.actor_obs_size = sum(t.size for t in self.actor_obs_terms)
         m = mj_model if mj_model is not None else mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
         m.opt.iterations = config.solver.iterations
@@ -314,6 +317,8 @@ class Go2Env:
             lin_noise = n.level * n.lin_vel * jax.random.uniform(k_lin, (3,), minval=-1.0, maxval=1.0)
             sensed_tail = with_base_lin_vel(tail, lin_vel_body + lin_noise)
         ref = state.ref
+        if cfg.actor_clip_clock:  # exact: a clock, not a sensor
+            sensed_tail = with_clip_clock(sensed_tail, frame_of(t, "phase", ref))
         phase_index = ref.frame / jnp.maximum(t.num_frames[ref.gait] - 1, 1)
         reference = []
         if cfg.reference_observation:

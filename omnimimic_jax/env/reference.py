@@ -238,3 +238,18 @@ def stack_tables(tables: list[ReferenceTables]) -> ReferenceTables:
     padded = [pad(t) for t in tables]
     stacked = jax.tree.map(lambda *x: jnp.stack(x), *padded)
     return stacked.replace(gaits=tuple(g for t in tables for g in t.gaits))
+
+
+def stride_periods(tables: ReferenceTables, control_dt: float) -> dict[str, float]:
+    """Each gait's mean stride period (s) from its forward reference's cycle progress p [N]: the clip's
+    N - 1 frame intervals of ``control_dt`` (s) over the cycles p advances through, sum of
+    (p[n + 1] - p[n]) mod 1. What a deployed clock (``env.actor_clip_clock``) runs at."""
+    phase = np.asarray(tables.phase)
+    periods = {}
+    for g, gait in enumerate(tables.gaits):
+        n = int(tables.num_frames[g])
+        cycles = float(np.sum(np.mod(np.diff(phase[g, 0, :n]), 1.0)))
+        if cycles <= 0.0:
+            raise ValueError(f"reference tables: gait '{gait}' has no cycle in its {n} frames")
+        periods[gait] = (n - 1) * control_dt / cycles
+    return periods

@@ -29,7 +29,7 @@ from omnimimic_jax.core import provenance, robot
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.go2 import Go2Env
-from omnimimic_jax.env.reference import build_reference_tables
+from omnimimic_jax.env.reference import build_reference_tables, stride_periods
 from omnimimic_jax.experiment.config import (
     HISTORY_DIR,
     ExperimentConfig,
@@ -214,7 +214,11 @@ def export_policy(state, cfg: ExperimentConfig, out_dir: Path, commit: str | Non
     """Write the actor of ``state`` (with its observation normalizer) as an export into ``out_dir``;
     ``commit`` is the code that trained it (default: the working tree's now)."""
     params, stats = jax.device_get((state.params, state.actor_stats))
-    description = export_format.policy_description(to_dict(cfg), int(state.iteration), commit)
+    periods = None
+    if cfg.env.actor_clip_clock:  # the deployed clock's rate, from the run's own reference tables
+        env = build_trainer(cfg).env  # the training's own (cached), or built once for an export
+        periods = stride_periods(env.tables, cfg.env.control_dt)
+    description = export_format.policy_description(to_dict(cfg), int(state.iteration), commit, periods)
     return export_format.write_export(
         out_dir, params.actor, stats.mean, stats.var, params.log_std, description
     )

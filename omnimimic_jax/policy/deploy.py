@@ -57,6 +57,16 @@ class NumpyPolicy:
         self.control_dt = float(description["control_dt"])
         terms = [t["name"] for t in description["observation"]["terms"]]
         self.sees_lin_vel = observation.BASE_LIN_VEL_TERM.name in terms
+        self.stride_periods = None  # gait -> s: the clock's rate, for a policy that sees the clip clock
+        if observation.CLIP_CLOCK_TERM.name in terms:
+            periods = description.get("clock", {}).get("stride_period_s")
+            if not isinstance(periods, dict) or any(g not in periods for g in self.gaits):
+                raise export_format.ExportError(
+                    f"{source}: its observation has the term 'clip_clock', but field "
+                    f"'clock.stride_period_s' is {periods!r}, expected a stride period (s) for each of "
+                    f"{self.gaits}"
+                )
+            self.stride_periods = {g: float(periods[g]) for g in self.gaits}
         kind = self.network["kind"]
         if kind not in ("smp", "dense"):
             raise export_format.ExportError(
@@ -81,15 +91,31 @@ class NumpyPolicy:
         return np.eye(len(GAITS))[GAITS.index(gait)]
 
     def observation(
-        self, ang_vel_body, quat_wxyz, joint_pos, joint_vel, last_action, command, gait, lin_vel_body=None
+        self,
+        ang_vel_body,
+        quat_wxyz,
+        joint_pos,
+        joint_vel,
+        last_action,
+        command,
+        gait,
+        lin_vel_body=None,
+        cycle_progress=None,
     ):
         """The raw [49] observation (before normalization) from sensor quantities; see the module doc. A
         policy whose export lists ``base_lin_vel`` (``env.actor_base_lin_vel``) also needs the base
-        linear velocity ``lin_vel_body`` [3] (m/s, base frame: an estimator's on a robot) [52]."""
+        linear velocity ``lin_vel_body`` [3] (m/s, base frame: an estimator's on a robot) [52]; one that
+        lists ``clip_clock`` (``env.actor_clip_clock``) its clock's ``cycle_progress`` p in [0, 1)
+        (:meth:`advance_clock`)."""
         if self.sees_lin_vel and lin_vel_body is None:
             raise ValueError(
                 f"{self.source}: its observation has the term 'base_lin_vel' (policy.json "
                 "'observation.terms'): pass lin_vel_body, the base linear velocity in the base frame (m/s)"
+            )
+        if self.stride_periods is not None and cycle_progress is None:
+            raise ValueError(
+                f"{self.source}: its observation has the term 'clip_clock' (policy.json "
+                "'observation.terms'): pass cycle_progress, its clock's p in [0, 1) (advance_clock)"
             )
         terms = observation.actor_terms(
             np.asarray(ang_vel_body, np.float64),
@@ -100,8 +126,17 @@ class NumpyPolicy:
             np.asarray(command, np.float64),
             self.gait_one_hot(gait),
             np.asarray(lin_vel_body, np.float64) if self.sees_lin_vel else None,
+            float(cycle_progress) if self.stride_periods is not None else None,
         )
         return np.concatenate(terms)
+
+    def advance_clock(self, cycle_progress: float, gait: str) -> float:
+        """The clock one control step on: (p + control_dt / stride period of ``gait``) mod 1 (policy.json's
+        ``clock.law``); p = 0 at the start. Only for a policy that sees the clip clock."""
+        if self.stride_periods is None:
+            raise ValueError(f"{self.source}: its observation has no 'clip_clock' term")
+        self.gait_one_hot(gait)  # a known gait, or its error
+        return float(np.mod(cycle_progress + self.control_dt / self.stride_periods[gait], 1.0))
 
     def normalize(self, obs):
         clip = export_format.NORMALIZER_CLIP

@@ -7,7 +7,8 @@ effort limits, the network structure and the training commit. The actor's input 
 
     o_norm = clip((o - obs_mean) / sqrt(obs_var + 1e-8), -5, 5)
 
-with ``o`` the observation built as the layout says (49 entries; 52 where it lists ``base_lin_vel``), and
+with ``o`` the observation built as the layout says (49 entries; 52 where it lists ``base_lin_vel``, 2 more
+where it lists ``clip_clock``, whose clock ``clock`` describes), and
 its output a [12] is turned into joint targets q* = q_default + action_scale * a and torques
 Kp (q* - q) - Kd qdot, clipped to the effort limits.
 
@@ -89,13 +90,28 @@ def network_description(actor: str, gamma_r: float) -> dict:
     }
 
 
-def policy_description(experiment: dict, iteration: int, commit: str | None = None) -> dict:
-    """The ``policy.json`` contents for an experiment config (as :func:`experiments.configs.to_dict`)."""
+def policy_description(
+    experiment: dict, iteration: int, commit: str | None = None, stride_periods: dict | None = None
+) -> dict:
+    """The ``policy.json`` contents for an experiment config (as :func:`experiments.configs.to_dict`);
+    an actor with the clip clock (``env.actor_clip_clock``) needs each gait's ``stride_periods`` (s,
+    :func:`omnimimic_jax.env.reference.stride_periods`), the rate its deployed clock runs at."""
     env, learner = experiment["env"], experiment["learner"]
+    clock = env.get("actor_clip_clock", False)
     terms = observation.actor_obs_terms(
-        env.get("reference_observation", False), env.get("actor_base_lin_vel", False)
+        env.get("reference_observation", False), env.get("actor_base_lin_vel", False), clock
     )
     size = sum(t.size for t in terms)
+    extra = {}
+    if clock:
+        missing = sorted(set(env["gaits"]) - set(stride_periods or {}))
+        if missing:
+            raise ValueError(f"an actor with the clip clock needs the stride periods of gaits {missing}")
+        extra["clock"] = {
+            "stride_period_s": {g: float(stride_periods[g]) for g in env["gaits"]},
+            "law": "p = 0 at the start; p <- (p + control_dt / stride_period_s[gait]) mod 1 after each "
+            "control step; the observation's clip_clock is (sin 2 pi p, cos 2 pi p)",
+        }
     return {
         "format": FORMAT,
         "version": VERSION,
@@ -129,6 +145,7 @@ def policy_description(experiment: dict, iteration: int, commit: str | None = No
             "log_std": [robot.NUM_JOINTS],
             "actor/...": "Flax parameters, '/'-joined paths",
         },
+        **extra,
     }
 
 

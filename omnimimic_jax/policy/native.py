@@ -51,12 +51,21 @@ class NativeSim:
         self.data.qpos[2] = robot.standing_base_height(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
         self.last_action = np.zeros(robot.NUM_JOINTS)
+        self.cycle_progress = 0.0  # the clip clock's p (used by a policy that sees it)
 
     def observation(self, command, gait: str) -> np.ndarray:
         d = self.data
         lin_vel_body = frames.base_linear_velocity(d.qpos[3:7], d.qvel)
         return self.policy.observation(
-            d.qvel[3:6], d.qpos[3:7], d.qpos[7:], d.qvel[6:], self.last_action, command, gait, lin_vel_body
+            d.qvel[3:6],
+            d.qpos[3:7],
+            d.qpos[7:],
+            d.qvel[6:],
+            self.last_action,
+            command,
+            gait,
+            lin_vel_body,
+            self.cycle_progress,
         )
 
     def control_step(self, command, gait: str) -> np.ndarray:
@@ -67,6 +76,8 @@ class NativeSim:
             self.data.ctrl[:] = self.policy.pd_torque(q_target, self.data.qpos[7:], self.data.qvel[6:])
             mujoco.mj_step(self.model, self.data)
         self.last_action = action
+        if self.policy.stride_periods is not None:
+            self.cycle_progress = self.policy.advance_clock(self.cycle_progress, gait)
         return action
 
     def base_velocity(self) -> np.ndarray:
