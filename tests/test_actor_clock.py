@@ -95,6 +95,7 @@ def _clock_export(tmp_path, seed=0):
         export_format.policy_description(configs.to_dict(cfg), iteration=1, commit="test")
     desc = export_format.policy_description(configs.to_dict(cfg), 1, "test", periods)
     assert desc["observation"]["size"] == 51 and desc["clock"]["stride_period_s"] == periods
+    assert "first 47 entries" in desc["network"]["branch_input"]  # the SMP branches: all but the gait code
     params = networks.make_actor("smp").init(jax.random.PRNGKey(seed), jnp.zeros((1, 51)))
     export_format.write_export(tmp_path, params, np.zeros(51), np.ones(51), np.zeros(12), desc)
     return desc

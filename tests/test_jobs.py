@@ -547,6 +547,29 @@ def test_the_cadence_pair_changes_one_thing_each_from_both_gates(tmp_path):
         assert differ - {"name", "policy_history_every", "checkpoint_every"} == {changed}
 
 
+def test_the_clock_pair_adds_the_clock_to_both_command_gate_settings(tmp_path):
+    """lateral_clock_pair.sh: both gates (floor 0.3) and the cadence pair's v1 (floor 0.5), each with the
+    actor's clip clock; each differs from its clockless run in the clock alone."""
+    cfgs = [v["config"] for v in sweep_of("lateral_clock_pair.sh", tmp_path)]
+    assert [c.env.guidance.decay_floor for c in cfgs] == [0.3, 0.5]
+    assert all(c.env.actor_clip_clock for c in cfgs)
+    assert {(c.seed, c.policy_history_every, c.checkpoint_every) for c in cfgs} == {(0, 400, 200)}
+    for cfg in cfgs:
+        clockless = configs.requested(
+            "trot_pace_canter_pronk",
+            [
+                "env.guidance.decay_base=0.99",
+                f"env.guidance.decay_floor={cfg.env.guidance.decay_floor}",
+                "env.command.expansion_gate=0.6",
+                "env.guidance.command_gate=1.0",
+            ],
+            num_envs=4096,
+        )
+        assert (cfg.num_envs, cfg.iterations) == (clockless.num_envs, clockless.iterations) == (4096, 2400)
+        differ = {d[0] for d in configs.config_differences(cfg, clockless)}
+        assert differ - {"name", "policy_history_every", "checkpoint_every"} == {"env.actor_clip_clock"}
+
+
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):
     vary = ["--vary", "env.guidance.decay_base=0.998,0.99", "--runs-dir", str(tmp_path), "--dry-run"]
     listed = sweep.main(["trot_pace_canter_pronk", *vary])["variants"]

@@ -73,13 +73,21 @@ class TrackingRecord:
     done: jnp.ndarray  # [T, B]
 
 
+def measured_pose(nxt: EnvState) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """What q, h and x_ee compare after a step (batched): the joint angles [B, 12] (rad), the base height
+    [B] (m) and the four feet [B, 4, 3] (m), base-relative in the heading frame."""
+    qpos = nxt.data.qpos
+    yaw = frames.quat_yaw(qpos[:, 3:7])[:, None]
+    return qpos[:, 7:], qpos[:, 2], frames.world_to_heading(nxt.last_foot_pos - qpos[:, None, :3], yaw)
+
+
 def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> TrackingRecord:
     """Squared errors of the state after one step against the reference frame the step used."""
     t, ref = env.tables, state.ref
     idx = (ref.gait, ref.condition, ref.frame)
     qpos, ref_qpos = nxt.data.qpos, t.qpos[idx]
+    joints, height, feet = measured_pose(nxt)
     yaw = frames.quat_yaw(qpos[:, 3:7])[:, None]
-    feet = frames.world_to_heading(nxt.last_foot_pos - qpos[:, None, :3], yaw)
     measured = env.measured_foot_force(nxt.foot_force, nxt.foot_force_step_mean)
     force = frames.world_to_heading(measured, yaw)
     fz = jnp.maximum(measured[..., 2], 0.0)
@@ -90,8 +98,8 @@ def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> TrackingReco
     starts = t.touchdown_valid[idx] > 0.5
     ended = (state.impulse_timer == 1) & ~starts
     return TrackingRecord(
-        q=(qpos[:, 7:] - ref_qpos[:, 7:]) ** 2,
-        h=(qpos[:, 2] - ref_qpos[:, 2]) ** 2,
+        q=(joints - ref_qpos[:, 7:]) ** 2,
+        h=(height - ref_qpos[:, 2]) ** 2,
         x_ee=(feet - t.feet_heading[idx]) ** 2,
         cmd=(nxt.base_velocity - state.command) ** 2,
         force=(force - t.force_heading[idx]) ** 2,

@@ -65,7 +65,7 @@ def unflatten_params(flat: dict[str, np.ndarray]) -> dict:
     return tree
 
 
-def network_description(actor: str, gamma_r: float) -> dict:
+def network_description(actor: str, gamma_r: float, obs_size: int = observation.ACTOR_OBS_SIZE) -> dict:
     from omnimimic_jax.learn import networks
 
     common = {"activation": "elu", "output": "linear", "output_size": networks.ACTION_SIZE}
@@ -78,7 +78,7 @@ def network_description(actor: str, gamma_r: float) -> dict:
         "shared_widths": list(networks.SMP_SHARED_WIDTHS),
         "shared_input": "the whole observation (o, z)",
         "branch_widths": list(networks.SMP_BRANCH_WIDTHS),
-        "branch_input": "the observation without the gait code (first 45 entries)",
+        "branch_input": f"the observation without the gait code (first {obs_size - len(GAITS)} entries)",
         "branches": networks.SMP_BRANCHES,
         "gamma_r": gamma_r,
         "param_prefixes": {
@@ -138,7 +138,7 @@ def policy_description(
         "control_dt": robot.PHYSICS_DT * env["substeps"],
         "physics_dt": robot.PHYSICS_DT,
         "pd_law": "tau = clip(kp * (default_joint_pos + action_scale * a - q) - kd * qdot, -effort, effort)",
-        "network": network_description(learner["actor"], learner["gamma_r"]),
+        "network": network_description(learner["actor"], learner["gamma_r"], size),
         "arrays": {
             "obs_mean": [size],
             "obs_var": [size],
