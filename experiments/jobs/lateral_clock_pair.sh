@@ -4,13 +4,14 @@
 # / 0.212 on two seeds; floor 0.5 with it: 0.183, qualitative 8/8, pronk's hop on the clip's 0.50 s), but
 # the fidelity bars are missed or met by less than one export's spread (q / x_ee at iterations 2,400 and
 # 2,000: floor 0.5 0.263 / 0.061 and 0.271 / 0.063; both gates seed 0 0.240 / 0.054 and 0.277 / 0.063;
-# bars 0.263 / 0.057). phase_probe.py (cadence_pair/phase_probe.json) says why: about half of every
-# policy's q and x_ee RMSE is phase, not motion (window by window at its best offset within half a stride,
-# q 0.12-0.17 and x_ee 0.024-0.036 in every policy since the shipped one). Two causes, both out of reach
-# of an actor that observes no phase: trot runs off the clip's clock in every policy (stride 0.52-0.60 s
-# against 0.50, mean |lag| 0.10-0.12 s, as good as random), and the evaluation env loops each clip, whose
-# own cycle progress jumps at the seam (canter by -5.5 of its 16 steps, pronk -7.1 of 25), so a policy on
-# the clock before it is off it after (the gated arm's forward canter: q 0.148 before the seam, 0.473 after).
+# bars 0.263 / 0.057). phase_probe.py (artifacts/diagnostics/lateral/phase_probe.json) says why: about
+# half of every policy's q and x_ee RMSE is phase, not motion (window by window at its best offset within
+# half a stride, q 0.12-0.17 and x_ee 0.024-0.036 in every policy since the shipped one). Two causes, both
+# out of reach of an actor that observes no phase: trot runs off the clip's clock in every policy (stride
+# 0.52-0.60 s against 0.50, mean |lag| 0.10-0.12 s, as good as random), and the evaluation env loops each
+# clip, whose own cycle progress jumps at the seam (canter by -5.5 of its 16 steps, pronk -7.1 of 25), so
+# a policy on the clock before it is off it after (the gated arm's forward canter: q 0.148 before the seam,
+# 0.473 after).
 # The lever: the actor's clip clock (env.actor_clip_clock, experiment trot_pace_canter_pronk_clock: the
 # reference's cycle progress as (sin, cos), a departure; at deployment it runs at each gait's stride
 # period), on both command-gate settings, seed 0, as one K = 2 program (about 0.32 s an iteration on one
@@ -18,6 +19,9 @@
 # the CPU for both:
 #   0 decay_floor 0.3   both gates + the clock
 #   1 decay_floor 0.5   the cadence pair's v1 + the clock
+# A risk to read off the result: training episodes end at the clip's last frame, so the clock never jumps
+# in training, while every evaluation env loops the clip and the clock jumps with the seam (phase_probe's
+# after_wrap errors and alive fraction, and the protocols' falls, say what that costs).
 # The rule, fixed before the result: a variant is a candidate if its reference protocol meets q / h / x_ee
 # <= 0.263 / 0.036 / 0.057 on both its iteration-2,000 and -2,400 exports, with Grid-9^3 <= 0.288,
 # qualitative 8/8 and trot's forward v_y / c_y >= 0.8 at 1 m/s; the candidate with the lower q + 4 x_ee
