@@ -807,3 +807,43 @@ def test_the_fine_grid_runs_on_the_best_variant_and_comes_back_as_one_file(tmp_p
     _scored_sweep(tmp_path / "unscored", {"v0_a": None})
     refused = _fine_call(tmp_path, tmp_path / "unscored")
     assert refused.returncode != 0 and "holds a Grid-9^3 score" in refused.stderr
+
+
+def test_followup_runs_every_probe_from_the_root_on_relative_paths(tmp_path):
+    """artifacts/diagnostics/lateral/followup.sh with a recording interpreter: the protocols a run lacks
+    are evaluated, every probe (the phase probe too) and each kept export's probes run from the
+    repository root, and no call names the run by an absolute path (so the files it writes name none)."""
+    run = REPO / "runs" / f"followup_test_{os.getpid()}"
+    (run / "evaluation").mkdir(parents=True)
+    (run / "policy_history" / "iteration_00400").mkdir(parents=True)
+    try:
+        (run / "config.json").write_text("{}")
+        (run / "evaluation" / "results.json").write_text(json.dumps({"grid9": {}, "reference": {}}))
+        calls = tmp_path / "calls"
+        python = tmp_path / "python"
+        python.write_text(
+            '#!/usr/bin/env bash\n[ "$1" = - ] && { cat > /dev/null; echo qualitative; exit 0; }\n'
+            'echo "$PWD $*" >> "$CALLS"\n'
+        )
+        python.chmod(0o755)
+        env = {**os.environ, "PYTHON": str(python), "CALLS": str(calls), "FINE_SAMPLE": "0"}
+        script = REPO / "artifacts" / "diagnostics" / "lateral" / "followup.sh"
+        subprocess.run(["bash", str(script), str(run)], check=True, env=env, cwd=tmp_path)
+        lines = calls.read_text().splitlines()
+        rel = str(run.relative_to(REPO))
+        assert all(line.split()[0] == str(REPO) for line in lines)
+        assert not any(arg.startswith("/") for line in lines for arg in line.split()[1:])
+        called = [line.split()[1] if line.split()[1] != "-m" else line.split()[2] for line in lines]
+        probes = "artifacts/diagnostics/lateral/"
+        assert called[0] == "experiments.evaluate" and lines[0].endswith(
+            f"{rel} --protocols qualitative --out {rel}/evaluation"
+        )
+        for probe in ("phase_probe.py", "pronk_height_probe.py", "advantage_probe.py", "pair_rule.py"):
+            assert probes + probe in called, probe
+        assert f"{rel}/phase_probe.json {rel}" in " ".join(lines)
+        assert f"{rel}/advantage_history/iteration_00400.json {rel}/policy_history/iteration_00400" in (
+            " ".join(lines)
+        )
+        assert {"experiments.sim2sim", "experiments.learning_report"} <= set(called)
+    finally:
+        shutil.rmtree(run)
