@@ -811,11 +811,13 @@ def test_the_fine_grid_runs_on_the_best_variant_and_comes_back_as_one_file(tmp_p
 
 def test_followup_runs_every_probe_from_the_root_on_relative_paths(tmp_path):
     """artifacts/diagnostics/lateral/followup.sh with a recording interpreter: the protocols a run lacks
-    are evaluated, every probe (the phase probe too) and each kept export's probes run from the
-    repository root, and no call names the run by an absolute path (so the files it writes name none)."""
+    are evaluated, and the reference protocol of its iteration-2,000 export; every probe (the phase probe
+    too) and each kept export's probes run from the repository root, and no call names the run by an
+    absolute path (so the files it writes name none)."""
     run = REPO / "runs" / f"followup_test_{os.getpid()}"
     (run / "evaluation").mkdir(parents=True)
-    (run / "policy_history" / "iteration_00400").mkdir(parents=True)
+    for kept in ("iteration_00400", "iteration_02000"):
+        (run / "policy_history" / kept).mkdir(parents=True)
     try:
         (run / "config.json").write_text("{}")
         (run / "evaluation" / "results.json").write_text(json.dumps({"grid9": {}, "reference": {}}))
@@ -840,6 +842,8 @@ def test_followup_runs_every_probe_from_the_root_on_relative_paths(tmp_path):
         )
         for probe in ("phase_probe.py", "pronk_height_probe.py", "advantage_probe.py", "pair_rule.py"):
             assert probes + probe in called, probe
+        early = f"{rel}/policy_history/iteration_02000"
+        assert lines[1].endswith(f"{early} --protocols reference --out {rel}/evaluation_iteration_2000")
         assert f"{rel}/phase_probe.json {rel}" in " ".join(lines)
         assert f"{rel}/advantage_history/iteration_00400.json {rel}/policy_history/iteration_00400" in (
             " ".join(lines)

@@ -25,6 +25,11 @@
 # Grid-9^3 of two) gets seed 1 next, and is the default if both seeds meet #43's bars. If neither keeps the
 # hop so, the prior's strength does not set the unguided cadence, and the next lever is the actor's
 # clock (a phase observation, a departure) or a cadence term in the style reward.
+# What it gave (one H200, commit 0eeefe7, 2026-12-24; artifacts/diagnostics/lateral/cadence_pair/): v0
+# fails the rule (4/8, forward trot 0.11, hop correlation +0.48 / +0.45). v1 meets it (8/8, Grid-9^3
+# 0.183, forward trot 1.11, pronk's hop 0.50 s at +0.57 / +0.73) but misses #43's q and x_ee on both
+# kept exports (0.263 / 0.061 at 2,400, 0.271 / 0.063 at 2,000), so no seed 1 could make it the default;
+# phase_probe.py put about half of every policy's q and x_ee on phase: next, lateral_clock_pair.sh.
 #
 #   experiments/jobs/lateral_cadence_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 #   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)

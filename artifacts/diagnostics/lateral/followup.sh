@@ -3,8 +3,9 @@
 # allowed): for each RUN (a run directory or an unpacked sweep variant), the protocols the GPU left undone
 # among grid9, reference and qualitative (experiments.evaluate merges them into RUN/evaluation), and where
 # the GPU ran no fine grid (about 11 h on 2 cores) its estimate fine_sample (2,048 of its 52,111 commands,
-# with standard errors; about 16 min), then the lateral
-# diagnostics this README's tables are made of, each written into RUN:
+# with standard errors; about 16 min), and where the run kept an export at iteration 2,000 its reference
+# protocol (RUN/evaluation_iteration_2000: one export is a noisy sample near the bars, so the clock pair's
+# rule reads two), then the lateral diagnostics this README's tables are made of, each written into RUN:
 #   lateral_magnitude_probe.json  v_y / c_y per gait and clip at 0.25-1.5 m/s (all RUNs in one process)
 #   pronk_height_probe.json       pronk's height offset, amplitude, correlation and hop period
 #   canter_height_probe.json      the same for canter (its forward clip's phase lock, the x_ee bar)
@@ -50,6 +51,10 @@ EOF
   if [ -n "$missing" ]; then
     # shellcheck disable=SC2086  # one word a protocol
     "$python" -m experiments.evaluate "$run" --protocols $missing --out "$run/evaluation"
+  fi
+  early=$run/policy_history/iteration_02000
+  if [ -d "$early" ] && [ ! -f "$run/evaluation_iteration_2000/results.json" ]; then
+    "$python" -m experiments.evaluate "$early" --protocols reference --out "$run/evaluation_iteration_2000"
   fi
 done
 "$python" "$probes/lateral_magnitude_probe.py" "${runs[0]}/lateral_magnitude_probe.json" "${runs[@]}"

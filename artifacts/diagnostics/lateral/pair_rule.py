@@ -24,6 +24,15 @@ same files and the run's ``metrics.jsonl.gz``:
   ``by_gait/expansion_p_forward/<gait>`` over the same window at 2,100: "held, kept" if p <= 0.9 and
   g(2,100) > g(1,300) / 2, "held, lost" if p <= 0.9 and g(2,100) <= g(1,300) / 2, "not held" if p > 0.9.
 
+The clock pair's rule (``experiments/jobs/lateral_clock_pair.sh``), fixed before its result:
+
+* a variant is a candidate if the reference protocol meets q / h / x_ee on both its final export and its
+  iteration-2,000 export (``evaluation_iteration_2000/results.json``, which ``followup.sh`` writes), with
+  Grid-9^3 <= 0.288, qualitative 8/8 and trot's forward v_y / c_y >= 0.8 at 1 m/s; candidates rank by
+  q + 4 x_ee, the mean of the two exports (``clock_score``, lower first);
+* the clock locks trot's phase if ``phase_probe.json``'s mean |lag| before the seam is <= 0.05 s on both
+  trot clips.
+
 A measurement that is missing is reported as missing and fails nothing, but a verdict that needs it says
 "not measured". Prints one markdown row per RUN (the pair table's columns, then the verdicts)."""
 
@@ -42,6 +51,7 @@ FLOOR_PERIOD_TOL, FLOOR_CORRELATION = 0.01, 0.5  # s; height correlation with th
 RESCUE = {"qualitative": 7, "trot_forward_ratio": 0.8, "q": 0.263, "h": 0.036}  # the floor pair's rule
 TIMING_AT, TIMING_WINDOW = (1300, 2100), 100  # iterations g(i) is read at; its averaging window
 TIMING_GAITS, HELD_P = ("trot", "pronk"), 0.9
+CLOCK_EXPORT, TROT_LOCK_S = 2000, 0.05  # the second export the clock rule reads; trot's |lag| bound (s)
 
 
 def gain_at(rows: list[dict], key: str, i: int, window: int = TIMING_WINDOW) -> float | None:
@@ -131,6 +141,13 @@ def measurements(run: Path) -> dict:
         g: [gain_at(rows, f"by_gait/lateral_gain_forward/{g}", i) for i in TIMING_AT] for g in TIMING_GAITS
     }
     out["forward_p"] = {g: gain_at(rows, f"by_gait/expansion_p_forward/{g}", 2100) for g in TIMING_GAITS}
+    early = _read(run / f"evaluation_iteration_{CLOCK_EXPORT}" / "results.json")
+    if early is not None and "reference" in early:
+        out["reference_early"] = {k: early["reference"]["mean"][k] for k in ("q", "h", "x_ee")}
+    phase = _read(run / "phase_probe.json")
+    for policy in phase["policies"] if phase else []:
+        if Path(policy["policy"]).name == run.name:
+            out["trot_lag"] = {r["clip"]: r["abs_lag_s"] for r in policy["rows"] if r["gait"] == "trot"}
     sim = _read(run / "sim2sim.json")
     if sim is not None:
         out["sim2sim"] = {
@@ -183,6 +200,20 @@ def verdicts(m: dict) -> dict:
         g: gated_reading(*m.get("forward_gain", {}).get(g, [None] * 2), m.get("forward_p", {}).get(g))
         for g in TIMING_GAITS
     }
+    candidate, score = None, None
+    exports = [m.get("reference"), m.get("reference_early")]
+    if all(e is not None for e in exports) and all(
+        k in m for k in ("grid9", "qualitative", "trot_forward_ratio")
+    ):
+        candidate = (
+            all(e[k] <= BARS[k] for e in exports for k in ("q", "h", "x_ee"))
+            and m["grid9"] <= BARS["grid9"]
+            and m["qualitative"] >= BARS["qualitative"]
+            and m["trot_forward_ratio"].get(1.0, -math.inf) >= RESCUE["trot_forward_ratio"]
+        )
+        score = sum(e["q"] + 4.0 * e["x_ee"] for e in exports) / len(exports)
+    lag = m.get("trot_lag")
+    locks = None if lag is None else all(lag.get(c, math.inf) <= TROT_LOCK_S for c in ("forward", "reversed"))
     missing = [k for k in (*BARS, "native_falls") if k not in checks]
     failed = [k for k, ok in checks.items() if not ok]
     bars = False if failed else (None if missing else True)
@@ -192,6 +223,9 @@ def verdicts(m: dict) -> dict:
         "meets_bars": bars,
         "rescues_floor": rescue,
         "gated_reading": timing,
+        "clock_candidate": candidate,
+        "clock_score": score,
+        "clock_locks_trot": locks,
         "failed": failed,
         "missing": missing,
     }
@@ -245,6 +279,14 @@ def row(m: dict, v: dict) -> str:
             for g in TIMING_GAITS
         ),
         bars,
+        "n/m"
+        if m.get("reference_early") is None
+        else " / ".join(f"{m['reference_early'][k]:.3f}" for k in ("q", "h", "x_ee")),
+        "n/m"
+        if m.get("trot_lag") is None
+        else " / ".join(_cell(m["trot_lag"].get(c), "{:.2f}") for c in ("forward", "reversed"))
+        + f": {_answer(v['clock_locks_trot'])}",
+        _answer(v["clock_candidate"]) + ("" if v["clock_score"] is None else f" ({v['clock_score']:.3f})"),
     ]
     return "| " + " | ".join(cells) + " |"
 
@@ -253,7 +295,8 @@ HEADER = (
     "| run | Grid-9^3 | fine vx / vy / wz % | q / h / x_ee | pronk q / h | pronk hop period fwd / rev (s), "
     "correlation | forward pronk v_y / c_y at 0.25 / 1 / 1.5 m/s | qualitative | sim2sim MJX / native | "
     "wide keeps gain | floor keeps gain | forward trot v_y / c_y at 1 m/s | rescues the floor | "
-    "forward gain g(1,300) / g(2,100), p at 2,100: gated reading | #43's bars |\n" + "|---" * 15 + "|"
+    "forward gain g(1,300) / g(2,100), p at 2,100: gated reading | #43's bars | q / h / x_ee at 2,000 | "
+    "trot mean \\|lag\\| fwd / rev (s): locked | clock candidate (q + 4 x_ee) |\n" + "|---" * 18 + "|"
 )
 
 
