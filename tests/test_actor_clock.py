@@ -1,7 +1,7 @@
 """The actor's optional clip clock (``env.actor_clip_clock``, not in the paper: #43): its place in the
 observation, its reflection, the stride period a deployed clock runs at, the env that builds it from the
-reference's cycle progress, and the deployment actor and native loop that keep it, against hand-computed
-values."""
+reference's cycle progress (or, from standing, runs it free at the clip's stride), and the deployment
+actor and native loop that keep it, against hand-computed values."""
 
 from __future__ import annotations
 
@@ -86,6 +86,33 @@ def test_the_env_observes_the_reference_frames_cycle_progress(clock_env):
         np.testing.assert_allclose(obs[:45], critic[:45], atol=1e-6)  # noise off: the clean terms
         np.testing.assert_allclose(obs[47:], critic[45:49], atol=1e-6)  # the gait code closes it
     assert len(frames_seen) > 1  # sampled starts: not one frame (and one clock value) for all
+
+
+def test_from_standing_the_clock_runs_free_at_the_clips_stride(trot_env):
+    """evaluation_config(start="standing"): the clock is episode_step / stride_frames mod 1 whatever the
+    reference frame, as the deployed clock's law (p = 0 at the start, + control_dt / period a step);
+    start="reference" keeps the reference's cycle progress."""
+    from omnimimic_jax.env import batch, go2
+    from omnimimic_jax.env.config import evaluation_config
+
+    cfg = dataclasses.replace(trot_env["config"], actor_clip_clock=True)
+    assert not evaluation_config(cfg, start="reference").clip_clock_free_running
+    standing = evaluation_config(cfg, start="standing")
+    assert standing.clip_clock_free_running and standing.episode.start == "standing"
+    tables = trot_env["tables"]
+    stride = float(tables.stride_frames[0])
+    period = stride_periods(tables, standing.control_dt)["trot"]
+    assert period == pytest.approx(stride * standing.control_dt)
+    env = go2.Go2Env(standing, tables)
+    reset, step = jax.jit(batch.batched_reset(env)), jax.jit(batch.batched_step(env))
+    state = reset(trot_env["params"], jax.random.split(jax.random.PRNGKey(3), 4))
+    np.testing.assert_allclose(np.asarray(state.obs[:, 45:47]), [[0.0, 1.0]] * 4, atol=1e-6)
+    for k in (1, 2, 3):
+        state = step(trot_env["params"], state, jnp.zeros((4, 12)))
+        p = k / stride  # the deployed law's k steps of control_dt / period
+        np.testing.assert_allclose(
+            np.asarray(state.obs[:, 45:47]), [[np.sin(2 * np.pi * p), np.cos(2 * np.pi * p)]] * 4, atol=1e-5
+        )
 
 
 def _clock_export(tmp_path, seed=0):

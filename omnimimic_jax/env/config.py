@@ -202,6 +202,7 @@ class DomainRandomizationConfig:
     "reference_observation",
     "actor_base_lin_vel",
     "actor_clip_clock",
+    "clip_clock_free_running",
     "step_mean_foot_force",
 )
 @dataclasses.dataclass(frozen=True)
@@ -237,6 +238,12 @@ class EnvConfig:
     # running free (pronk's hop drifted to 0.48 s against the clip's 0.50 under the command gate).
     # Structural: the actor's size.
     actor_clip_clock: bool = False
+    # Where that clock comes from. False: the reference frame's cycle progress (training, and the
+    # reference-aligned evaluation, where the clip is tracked and jumps at its seam). True: it runs from
+    # p = 0 at each episode's start at the clip's mean stride (tables.stride_frames), as a deployed
+    # policy's does (the export's clock.law): the command-following evaluations from standing, so that
+    # MJX and native MuJoCo observe the same clock. evaluation_config sets it for start="standing".
+    clip_clock_free_running: bool = False
     # Measure contact forces over the whole control step: keep each foot's force averaged over the
     # step's substeps (its contact impulse / dt, consistent with the step-mean qacc and torque) in
     # EnvState.foot_force_step_mean, and let the physics terms read it instead of the last substep's
@@ -258,9 +265,12 @@ def evaluation_config(config: EnvConfig, start: str | None = None) -> EnvConfig:
     """The same environment with guidance, domain randomization (pushes included), observation noise and
     start perturbations off, commands fixed for the episode (set them with ``Go2Env.reset_to``) and no
     time-outs (episodes end only by failure; the reference frame wraps at the clip's end). ``start``
-    ("reference" or "standing") replaces the episode start."""
+    ("reference" or "standing") replaces the episode start; from standing the actor's clip clock (if it
+    has one) runs free, as at deployment."""
+    start = start or config.episode.start
     return dataclasses.replace(
         config,
+        clip_clock_free_running=start == "standing",
         guidance=dataclasses.replace(config.guidance, enabled=False),
         domain=dataclasses.replace(config.domain, enabled=False),
         noise=dataclasses.replace(config.noise, level=0.0),
@@ -270,7 +280,7 @@ def evaluation_config(config: EnvConfig, start: str | None = None) -> EnvConfig:
             standing_noise=0.0,
             clip_end_timeout=False,  # the actor sees no phase: long evaluation rollouts loop the clip
             max_steps=EVALUATION_RESAMPLE_STEPS,
-            start=start or config.episode.start,
+            start=start,
         ),
         command=dataclasses.replace(config.command, resample_steps=EVALUATION_RESAMPLE_STEPS),
     )

@@ -318,7 +318,11 @@ class Go2Env:
             sensed_tail = with_base_lin_vel(tail, lin_vel_body + lin_noise)
         ref = state.ref
         if cfg.actor_clip_clock:  # exact: a clock, not a sensor
-            sensed_tail = with_clip_clock(sensed_tail, frame_of(t, "phase", ref))
+            if cfg.clip_clock_free_running:  # from 0 at the episode's start, at the clip's stride
+                progress = jnp.mod(state.episode_step / t.stride_frames[ref.gait], 1.0)
+            else:
+                progress = frame_of(t, "phase", ref)
+            sensed_tail = with_clip_clock(sensed_tail, progress)
         phase_index = ref.frame / jnp.maximum(t.num_frames[ref.gait] - 1, 1)
         reference = []
         if cfg.reference_observation:

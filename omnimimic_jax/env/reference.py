@@ -43,6 +43,7 @@ class ReferenceTables:
     confidence: jnp.ndarray  # [G, 4, N]
     phase: jnp.ndarray  # [G, 4, N] cycle progress in [0, 1)
     num_frames: jnp.ndarray  # [G] int32
+    stride_frames: jnp.ndarray  # [G] mean stride of the forward clip in frames (stride_frames())
     gait_code: jnp.ndarray  # [G] int32: index into omnimimic_jax.motion.GAITS (the one-hot order)
     force_norm: jnp.ndarray  # [G] median total vertical force on loaded frames (N), fwd/bwd averaged
     impulse_norm: jnp.ndarray  # [G] median touchdown-impulse norm (N s), fwd/bwd averaged
@@ -123,6 +124,7 @@ def build_reference_tables(
         confidence=f32(a["confidence"]),
         phase=f32(a["phase"]),
         num_frames=jnp.asarray(n_frames, dtype=jnp.int32),
+        stride_frames=f32(stride_frames(a["phase"], n_frames, bank.gaits)),
         gait_code=jnp.asarray([GAITS.index(g) for g in bank.gaits], dtype=jnp.int32),
         force_norm=f32(force_norm),
         impulse_norm=f32(impulse_norm),
@@ -204,6 +206,7 @@ PER_FRAME_FIELDS = tuple(
     if f.name
     not in {
         "num_frames",
+        "stride_frames",
         "gait_code",
         "force_norm",
         "impulse_norm",
@@ -240,16 +243,23 @@ def stack_tables(tables: list[ReferenceTables]) -> ReferenceTables:
     return stacked.replace(gaits=tuple(g for t in tables for g in t.gaits))
 
 
-def stride_periods(tables: ReferenceTables, control_dt: float) -> dict[str, float]:
-    """Each gait's mean stride period (s) from its forward reference's cycle progress p [N]: the clip's
-    N - 1 frame intervals of ``control_dt`` (s) over the cycles p advances through, sum of
-    (p[n + 1] - p[n]) mod 1. What a deployed clock (``env.actor_clip_clock``) runs at."""
-    phase = np.asarray(tables.phase)
-    periods = {}
-    for g, gait in enumerate(tables.gaits):
-        n = int(tables.num_frames[g])
+def stride_frames(phase, num_frames, gaits) -> np.ndarray:
+    """Each gait's mean stride [G] in frames from its forward reference's cycle progress p ``phase``
+    [G, 4, N]: the clip's N - 1 frame intervals (``num_frames`` [G]) over the cycles p advances through,
+    sum of (p[n + 1] - p[n]) mod 1."""
+    phase = np.asarray(phase, dtype=np.float64)
+    strides = []
+    for g, gait in enumerate(gaits):
+        n = int(num_frames[g])
         cycles = float(np.sum(np.mod(np.diff(phase[g, 0, :n]), 1.0)))
         if cycles <= 0.0:
             raise ValueError(f"reference tables: gait '{gait}' has no cycle in its {n} frames")
-        periods[gait] = (n - 1) * control_dt / cycles
-    return periods
+        strides.append((n - 1) / cycles)
+    return np.asarray(strides)
+
+
+def stride_periods(tables: ReferenceTables, control_dt: float) -> dict[str, float]:
+    """Each gait's mean stride period (s): :func:`stride_frames` of its forward reference times
+    ``control_dt`` (s). What a deployed clock (``env.actor_clip_clock``) runs at."""
+    strides = stride_frames(tables.phase, tables.num_frames, tables.gaits)
+    return {gait: float(strides[g]) * control_dt for g, gait in enumerate(tables.gaits)}
