@@ -19,9 +19,10 @@
 # the CPU for both:
 #   0 decay_floor 0.3   both gates + the clock
 #   1 decay_floor 0.5   the cadence pair's v1 + the clock
-# A risk to read off the result: training episodes end at the clip's last frame, so the clock never jumps
-# in training, while every evaluation env loops the clip and the clock jumps with the seam (phase_probe's
-# after_wrap errors and alive fraction, and the protocols' falls, say what that costs).
+# From standing (grid9, fine, qualitative, sim2sim) the clock runs free at the clip's stride, as deployed
+# (env.clip_clock_free_running, 367178d). A risk to read off the result: training episodes end at the
+# clip's last frame, so the clock never jumps in training, while the reference protocol loops the clip and
+# its clock jumps with the seam (phase_probe's after_wrap errors and alive fraction say what that costs).
 # The rule, fixed before the result: a variant is a candidate if its reference protocol meets q / h / x_ee
 # <= 0.263 / 0.036 / 0.057 on both its iteration-2,000 and -2,400 exports, with Grid-9^3 <= 0.288,
 # qualitative 8/8 and trot's forward v_y / c_y >= 0.8 at 1 m/s; the candidate with the lower q + 4 x_ee

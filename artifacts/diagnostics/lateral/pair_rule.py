@@ -308,7 +308,7 @@ if __name__ == "__main__":
     report = []
     print(HEADER)
     for run in args.runs:
-        m = measurements(run.resolve())
+        m = measurements(run)
         v = verdicts(m)
         print(row(m, v))
         report.append({"measurements": m, "verdicts": v})
