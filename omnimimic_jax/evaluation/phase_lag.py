@@ -13,7 +13,7 @@ recorded quantity ``x`` [T, D] and the frames ``f`` [T] it was compared with:
   the stride (a lag of one stride is no lag), per step. A policy whose phase advances at rate r_pi against
   the clip's r_ref drifts by r_pi / r_ref - 1, so its stride period is the clip's over (1 + drift).
 
-A trajectory's steps split at the first wrap of f (the evaluation env loops the clip: ``f_{t+1} < f_t``) into
+A trajectory's steps split at each wrap of f (the evaluation env loops the clip: ``f_{t+1} < f_t``) into
 segments (:func:`segments`), since the reference's own phase jumps there; windows never straddle one.
 """
 
@@ -26,7 +26,7 @@ import numpy as np
 
 def segments(frames: np.ndarray, alive: int) -> list[tuple[int, int]]:
     """``[(start, end), ...]`` half-open step ranges of ``frames`` [T] before ``alive`` (its first
-    termination, T when none), split wherever the frame does not advance (the clip wrapped)."""
+    termination, T when none), split wherever the frame goes back (the clip wrapped)."""
     frames = np.asarray(frames)[:alive]
     cuts = [0, *(np.flatnonzero(np.diff(frames) < 0) + 1).tolist(), len(frames)]
     return [(a, b) for a, b in itertools.pairwise(cuts) if b > a]
