@@ -92,7 +92,8 @@ def default_bank(default_set, dynamics):
 @pytest.fixture(scope="session")
 def trot_env(default_bank, default_set, dynamics, tmp_path_factory):
     """A one-gait (trot) environment on a bank written to disk and loaded like in training, with
-    batched, jitted reset and step for 4 envs (compiled once for the whole session)."""
+    batched, jitted reset and step for 4 envs (compiled once for the whole session), and
+    ``with_config(cfg)``: the same for another env config on the same tables."""
     import jax
 
     from omnimimic_jax.env import batch, config, go2, reference
@@ -114,7 +115,21 @@ def trot_env(default_bank, default_set, dynamics, tmp_path_factory):
     params = batch.make_params(jax.random.PRNGKey(0), 4, cfg.domain, progress)
     reset = jax.jit(batch.batched_reset(env))
     step = jax.jit(batch.batched_step(env))
-    return {"env": env, "params": params, "reset": reset, "step": step, "tables": tables, "config": cfg}
+
+    def with_config(other: config.EnvConfig):
+        """``(env, reset, step)`` of the same tables under another env config, jitted for the 4 envs."""
+        variant = go2.Go2Env(other, tables)
+        return variant, jax.jit(batch.batched_reset(variant)), jax.jit(batch.batched_step(variant))
+
+    return {
+        "env": env,
+        "params": params,
+        "reset": reset,
+        "step": step,
+        "tables": tables,
+        "config": cfg,
+        "with_config": with_config,
+    }
 
 
 @pytest.fixture(scope="session")

@@ -15,7 +15,7 @@ import pytest
 
 from experiments import configs
 from omnimimic_jax.core import observation
-from omnimimic_jax.env.reference import stride_periods
+from omnimimic_jax.env.reference import stride_frames, stride_periods
 from omnimimic_jax.learn import networks
 from omnimimic_jax.policy import export_format
 from omnimimic_jax.policy.deploy import NumpyPolicy
@@ -49,23 +49,23 @@ def test_the_stride_period_is_the_frames_over_the_cycles_the_progress_runs_throu
     b = np.concatenate([np.mod(np.arange(41) / 16.0, 1.0), np.zeros(20)])
     phase = np.zeros((2, 4, 61))
     phase[0, 0], phase[1, 0] = a, b
-    tables = types.SimpleNamespace(phase=phase, num_frames=np.array([61, 41]), gaits=("trot", "pronk"))
+    gaits = ("trot", "pronk")
+    strides = stride_frames(phase, np.array([61, 41]), gaits)
+    np.testing.assert_allclose(strides, [20.0, 16.0])
+    tables = types.SimpleNamespace(stride_frames=np.float32(strides), gaits=gaits)  # as the tables keep it
     periods = stride_periods(tables, 0.02)
     assert periods == pytest.approx({"trot": 0.4, "pronk": 0.32})
-    tables.phase = np.zeros((2, 4, 61))
     with pytest.raises(ValueError, match="gait 'trot' has no cycle"):
-        stride_periods(tables, 0.02)
+        stride_frames(np.zeros((2, 4, 61)), np.array([61, 41]), gaits)
 
 
 @pytest.fixture(scope="module")
 def clock_env(trot_env):
     """The trot env of ``trot_env`` with the clip clock, noise off, 4 envs reset and stepped twice."""
-    from omnimimic_jax.env import batch, go2
-
     cfg = dataclasses.replace(trot_env["config"], actor_clip_clock=True)
-    cfg = dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise, level=0.0))
-    env = go2.Go2Env(cfg, trot_env["tables"])
-    reset, step = jax.jit(batch.batched_reset(env)), jax.jit(batch.batched_step(env))
+    env, reset, step = trot_env["with_config"](
+        dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise, level=0.0))
+    )
     state = reset(trot_env["params"], jax.random.split(jax.random.PRNGKey(5), 4))
     for _ in range(2):
         state = step(trot_env["params"], state, 0.1 * jnp.ones((4, 12)))
@@ -92,7 +92,6 @@ def test_from_standing_the_clock_runs_free_at_the_clips_stride(trot_env):
     """evaluation_config(start="standing"): the clock is episode_step / stride_frames mod 1 whatever the
     reference frame, as the deployed clock's law (p = 0 at the start, + control_dt / period a step);
     start="reference" keeps the reference's cycle progress."""
-    from omnimimic_jax.env import batch, go2
     from omnimimic_jax.env.config import evaluation_config
 
     cfg = dataclasses.replace(trot_env["config"], actor_clip_clock=True)
@@ -103,8 +102,7 @@ def test_from_standing_the_clock_runs_free_at_the_clips_stride(trot_env):
     stride = float(tables.stride_frames[0])
     period = stride_periods(tables, standing.control_dt)["trot"]
     assert period == pytest.approx(stride * standing.control_dt)
-    env = go2.Go2Env(standing, tables)
-    reset, step = jax.jit(batch.batched_reset(env)), jax.jit(batch.batched_step(env))
+    _, reset, step = trot_env["with_config"](standing)
     state = reset(trot_env["params"], jax.random.split(jax.random.PRNGKey(3), 4))
     np.testing.assert_allclose(np.asarray(state.obs[:, 45:47]), [[0.0, 1.0]] * 4, atol=1e-6)
     for k in (1, 2, 3):

@@ -58,12 +58,10 @@ def test_it_sits_before_the_gait_code_which_still_closes_the_observation():
 @pytest.fixture(scope="module")
 def lin_vel_env(trot_env):
     """The trot env of ``trot_env`` with the actor's base linear velocity, noise off, 4 envs stepped once."""
-    from omnimimic_jax.env import batch, go2
-
     cfg = dataclasses.replace(trot_env["config"], actor_base_lin_vel=True)
-    cfg = dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise, level=0.0))
-    env = go2.Go2Env(cfg, trot_env["tables"])
-    reset, step = jax.jit(batch.batched_reset(env)), jax.jit(batch.batched_step(env))
+    env, reset, step = trot_env["with_config"](
+        dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise, level=0.0))
+    )
     state = reset(trot_env["params"], jax.random.split(jax.random.PRNGKey(3), 4))
     return env, step(trot_env["params"], state, 0.3 * jnp.ones((4, 12)))
 

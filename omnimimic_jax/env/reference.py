@@ -259,7 +259,7 @@ def stride_frames(phase, num_frames, gaits) -> np.ndarray:
 
 
 def stride_periods(tables: ReferenceTables, control_dt: float) -> dict[str, float]:
-    """Each gait's mean stride period (s): :func:`stride_frames` of its forward reference times
-    ``control_dt`` (s). What a deployed clock (``env.actor_clip_clock``) runs at."""
-    strides = stride_frames(tables.phase, tables.num_frames, tables.gaits)
-    return {gait: float(strides[g]) * control_dt for g, gait in enumerate(tables.gaits)}
+    """Each gait's mean stride period (s): its forward reference's ``tables.stride_frames``
+    (:func:`stride_frames`) times ``control_dt`` (s). What a deployed clock (``env.actor_clip_clock``) runs
+    at."""
+    return {gait: float(tables.stride_frames[g]) * control_dt for g, gait in enumerate(tables.gaits)}
