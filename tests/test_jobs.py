@@ -375,7 +375,7 @@ def test_a_dry_run_restores_the_state_and_asks_the_continuation_only(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-COMMITTED_STATES = sorted((REPO / "artifacts").glob("**/state/sweep_trot_pace_canter_pronk.tgz.part00"))
+COMMITTED_STATES = sorted((REPO / "artifacts").glob("**/state/sweep_*.tgz.part00"))
 
 
 @pytest.mark.parametrize("part", COMMITTED_STATES, ids=lambda p: p.parent.parent.name)

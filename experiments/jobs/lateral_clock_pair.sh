@@ -30,6 +30,10 @@
 # candidate but the clock locks trot's phase (phase_probe's mean |lag| <= 0.05 s on both trot clips) the
 # clock stays and the next lever is the motion itself (the aligned errors); if it does not lock, the clock
 # is dropped and the fallback is both gates at floor 0.3 with more seeds.
+# Stopped at iteration 1,472 of 2,400 (2026-12-24, the session's device time spent); its state is committed
+# in artifacts/diagnostics/lateral/clock_pair/state/ (its README section says how a fresh machine goes on
+# from it: STATE_DIR=.device_carry/state). `--seed 1` after the options starts the seed-1 pair as a new
+# sweep beside it (give it its own OUT folder: the packs share a name).
 #
 #   experiments/jobs/lateral_clock_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 #   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)
