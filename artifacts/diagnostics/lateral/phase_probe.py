@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 import shipped
 
+from omnimimic_jax.env import reference
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation import metrics, phase_lag
 from omnimimic_jax.evaluation.reference_protocol import (
@@ -88,7 +89,7 @@ def group_row(env, data, columns, gait: int, condition: int) -> dict:
     """One gait and clip's row from the recorded (q, h, feet, frame, done) of its trajectories."""
     q, h, feet, frame, done = data
     tables, dt = env.tables, env.config.control_dt
-    period_s = float(tables.stride_frames[gait]) * dt
+    period_s = reference.stride_periods(tables, dt)[tables.gaits[gait]]
     stride = max(round(float(tables.stride_frames[gait])), 2)
     offsets = np.arange(-(stride // 2), stride - stride // 2)
     zero = int(np.flatnonzero(offsets == 0)[0])
