@@ -73,21 +73,26 @@ class TrackingRecord:
     done: jnp.ndarray  # [T, B]
 
 
+def _pose_and_yaw(nxt: EnvState) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """``measured_pose`` and the base yaw [B, 1] (rad) it rotated the feet by."""
+    qpos = nxt.data.qpos
+    yaw = frames.quat_yaw(qpos[:, 3:7])[:, None]
+    feet = frames.world_to_heading(nxt.last_foot_pos - qpos[:, None, :3], yaw)
+    return qpos[:, 7:], qpos[:, 2], feet, yaw
+
+
 def measured_pose(nxt: EnvState) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
     """What q, h and x_ee compare after a step (batched): the joint angles [B, 12] (rad), the base height
     [B] (m) and the four feet [B, 4, 3] (m), base-relative in the heading frame."""
-    qpos = nxt.data.qpos
-    yaw = frames.quat_yaw(qpos[:, 3:7])[:, None]
-    return qpos[:, 7:], qpos[:, 2], frames.world_to_heading(nxt.last_foot_pos - qpos[:, None, :3], yaw)
+    return _pose_and_yaw(nxt)[:3]
 
 
 def tracking_record(env: Go2Env, state: EnvState, nxt: EnvState) -> TrackingRecord:
     """Squared errors of the state after one step against the reference frame the step used."""
     t, ref = env.tables, state.ref
     idx = (ref.gait, ref.condition, ref.frame)
-    qpos, ref_qpos = nxt.data.qpos, t.qpos[idx]
-    joints, height, feet = measured_pose(nxt)
-    yaw = frames.quat_yaw(qpos[:, 3:7])[:, None]
+    ref_qpos = t.qpos[idx]
+    joints, height, feet, yaw = _pose_and_yaw(nxt)
     measured = env.measured_foot_force(nxt.foot_force, nxt.foot_force_step_mean)
     force = frames.world_to_heading(measured, yaw)
     fz = jnp.maximum(measured[..., 2], 0.0)
