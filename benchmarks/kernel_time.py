@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import glob
 import json
+import os
 import re
 import tempfile
 import time
@@ -41,6 +42,20 @@ from omnimimic_jax.experiment.run import build_trainer
 PHASES = ("rollout", "amp", "advantage", "update")
 _PHASE = re.compile(r"\b(" + "|".join(PHASES) + r")\b")
 _CONTROL_FLOW = re.compile(r"^\s*(?:ROOT\s+)?%?([\w.\-]+)\s*=.*?\s(?:while|conditional|call)\(", re.MULTILINE)
+# A GPU command buffer (a CUDA graph of many kernels) is one trace event named after the buffer, which no
+# instruction, phase or kind can be read from.
+COMMAND_BUFFER = "command-buffer"
+_COMMAND_BUFFER = re.compile(r"^command_buffer_\d+$")
+_COMMAND_BUFFER_FLAG = "--xla_gpu_enable_command_buffer"
+
+
+def without_command_buffers(xla_flags: str) -> str:
+    """``XLA_FLAGS`` with XLA's GPU command buffers off (``--xla_gpu_enable_command_buffer=``), so that
+    every kernel is traced under its own instruction: on one H200 at a819bee, with them on, 75 % of one
+    run's kernel time sat in ``command_buffer_N`` events. A caller's own setting of the flag is kept."""
+    if _COMMAND_BUFFER_FLAG in xla_flags:
+        return xla_flags
+    return f"{xla_flags} {_COMMAND_BUFFER_FLAG}=".strip()
 
 
 def op_seconds(xspace_path: str) -> dict[str, float]:
@@ -78,7 +93,8 @@ def attribute(seconds: dict[str, float], hlo_text: str, iterations: int) -> list
     """One row per traced instruction but loops and branches, largest first: ``name``, ``seconds`` per
     iteration, ``kind`` (``hlo_bytes``'s; ``kernel`` for a kernel no instruction of ``hlo_text`` names),
     ``phase`` (the first of :data:`PHASES` in its JAX op name, else ``other``) and ``primitive`` (the op
-    name's last part)."""
+    name's last part). A GPU command buffer's event is kind and phase :data:`COMMAND_BUFFER`: time that
+    stays unattributed."""
     by_name = {}
     for ins in hlo_bytes.instructions(hlo_text):
         by_name[ins.name] = ins
@@ -92,12 +108,13 @@ def attribute(seconds: dict[str, float], hlo_text: str, iterations: int) -> list
         ins = by_name.get(name) or by_name.get(_normalized(name))
         op_name = ins.op_name if ins else ""
         phase = _PHASE.search(op_name)
+        buffer = ins is None and _COMMAND_BUFFER.match(name) is not None
         rows.append(
             {
                 "name": name,
                 "seconds": total / iterations,
-                "kind": ins.kind if ins else "kernel",
-                "phase": phase.group(1) if phase else "other",
+                "kind": COMMAND_BUFFER if buffer else ins.kind if ins else "kernel",
+                "phase": COMMAND_BUFFER if buffer else phase.group(1) if phase else "other",
                 "primitive": op_name.rsplit("/", 1)[-1] if op_name else "",
                 "op_name": op_name,
             }
@@ -167,6 +184,11 @@ def _print_row(row: dict, one: dict | None, shown: int) -> None:
         flush=True,
     )
     print("    by phase: " + ", ".join(f"{p} {s * 1e3:.1f}" for p, s in row["by_phase"].items()) + " ms")
+    if COMMAND_BUFFER in row["by_phase"]:
+        print(
+            f"    {row['by_phase'][COMMAND_BUFFER] * 1e3:.1f} ms ran in GPU command buffers, unattributed:"
+            f" run with {_COMMAND_BUFFER_FLAG}= in XLA_FLAGS before the device starts"
+        )
     if one is None:
         for r in row["top"][:shown]:
             print(f"    {r['seconds'] * 1e3:8.2f} ms  {r['phase']:9s} {r['kind']:32s} {r['name']}")
@@ -184,10 +206,19 @@ def main(argv=None) -> dict:
     parser.add_argument("--experiment", default="trot_pace_canter_pronk", choices=sorted(configs.EXPERIMENTS))
     parser.add_argument("--top", type=int, default=12, help="instructions kept (and groups printed) per row")
     parser.add_argument("--out", type=Path, help="write the rows as JSON here (after each row)")
+    parser.add_argument(
+        "--keep-command-buffers",
+        action="store_true",
+        help="leave XLA's GPU command buffers on (their kernels are then traced as one unattributed event)",
+    )
     cli.add_config_options(parser, "the profiled runs")
     args = parser.parse_args(argv)
+    if not args.keep_command_buffers:
+        # XLA reads its flags when the device first starts: in `python -m benchmarks.kernel_time`, below.
+        os.environ["XLA_FLAGS"] = without_command_buffers(os.environ.get("XLA_FLAGS", ""))
     result = {
         **program_header(args.experiment, args.set),
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
         "envs": args.envs,
         "iterations": args.iterations,
         "rows": [],

@@ -53,6 +53,22 @@ def test_attribute_names_phase_kind_and_primitive_and_skips_loops():
     )
 
 
+def test_a_command_buffers_event_is_its_own_unattributed_kind_and_phase():
+    seconds = {"sort.2": 0.010, "command_buffer_911": 0.084}
+    rows = {r["name"]: r for r in kernel_time.attribute(seconds, HLO, iterations=2)}
+    buffer = rows["command_buffer_911"]
+    assert (buffer["seconds"], buffer["kind"], buffer["phase"]) == (0.042, "command-buffer", "command-buffer")
+    assert rows["sort.2"]["phase"] == "update"
+
+
+def test_command_buffers_go_off_unless_the_caller_set_the_flag():
+    assert kernel_time.without_command_buffers("") == "--xla_gpu_enable_command_buffer="
+    flags = "--xla_gpu_triton_gemm_any=true"
+    assert kernel_time.without_command_buffers(flags) == f"{flags} --xla_gpu_enable_command_buffer="
+    mine = "--xla_gpu_enable_command_buffer=FUSION"
+    assert kernel_time.without_command_buffers(mine) == mine
+
+
 def test_excess_against_k_times_one_run_by_hand():
     one = {"by_phase": {"rollout": 0.10, "update": 0.05}}
     four = {"by_phase": {"rollout": 0.24, "update": 0.22, "other": 0.01}}
@@ -78,7 +94,8 @@ def test_profile_traces_a_compiled_function_by_named_scope():
     assert len(row["top"]) == min(3, row["kernels"])
 
 
-def test_one_run_against_two_variants_end_to_end(tmp_path, bank_dir, capsys):
+def test_one_run_against_two_variants_end_to_end(tmp_path, bank_dir, capsys, monkeypatch):
+    monkeypatch.setenv("XLA_FLAGS", "")  # main sets it; this gives it back after the test
     out = tmp_path / "kernels.json"
     args = ["--experiment", "tracking_trot", "--envs", "4", "--sweep", "2", "--iterations", "1", "--top", "4"]
     result = kernel_time.main([*args, "--bank", str(bank_dir), "--out", str(out)])
@@ -91,5 +108,6 @@ def test_one_run_against_two_variants_end_to_end(tmp_path, bank_dir, capsys):
         assert len(row["top"]) == 4
     assert two["over_one"] == pytest.approx(two["wall_s"] / one["wall_s"])
     assert json.loads(out.read_text())["rows"][1]["by_kind"] == two["by_kind"]
+    assert result["xla_flags"].endswith("--xla_gpu_enable_command_buffer=")
     printed = capsys.readouterr().out
     assert "K = 2: wall" in printed and "against 2 x one run" in printed
