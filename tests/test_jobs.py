@@ -570,6 +570,23 @@ def test_the_clock_pair_adds_the_clock_to_both_command_gate_settings(tmp_path):
         assert differ - {"name", "policy_history_every", "checkpoint_every"} == {"env.actor_clip_clock"}
 
 
+def test_the_imitation_gate_pair_gates_the_clock_pairs_v1_imitation_terms(tmp_path):
+    """lateral_imitation_gate_pair.sh: the clock pair's v1 (floor 0.5) with the imitation terms weighted by
+    command compatibility at k = 0.5 and 1; each differs from v1 in that one key."""
+    cfgs = [v["config"] for v in sweep_of("lateral_imitation_gate_pair.sh", tmp_path)]
+    assert [c.env.imitation_command_gate for c in cfgs] == [0.5, 1.0]
+    clock_v1 = [v["config"] for v in sweep_of("lateral_clock_pair.sh", tmp_path)][1]
+    assert clock_v1.env.guidance.decay_floor == 0.5
+    for cfg in cfgs:
+        assert (cfg.seed, cfg.num_envs, cfg.iterations) == (
+            clock_v1.seed,
+            clock_v1.num_envs,
+            clock_v1.iterations,
+        )
+        differ = {d[0] for d in configs.config_differences(cfg, clock_v1)}
+        assert differ - {"name"} == {"env.imitation_command_gate"}
+
+
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):
     vary = ["--vary", "env.guidance.decay_base=0.998,0.99", "--runs-dir", str(tmp_path), "--dry-run"]
     listed = sweep.main(["trot_pace_canter_pronk", *vary])["variants"]

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Issue #43, after the clock pair (artifacts/diagnostics/lateral/clock_pair/, one H200, 2026-12-24; the
+# lateral README's newest section). The actor's clip clock locks every gait on its clip's clock and gives
+# the best fidelity yet (q / x_ee 0.14-0.15 / 0.03 at 2,400), but it loses the sideways steps that the
+# same settings without it keep: Grid-9^3 0.548 / 0.451 (floor 0.3 / 0.5) against 0.204 / 0.183,
+# qualitative 0/8 and 4/8. advantage_probe.py names the cause term by term: on the clip's clock the joint
+# and feet imitation terms become reachable, and a sideways step costs them (v0 at 2,400, +1 m/s lateral:
+# normalized slope -0.80 / -0.44 for reversed trot, -0.70 / -0.56 for forward pace), which outweighs the
+# lin-vel term's gain there (net -0.42, -0.09). The guidance's command gate left the torque off for the
+# commands a clip cannot serve; nothing gates the imitation reward.
+# The lever: env.imitation_command_gate (the imitation terms x (1 - k (1 - g_cmd)), g_cmd of Eq. 2's gate;
+# a departure), on the clock pair's v1 (decay 0.99, floor 0.5, expansion gate 0.6, command gate 1, the
+# clock), seed 0, as one K = 2 program (about 0.34 s an iteration on one H200: 2,400 iterations in about
+# 14 min plus each call's minute of start):
+#   0 imitation_command_gate 0.5   half the imitation weight is kept on the commands the clip cannot serve
+#   1 imitation_command_gate 1.0   the imitation terms scale with g_cmd itself
+# (At the screening's budget and without the clock or the guidance's gate, k = 1 left almost no style
+# reward and the gait went; the clock, the orientation term and the guided clip commands may keep it now.)
+# The rule, fixed before the result (pair_rule.py's clock rule, the same as the clock pair's): a variant is
+# a candidate if its reference protocol meets q / h / x_ee <= 0.263 / 0.036 / 0.057 on both its
+# iteration-2,000 and -2,400 exports, with Grid-9^3 <= 0.288, qualitative 8/8 and trot's forward v_y / c_y
+# >= 0.8 at 1 m/s; the candidate with the lower q + 4 x_ee (both exports' mean) gets seed 1 next and is the
+# default if seed 1 meets #43's bars too. If neither is a candidate, the clock leaves the default (it stays
+# the named experiment trot_pace_canter_pronk_clock), and the default is settled among the clock-less
+# command-gate settings (both gates seed 0 met every bar, seed 1 missed h / x_ee through pronk) with more
+# seeds.
+#
+#   experiments/jobs/lateral_imitation_gate_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
+#   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)
+set -u
+limit=${1:?usage: lateral_imitation_gate_pair.sh LIMIT_S RUNS_DIR}
+runs=${2:?usage: lateral_imitation_gate_pair.sh LIMIT_S RUNS_DIR}
+shift 2
+exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk_clock --num-envs 4096 \
+  --iterations 2400 --set env.guidance.decay_base=0.99 --set env.guidance.decay_floor=0.5 \
+  --set env.command.expansion_gate=0.6 --set env.guidance.command_gate=1.0 --set policy_history_every=400 \
+  --set checkpoint_every=200 --vary 'env.imitation_command_gate=0.5,1.0' "$@"
