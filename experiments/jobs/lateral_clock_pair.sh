@@ -30,10 +30,11 @@
 # candidate but the clock locks trot's phase (phase_probe's mean |lag| <= 0.05 s on both trot clips) the
 # clock stays and the next lever is the motion itself (the aligned errors); if it does not lock, the clock
 # is dropped and the fallback is both gates at floor 0.3 with more seeds.
-# Stopped at iteration 1,472 of 2,400 (2026-12-24, the session's device time spent); its state is committed
-# in artifacts/diagnostics/lateral/clock_pair/state/ (its README section says how a fresh machine goes on
-# from it: STATE_DIR=.device_carry/state). `--seed 1` after the options starts the seed-1 pair as a new
-# sweep beside it (give it its own OUT folder: the packs share a name).
+# Finished 2026-12-24 (one H200; stopped once at 1,472 and continued from a committed state, which was
+# removed once the pair had finished): neither variant is a candidate, since the forward clips lose their
+# sideways steps (Grid-9^3 0.548 / 0.451), though the clock locks trot's phase; the lateral README's
+# newest section has the result, and lateral_imitation_gate_pair.sh is the job after it. `--seed 1` after
+# the options starts a seed-1 pair as a new sweep (give it its own OUT folder: the packs share a name).
 #
 #   experiments/jobs/lateral_clock_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 #   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)

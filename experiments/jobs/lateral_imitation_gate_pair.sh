@@ -8,9 +8,9 @@
 # -1.9 in forward trot at 1,200-2,000, orientation and physics about 0). The clock run rises more slowly
 # (forward trot v_y 0.62 against 0.79 at 1,200) and then slides (0.43, 0.20, 0.14 at 1,600-2,400, its own
 # range held at p 0.68 by the expansion gate), while the lin-vel kernel (sigma 0.25) loses its pull there
-# (+6.96 -> +1.20). The clock-less twin stays at
-# v_y 0.8-0.85, where the kernel still outweighs the same penalty. The guidance's command gate left the
-# torque off for the commands a clip cannot serve; nothing gates the imitation reward.
+# (+6.96 -> +1.20). The clock-less twin stays at v_y 0.8-0.85, where the kernel still outweighs the same
+# penalty. The guidance's command gate left the torque off for the commands a clip cannot serve; nothing
+# gates the imitation reward.
 # The lever: env.imitation_command_gate (the imitation terms x (1 - k (1 - g_cmd)), g_cmd of Eq. 2's gate;
 # a departure), on the clock pair's v1 (decay 0.99, floor 0.5, expansion gate 0.6, command gate 1, the
 # clock), seed 0, as one K = 2 program (about 0.34 s an iteration on one H200: 2,400 iterations in about
