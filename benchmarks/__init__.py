@@ -2,17 +2,19 @@
 
 import jax
 
-from omnimimic_jax.core import provenance
+from omnimimic_jax.core import cholesky, provenance
 
 
 def program_header(experiment: str, overrides) -> dict:
     """What a compiled-program benchmark's JSON opens with: the device and backend it ran on, JAX's
-    version, the commit, and the experiment with its ``--set`` overrides."""
+    version, the commit, the CUDA Cholesky lowering (``omnimimic_jax.core.cholesky``; "fused" once a
+    ``Go2Env`` was built), and the experiment with its ``--set`` overrides."""
     return {
         "device": jax.devices()[0].device_kind,
         "backend": jax.default_backend(),
         "jax": jax.__version__,
         "commit": provenance.commit(),
+        "cholesky": cholesky.lowering(),
         "experiment": experiment,
         "overrides": overrides,
     }
