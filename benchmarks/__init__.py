@@ -7,8 +7,8 @@ from omnimimic_jax.core import cholesky, provenance
 
 def program_header(experiment: str, overrides) -> dict:
     """What a compiled-program benchmark's JSON opens with: the device and backend it ran on, JAX's
-    version, the commit, the CUDA Cholesky lowering (``omnimimic_jax.core.cholesky``; "fused" once a
-    ``Go2Env`` was built), and the experiment with its ``--set`` overrides."""
+    version, the commit, the default backend's Cholesky lowering (``omnimimic_jax.core.cholesky``), and
+    the experiment with its ``--set`` overrides."""
     return {
         "device": jax.devices()[0].device_kind,
         "backend": jax.default_backend(),

@@ -54,7 +54,7 @@ def time_factorization(factor, a: jax.Array, repeats: int) -> tuple[float, float
     @jax.jit
     def run(a):
         def body(i, acc):
-            return acc + factor(a + (1e-6 * i) * eye)[..., 0, 0].sum()
+            return acc + jnp.sum(factor(a + (1e-6 * i) * eye))  # all of L: nothing for XLA to drop
 
         total = jax.lax.fori_loop(0, repeats, body, jnp.zeros((), a.dtype))
         return total, factor(a)

@@ -86,10 +86,16 @@ def test_mjx_style_solve_and_its_gradient_are_unchanged_under_the_fused_rule():
     np.testing.assert_allclose(fused[1], library[1], rtol=1e-4, atol=1e-6)
 
 
-def test_library_env_variable_leaves_jax_lowering_in_place(monkeypatch):
-    monkeypatch.setenv(cholesky.LIBRARY_ENV, "1")
-    assert cholesky.install("cpu") == "library"
+def test_go2env_hook_installs_only_when_asked(monkeypatch):
+    monkeypatch.delenv(cholesky.REQUEST_ENV, raising=False)
+    assert cholesky.install_if_requested("cpu") == "library"
     assert "potrf" in _lowered(jnp.linalg.cholesky, _fresh(6))
+    monkeypatch.setenv(cholesky.REQUEST_ENV, "1")
+    try:
+        assert cholesky.install_if_requested("cpu") == "fused"
+        assert "potrf" not in _lowered(jnp.linalg.cholesky, _fresh(6))
+    finally:
+        cholesky.uninstall("cpu")
 
 
 def test_install_is_idempotent_and_uninstall_restores_the_library(fused_on_cpu):

@@ -2,19 +2,21 @@
 
 MJX factors an ``nv x nv`` matrix per env three times a physics step (``jax.scipy.linalg.cho_factor``: the
 mass matrix in ``fwd_position``, the Newton solver's Hessian before and inside its loop; the Go2 has
-``nv = 18``). On CUDA, JAX lowers each to cuSOLVER's batched ``potrf``, whose time grows with the batch:
-on one H100 81 us for 4,096 matrices and 248 us for 16,384, where the same factorization written as
-``n`` column updates that XLA fuses takes about 20 us at either size (``benchmarks/small_cholesky.py``).
-In training that is 24 ms of a 4,096-env iteration's 193 ms of kernels and 87 ms of a 4-variant sweep's
-526 ms (``benchmarks.kernel_time``), the part of the rollout that shared the GPU worst.
+``nv = 18``). On CUDA, JAX lowers each to cuSOLVER's batched ``potrf``: ``benchmarks.kernel_time`` found
+these the rollout's largest kernels and the part that shared the GPU worst across a sweep's variants (one
+H100, 0a9c16e: 24.3 ms of a 4,096-env iteration's 193 ms of kernels, 86.9 ms, 3.57 x, of a 4-variant
+sweep's 526 ms, where the rest of the rollout cost 2.37 x).
 
-:func:`install` makes :func:`fused_cholesky` the CUDA lowering of ``lax.linalg.cholesky_p`` for real
-matrices up to :data:`MAX_FUSED_N` and keeps JAX's own lowering for every other call. Only code
-generation changes: the primitive, its derivative and batching rules, and the CPU's LAPACK lowering are
-JAX's, and the factor equals cuSOLVER's to float32 rounding (``tests/test_cholesky.py``).
-``OMNIMIMIC_LIBRARY_CHOLESKY=1`` in the environment leaves JAX's lowering in place (to compare, or should
-a JAX release move the rule table this reads; ``install`` then says so by name). A run records which
-lowering it trained with (:func:`lowering`, in ``sessions.jsonl``; "library" on the CPU).
+:func:`install` makes :func:`fused_cholesky` (``n`` column updates that XLA fuses) the CUDA lowering of
+``lax.linalg.cholesky_p`` for real matrices up to :data:`MAX_FUSED_N` and keeps JAX's own lowering for
+every other call. Only code generation changes: the primitive, its derivative and batching rules, and the
+CPU's LAPACK lowering stay JAX's, and the factor equals the library's to float32 rounding
+(``tests/test_cholesky.py``; ``benchmarks.solver_fidelity --cholesky fused library``). It is opt-in:
+``Go2Env`` installs it only where ``$OMNIMIMIC_FUSED_CHOLESKY=1`` (:func:`install_if_requested`), until
+``benchmarks.small_cholesky`` and ``train_throughput --sweep 4`` under both lowerings say it pays (one
+H100, 2080bb7: one 4,096-env run 0.213 s an iteration fused against 0.215 s library, the K = 4 row
+not yet measured). A run records which lowering it trained with (:func:`lowering`, in
+``sessions.jsonl``; "library" on the CPU).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from jax.interpreters import mlir
 MAX_FUSED_N = 32
 """Largest ``n`` lowered as fused code: the unrolled graph grows as ``n^2`` operations, and past a few
 dozen a library factorization is the better kernel."""
-LIBRARY_ENV = "OMNIMIMIC_LIBRARY_CHOLESKY"
+REQUEST_ENV = "OMNIMIMIC_FUSED_CHOLESKY"
 PLATFORM = "cuda"
 _installed: dict[str, object] = {}  # platform -> JAX's own rule entry, while the fused rule is installed
 
@@ -76,25 +78,29 @@ def _table(platform: str) -> dict:
         raise RuntimeError(
             f"omnimimic_jax.core.cholesky: JAX {jax.__version__} keeps no {platform} lowering of "
             "cholesky_p in jax._src.interpreters.mlir._platform_specific_lowerings; set "
-            f"{LIBRARY_ENV}=1 to train with JAX's own Cholesky"
+            f"unset {REQUEST_ENV} to train with JAX's own Cholesky"
         )
     return table
 
 
 def install(platform: str = PLATFORM) -> str:
     """Make :func:`fused_cholesky` the ``platform`` lowering of ``cholesky_p`` for real matrices up to
-    :data:`MAX_FUSED_N` (idempotent). Call it before the first trace of a program that should use it:
-    JAX caches a program's lowering, so one lowered before keeps the library call. Returns
-    :func:`lowering` for ``platform``: "fused", or "library" where ``$OMNIMIMIC_LIBRARY_CHOLESKY`` is
-    set (nothing is changed then)."""
-    if os.environ.get(LIBRARY_ENV, "") not in ("", "0"):
-        return lowering(platform)
+    :data:`MAX_FUSED_N` (idempotent) and return :func:`lowering` for it ("fused"). Call it before the
+    first trace of a program that should use it: JAX caches a program's lowering, so one lowered before
+    keeps the library call."""
     if platform not in _installed:
         entry = _table(platform)[_lax_linalg.cholesky_p]
         mlir.register_lowering(
             _lax_linalg.cholesky_p, _dispatching_rule(entry.rule), platform=platform, inline=entry.inline
         )
         _installed[platform] = entry
+    return lowering(platform)
+
+
+def install_if_requested(platform: str = PLATFORM) -> str:
+    """:func:`install` where ``$OMNIMIMIC_FUSED_CHOLESKY`` is set (not "0"); :func:`lowering` either way."""
+    if os.environ.get(REQUEST_ENV, "") not in ("", "0"):
+        return install(platform)
     return lowering(platform)
 
 

@@ -131,8 +131,9 @@ class Go2Env:
     """Static parts of the environment (MJX model, reference tables, config); its methods are pure."""
 
     def __init__(self, config: EnvConfig, tables: ReferenceTables, mj_model: mujoco.MjModel | None = None):
-        # Before any of its programs is traced: MJX's 18 x 18 factorizations as fused code on CUDA.
-        cholesky.install()
+        # Before any of its programs is traced: MJX's 18 x 18 factorizations as fused code on CUDA, where
+        # $OMNIMIMIC_FUSED_CHOLESKY asks for it (opt-in until the sweep benchmark says it pays).
+        cholesky.install_if_requested()
         self.config = config
         self.tables = tables
         self.actor_obs_terms = actor_obs_terms(
