@@ -587,6 +587,19 @@ def test_the_imitation_gate_pair_gates_the_clock_pairs_v1_imitation_terms(tmp_pa
         assert differ - {"name"} == {"env.imitation_command_gate"}
 
 
+def test_the_imitation_gate_seeds_repeat_the_pairs_v0_on_seeds_1_and_2(tmp_path):
+    """lateral_imitation_gate_seeds.sh: the imitation-gate pair's v0 (k = 0.5) on seeds 1 and 2; each
+    differs from v0 in the seed alone."""
+    cfgs = [v["config"] for v in sweep_of("lateral_imitation_gate_seeds.sh", tmp_path)]
+    v0 = [v["config"] for v in sweep_of("lateral_imitation_gate_pair.sh", tmp_path)][0]
+    assert v0.env.imitation_command_gate == 0.5 and v0.seed == 0
+    assert [c.seed for c in cfgs] == [1, 2]
+    for cfg in cfgs:
+        assert (cfg.num_envs, cfg.iterations) == (v0.num_envs, v0.iterations) == (4096, 2400)
+        differ = {d[0] for d in configs.config_differences(cfg, v0)}
+        assert differ - {"name"} == {"seed"}
+
+
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):
     vary = ["--vary", "env.guidance.decay_base=0.998,0.99", "--runs-dir", str(tmp_path), "--dry-run"]
     listed = sweep.main(["trot_pace_canter_pronk", *vary])["variants"]

@@ -27,6 +27,9 @@
 # the named experiment trot_pace_canter_pronk_clock), and the default is settled among the clock-less
 # command-gate settings (both gates seed 0 met every bar, seed 1 missed h / x_ee through pronk) with more
 # seeds.
+# Finished on one H100 at 0a9c16e (2026-12-25): both variants are candidates, v0 ranks first (q + 4 x_ee
+# 0.314 against 0.412); results in artifacts/diagnostics/lateral/imitation_gate_pair/, next
+# lateral_imitation_gate_seeds.sh.
 #
 #   experiments/jobs/lateral_imitation_gate_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 #   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)
