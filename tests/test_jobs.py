@@ -591,7 +591,7 @@ def test_the_imitation_gate_seeds_repeat_the_pairs_v0_on_seeds_1_and_2(tmp_path)
     """lateral_imitation_gate_seeds.sh: the imitation-gate pair's v0 (k = 0.5) on seeds 1 and 2; each
     differs from v0 in the seed alone."""
     cfgs = [v["config"] for v in sweep_of("lateral_imitation_gate_seeds.sh", tmp_path)]
-    v0 = [v["config"] for v in sweep_of("lateral_imitation_gate_pair.sh", tmp_path)][0]
+    v0 = next(v["config"] for v in sweep_of("lateral_imitation_gate_pair.sh", tmp_path))
     assert v0.env.imitation_command_gate == 0.5 and v0.seed == 0
     assert [c.seed for c in cfgs] == [1, 2]
     for cfg in cfgs:
