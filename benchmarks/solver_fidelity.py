@@ -97,7 +97,7 @@ def main(argv=None):
         help="lowerings of MJX's Cholesky to run each setting under (omnimimic_jax.core.cholesky)",
     )
     args = parser.parse_args(argv)
-    platform = cholesky.PLATFORM if jax.default_backend() == "gpu" else jax.default_backend()
+    platform = cholesky.current_platform()
     fp = load_motion_set("trot_pace_canter_pronk").fingerprint()
     bank = io.load_device_bank(("trot", "pace", "canter", "pronk"), args.bank, robot.model_hash(), fp)
     rng = np.random.default_rng(0)

@@ -111,7 +111,7 @@ def test_a_cpu_process_records_the_library_lowering_whatever_cuda_has():
     cholesky.install("cuda")  # as Go2Env does; the CPU still runs LAPACK
     try:
         assert cholesky.lowering("cuda") == "fused"
-        assert jax.default_backend() != "cpu" or cholesky.lowering() == "library"
+        assert cholesky.current_platform() != "cpu" or cholesky.lowering() == "library"
     finally:
         if was == "library":
             cholesky.uninstall("cuda")

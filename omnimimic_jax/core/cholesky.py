@@ -77,8 +77,8 @@ def _table(platform: str) -> dict:
     if table is None or _lax_linalg.cholesky_p not in table:
         raise RuntimeError(
             f"omnimimic_jax.core.cholesky: JAX {jax.__version__} keeps no {platform} lowering of "
-            "cholesky_p in jax._src.interpreters.mlir._platform_specific_lowerings; set "
-            f"unset {REQUEST_ENV} to train with JAX's own Cholesky"
+            "cholesky_p in jax._src.interpreters.mlir._platform_specific_lowerings; unset "
+            f"{REQUEST_ENV} to train with JAX's own Cholesky"
         )
     return table
 
@@ -111,10 +111,13 @@ def uninstall(platform: str = PLATFORM) -> None:
         _table(platform)[_lax_linalg.cholesky_p] = entry
 
 
+def current_platform() -> str:
+    """The lowering platform of JAX's default backend: "cuda" for a GPU, else the backend's name."""
+    backend = jax.default_backend()
+    return PLATFORM if backend == "gpu" else backend
+
+
 def lowering(platform: str | None = None) -> str:
-    """ "fused" while :func:`install`'s rule is the ``platform`` lowering (default: the platform of JAX's
-    default backend, so a CPU process says "library"), else "library"."""
-    if platform is None:
-        backend = jax.default_backend()
-        platform = PLATFORM if backend == "gpu" else backend
-    return "fused" if platform in _installed else "library"
+    """ "fused" while :func:`install`'s rule is the ``platform`` lowering (default:
+    :func:`current_platform`, so a CPU process says "library"), else "library"."""
+    return "fused" if (platform or current_platform()) in _installed else "library"
