@@ -2,19 +2,17 @@
 
 import jax
 
-from omnimimic_jax.core import cholesky, provenance
+from omnimimic_jax.core import provenance
 
 
 def program_header(experiment: str, overrides) -> dict:
     """What a compiled-program benchmark's JSON opens with: the device and backend it ran on, JAX's
-    version, the commit, the default backend's Cholesky lowering (``omnimimic_jax.core.cholesky``), and
-    the experiment with its ``--set`` overrides."""
+    version, the commit, and the experiment with its ``--set`` overrides."""
     return {
         "device": jax.devices()[0].device_kind,
         "backend": jax.default_backend(),
         "jax": jax.__version__,
         "commit": provenance.commit(),
-        "cholesky": cholesky.lowering(),
         "experiment": experiment,
         "overrides": overrides,
     }

@@ -6,10 +6,7 @@ against MuJoCo C with its default (converged) solver, from the same reference st
 For each setting (iterations, ls_iterations) MJX runs 4 substeps of a PD law toward the reference
 joints (Kp 20, Kd 0.5 plus APEX's prior Kp (q_ref - q)) from reference states of every gait and
 condition; MuJoCo C runs the same from the same states with iterations 100, ls_iterations 50.
-Prints the RMSE of the final-substep foot forces (N) and of qpos / qvel after the step. With
-``--cholesky fused library`` each setting runs under both lowerings of MJX's Cholesky factorizations
-(``omnimimic_jax.core.cholesky``: fused code, which training uses on CUDA, and JAX's library call), and
-the largest difference between the two is printed beside the errors against MuJoCo C.
+Prints the RMSE of the final-substep foot forces (N) and of qpos / qvel after the step.
 """
 
 from __future__ import annotations
@@ -23,7 +20,7 @@ import numpy as np
 from mujoco import mjx
 from mujoco.mjx._src import support
 
-from omnimimic_jax.core import cholesky, robot
+from omnimimic_jax.core import robot
 from omnimimic_jax.labels import io
 from omnimimic_jax.motion import load_motion_set
 
@@ -89,15 +86,7 @@ def main(argv=None):
         default=["1,4", "4,8"],
         help="MJX solver settings 'ITERATIONS,LS_ITERATIONS' to compare",
     )
-    parser.add_argument(
-        "--cholesky",
-        nargs="+",
-        choices=("fused", "library"),
-        default=["library"],
-        help="lowerings of MJX's Cholesky to run each setting under (omnimimic_jax.core.cholesky)",
-    )
     args = parser.parse_args(argv)
-    platform = cholesky.current_platform()
     fp = load_motion_set("trot_pace_canter_pronk").fingerprint()
     bank = io.load_device_bank(("trot", "pace", "canter", "pronk"), args.bank, robot.model_hash(), fp)
     rng = np.random.default_rng(0)
@@ -120,34 +109,19 @@ def main(argv=None):
         it, ls = (int(x) for x in setting.split(","))
         m = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
         m.opt.iterations, m.opt.ls_iterations = it, ls
-        outputs = {}
-        for lowering in args.cholesky:
-            # A fresh jit per lowering: JAX caches a program's lowering, not the rule table it read.
-            (cholesky.install if lowering == "fused" else cholesky.uninstall)(platform)
-            out = mjx_step_fn(m)(
-                jnp.asarray(qpos, jnp.float32),
-                jnp.asarray(qvel, jnp.float32),
-                jnp.asarray(q_ref, jnp.float32),
-            )
-            qp, qv, fo = outputs[lowering] = tuple(np.asarray(x, dtype=np.float64) for x in out)
-            finite = np.isfinite(qp).all(1) & np.isfinite(qv).all(1)
-            f_rmse = np.sqrt(np.mean(np.sum((fo - ref_f)[finite] ** 2, axis=-1)))
-            fz_rmse = np.sqrt(np.mean(((fo - ref_f)[finite, :, 2]) ** 2))
-            print(
-                f"MJX iterations {it}, ls_iterations {ls}, {cholesky.lowering(platform)} Cholesky: "
-                f"foot force RMSE {f_rmse:.2f} N (f_z {fz_rmse:.2f} N), "
-                f"qpos RMSE {np.sqrt(np.mean((qp - ref_qpos)[finite] ** 2)):.2e}, "
-                f"qvel RMSE {np.sqrt(np.mean((qv - ref_qvel)[finite] ** 2)):.3f}, "
-                f"non-finite {int((~finite).sum())}"
-            )
-        if len(outputs) == 2:
-            (qp_a, qv_a, f_a), (qp_b, qv_b, f_b) = outputs.values()
-            print(
-                f"  fused against library: max |qpos| {np.nanmax(np.abs(qp_a - qp_b)):.1e}, "
-                f"max |qvel| {np.nanmax(np.abs(qv_a - qv_b)):.1e}, "
-                f"max |f| {np.nanmax(np.abs(f_a - f_b)):.1e} N"
-            )
-    cholesky.uninstall(platform)
+        out = mjx_step_fn(m)(
+            jnp.asarray(qpos, jnp.float32), jnp.asarray(qvel, jnp.float32), jnp.asarray(q_ref, jnp.float32)
+        )
+        qp, qv, fo = (np.asarray(x, dtype=np.float64) for x in out)
+        finite = np.isfinite(qp).all(1) & np.isfinite(qv).all(1)
+        f_rmse = np.sqrt(np.mean(np.sum((fo - ref_f)[finite] ** 2, axis=-1)))
+        fz_rmse = np.sqrt(np.mean(((fo - ref_f)[finite, :, 2]) ** 2))
+        print(
+            f"MJX iterations {it}, ls_iterations {ls}: foot force RMSE {f_rmse:.2f} N (f_z {fz_rmse:.2f} N), "
+            f"qpos RMSE {np.sqrt(np.mean((qp - ref_qpos)[finite] ** 2)):.2e}, "
+            f"qvel RMSE {np.sqrt(np.mean((qv - ref_qvel)[finite] ** 2)):.3f}, "
+            f"non-finite {int((~finite).sum())}"
+        )
 
 
 if __name__ == "__main__":

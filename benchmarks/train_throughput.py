@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from pathlib import Path
 
@@ -37,7 +36,7 @@ import numpy as np
 
 from benchmarks import brax_ppo, compile_guard
 from experiments import cli, configs
-from omnimimic_jax.core import cholesky, provenance
+from omnimimic_jax.core import provenance
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.experiment.run import build_trainer
 from omnimimic_jax.learn.stacked import StackedTrainer
@@ -284,8 +283,7 @@ def main(argv=None):
     experiment = " + ".join(args.stack) if args.stack else args.experiment
     print(
         f"device {jax.devices()[0].device_kind}, jax {jax.__version__}, commit {commit}, "
-        f"experiment {experiment}, overrides {args.set}, ${cholesky.REQUEST_ENV}="
-        f"{os.environ.get(cholesky.REQUEST_ENV, '')!r}",
+        f"experiment {experiment}, overrides {args.set}",
         flush=True,
     )
     rows = []
@@ -293,8 +291,7 @@ def main(argv=None):
     def save():  # after every row, so a cut-off run keeps what it measured
         if args.out:
             payload = {"device": jax.devices()[0].device_kind, "commit": commit, "experiment": experiment}
-            # Read once the trainers exist: Go2Env installs the fused Cholesky where it was asked for.
-            payload |= {"cholesky": cholesky.lowering(), "overrides": args.set, "rows": rows}
+            payload |= {"overrides": args.set, "rows": rows}
             write_atomic(Path(args.out), lambda fh: fh.write(json.dumps(payload, indent=1).encode()))
 
     for n in args.envs:

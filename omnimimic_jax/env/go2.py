@@ -24,7 +24,7 @@ from flax import struct
 from mujoco import mjx
 from mujoco.mjx._src import support as mjx_support
 
-from omnimimic_jax.core import cholesky, frames, robot, settings
+from omnimimic_jax.core import frames, robot, settings
 from omnimimic_jax.core.observation import (
     ACTOR_OBS_TERMS,
     LIN_VEL_OBS_SCALE,
@@ -131,9 +131,6 @@ class Go2Env:
     """Static parts of the environment (MJX model, reference tables, config); its methods are pure."""
 
     def __init__(self, config: EnvConfig, tables: ReferenceTables, mj_model: mujoco.MjModel | None = None):
-        # Before any of its programs is traced: MJX's 18 x 18 factorizations as fused code on CUDA, where
-        # $OMNIMIMIC_FUSED_CHOLESKY asks for it (opt-in until the sweep benchmark says it pays).
-        cholesky.install_if_requested()
         self.config = config
         self.tables = tables
         self.actor_obs_terms = actor_obs_terms(

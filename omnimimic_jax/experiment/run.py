@@ -25,7 +25,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from omnimimic_jax.core import cholesky, provenance, robot
+from omnimimic_jax.core import provenance, robot
 from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.go2 import Go2Env
@@ -278,7 +278,6 @@ class _Run:
         self.session = {
             "commit": provenance.commit(),
             "device": device,
-            "cholesky": cholesky.lowering(),
             "start_iteration": start,
             "target_iterations": self.cfg.iterations,
             "started": datetime.datetime.now().isoformat(timespec="seconds"),
