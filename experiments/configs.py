@@ -4,7 +4,8 @@
 settings (Table I, the config types' defaults) with the ``PAPER_DEPARTURES`` our measurements chose;
 ``paper_literal`` is the paper's settings alone. The baselines and ablations of the paper's Tables II-IV
 (``apex_baseline``, ``ablation_a`` .. ``ablation_d``, ``data_r1`` .. ``data_r3``) change only the fields
-listed in ``VARIANT_CHANGES`` from the full method, so they share its departures. Override
+listed in ``VARIANT_CHANGES`` from the full method, so they share its departures; the tracking policies
+that make tracked labels (``TRACKING_CHANGES``) are built on ``paper_literal`` instead. Override
 any field from the command line with ``--set dotted.key=value`` (e.g. ``--set
 env.command.uniform_commands=1``, ``--set learner.ppo.learning_rate=5e-4``); unknown keys and ill-typed
 values are refused with the valid keys.
@@ -102,10 +103,12 @@ VARIANT_CHANGES = {
 
 
 # Tracking policies for tracked forward labels (omnimimic_jax/tracking/tracked_seeds.py), one per
-# source clip: the forward clip only, commands = the reference's, the reference frame in the
-# observation, the dense actor, APEX's faster prior decay (the policy is recorded without it), no labels
-# used (physical residual and physics reward off), nominal dynamics (no randomization, pushes or
-# observation noise): the recorded forces and torques are the nominal robot's.
+# source clip, built on the paper's settings (paper_literal), not the full method's: they make labels,
+# so the lateral departures (PAPER_DEPARTURES) do not reach them. The forward clip only, commands = the
+# reference's, the reference frame in the observation, the dense actor, APEX's faster prior decay (the
+# policy is recorded without it), no labels used (physical residual and physics reward off), nominal
+# dynamics (no randomization, pushes or observation noise): the recorded forces and torques are the
+# nominal robot's.
 def _tracking(gait: str) -> dict:
     return {
         "env.gaits": (gait,),
@@ -130,14 +133,14 @@ def _tracking(gait: str) -> dict:
 
 
 TRACKING_GAITS = ("trot", "pace", "canter", "pronk")
-VARIANT_CHANGES |= {f"tracking_{gait}": _tracking(gait) for gait in TRACKING_GAITS}
+TRACKING_CHANGES = {f"tracking_{gait}": _tracking(gait) for gait in TRACKING_GAITS}
 
 
-def _variant(name: str):
+def _variant(name: str, base=full_method, changes: dict = VARIANT_CHANGES, of: str = "The full method"):
     def make() -> ExperimentConfig:
-        return replace_fields(full_method(), name=name, **VARIANT_CHANGES[name])
+        return replace_fields(base(), name=name, **changes[name])
 
-    make.__doc__ = f"The full method with {VARIANT_CHANGES[name]}."
+    make.__doc__ = f"{of} with {changes[name]}."
     return make
 
 
@@ -146,6 +149,10 @@ EXPERIMENTS = {
     "ablation_d": lambda: dataclasses.replace(full_method(), name="ablation_d"),  # D = the full method
     "data_r3": lambda: dataclasses.replace(full_method(), name="data_r3"),  # R3 = the full method
     **{name: _variant(name) for name in VARIANT_CHANGES},
+    **{
+        name: _variant(name, paper_literal, TRACKING_CHANGES, "The paper's settings")
+        for name in TRACKING_CHANGES
+    },
 }
 
 

@@ -28,10 +28,12 @@ def _flat(tree, prefix=""):
 
 @pytest.mark.parametrize("name", sorted(configs.EXPERIMENTS))
 def test_each_variant_changes_only_its_named_fields(name):
-    full = _flat(configs.to_dict(configs.full_method()))
+    """Against the full method, or for the tracking policies (they make labels) the paper's settings."""
+    tracking = name in configs.TRACKING_CHANGES
+    full = _flat(configs.to_dict(configs.paper_literal() if tracking else configs.full_method()))
     variant = _flat(configs.to_dict(configs.get(name)))
     changed = {k for k in full if full[k] != variant[k]}
-    expected = dict(configs.VARIANT_CHANGES.get(name, {}))
+    expected = dict((configs.TRACKING_CHANGES if tracking else configs.VARIANT_CHANGES).get(name, {}))
     if name != "trot_pace_canter_pronk":
         expected["name"] = name
     assert changed == set(expected), name

@@ -496,7 +496,7 @@ def test_the_full_budget_check_changes_one_thing_each_from_the_decay_099_run(tmp
     assert {c.policy_history_every for c in cfgs} == {400}  # what it keeps, not what it trains
     assert {c.checkpoint_every for c in cfgs} == {200}  # the same: half the saves a call pays for
     # Against the decay-0.99 run (the full method with that one override), each differs in one field.
-    base = configs.requested("trot_pace_canter_pronk", ["env.guidance.decay_base=0.99"], num_envs=4096)
+    base = configs.requested("paper_literal", ["env.guidance.decay_base=0.99"], num_envs=4096)
     for cfg, changed in zip(cfgs, ("sigmas", "guidance"), strict=True):
         assert cfg.learner == base.learner
         assert [
@@ -520,7 +520,7 @@ def test_the_floor_pair_changes_one_thing_each_from_the_pairs_floor_run(tmp_path
     }
     assert {c.env.sigmas.lin_vel_tracking_wide for c in cfgs} == {0.0}
     floor = ["env.guidance.decay_base=0.99", "env.guidance.decay_floor=0.3"]
-    base = configs.requested("trot_pace_canter_pronk", floor, num_envs=4096)
+    base = configs.requested("paper_literal", floor, num_envs=4096)
     for cfg, changed in zip(cfgs, ("guidance", "command"), strict=True):
         assert cfg.learner == base.learner
         fields = dataclasses.fields(cfg.env)
@@ -540,7 +540,7 @@ def test_the_cadence_pair_changes_one_thing_each_from_both_gates(tmp_path):
         "env.command.expansion_gate=0.6",
         "env.guidance.command_gate=1.0",
     ]
-    base = configs.requested("trot_pace_canter_pronk", both_gates, num_envs=4096)
+    base = configs.requested("paper_literal", both_gates, num_envs=4096)
     for cfg, changed in zip(cfgs, ("env.guidance.command_gate", "env.guidance.decay_floor"), strict=True):
         assert (cfg.num_envs, cfg.iterations) == (base.num_envs, base.iterations) == (4096, 2400)
         differ = {d[0] for d in configs.config_differences(cfg, base)}
@@ -553,10 +553,11 @@ def test_the_clock_pair_adds_the_clock_to_both_command_gate_settings(tmp_path):
     cfgs = [v["config"] for v in sweep_of("lateral_clock_pair.sh", tmp_path)]
     assert [c.env.guidance.decay_floor for c in cfgs] == [0.3, 0.5]
     assert all(c.env.actor_clip_clock for c in cfgs)
+    assert {c.env.imitation_command_gate for c in cfgs} == {0.0}  # what ran, whatever the default becomes
     assert {(c.seed, c.policy_history_every, c.checkpoint_every) for c in cfgs} == {(0, 400, 200)}
     for cfg in cfgs:
         clockless = configs.requested(
-            "trot_pace_canter_pronk",
+            "paper_literal",
             [
                 "env.guidance.decay_base=0.99",
                 f"env.guidance.decay_floor={cfg.env.guidance.decay_floor}",

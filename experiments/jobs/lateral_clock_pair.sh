@@ -38,11 +38,13 @@
 #
 #   experiments/jobs/lateral_clock_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 #   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)
-set -u
+# Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran, with
+# the clock: trot_pace_canter_pronk_clock), so the record repeats what ran
+# whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
 limit=${1:?usage: lateral_clock_pair.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_clock_pair.sh LIMIT_S RUNS_DIR}
 shift 2
-exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk_clock --num-envs 4096 \
+exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" paper_literal --num-envs 4096 --set env.actor_clip_clock=true \
   --iterations 2400 --set env.guidance.decay_base=0.99 --set env.command.expansion_gate=0.6 \
   --set env.guidance.command_gate=1.0 --set policy_history_every=400 --set checkpoint_every=200 \
   --vary 'env.guidance.decay_floor=0.3,0.5' "$@"

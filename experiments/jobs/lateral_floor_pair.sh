@@ -44,11 +44,12 @@
 # scarce); this job stays for a session that can chain its two calls on one warm machine.
 #
 #   experiments/jobs/lateral_floor_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
-set -u
+# Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran), so
+# the record repeats what ran whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
 limit=${1:?usage: lateral_floor_pair.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_floor_pair.sh LIMIT_S RUNS_DIR}
 shift 2
-exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
+exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" paper_literal --num-envs 4096 --iterations 2400 \
   --set env.guidance.decay_base=0.99 --set env.guidance.decay_floor=0.3 --set policy_history_every=400 \
   --set checkpoint_every=200 --vary 'env.guidance.command_gate=1.0,0.0' \
   --vary 'env.command.expansion_gate=0.0,0.6' "$@"

@@ -46,11 +46,12 @@
 #   Stop 64 (2026-12-24) got no machine in 13 tries, and each refusal cost 15-180 s of the session's 1800.
 #
 #   experiments/jobs/lateral_full_budget.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
-set -u
+# Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran), so
+# the record repeats what ran whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
 limit=${1:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 shift 2
-exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
+exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" paper_literal --num-envs 4096 --iterations 2400 \
   --set env.guidance.decay_base=0.99 --set policy_history_every=400 --set checkpoint_every=200 \
   --vary 'env.sigmas.lin_vel_tracking_wide=1.0,0.0' \
   --vary 'env.guidance.decay_floor=0.0,0.3' \

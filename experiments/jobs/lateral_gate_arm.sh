@@ -17,7 +17,8 @@
 #
 #   experiments/jobs/lateral_gate_arm.sh BUDGET_S RUNS_DIR   (ARM=expansion_gate, command_gate or both;
 #   SEED, default 0; what gpu_queue.sh takes: OUT, STATE_DIR, PYTHON; the call's timeout >= BUDGET_S + 30)
-set -u
+# Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran), so
+# the record repeats what ran whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
 budget=${1:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
 runs=${2:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
 case "${ARM:-expansion_gate}" in
@@ -27,7 +28,7 @@ case "${ARM:-expansion_gate}" in
   *) echo "lateral_gate_arm.sh: ARM=$ARM: expected expansion_gate, command_gate or both" >&2; exit 2 ;;
 esac
 case "${SEED:-0}" in *[!0-9]* | "") echo "lateral_gate_arm.sh: SEED=$SEED: expected an integer" >&2; exit 2 ;; esac
-export TRACKING="" PROTOCOLS="" EXPERIMENTS=trot_pace_canter_pronk
+export TRACKING="" PROTOCOLS="" EXPERIMENTS=paper_literal
 export TRAIN_ARGS="--num-envs 4096 --iterations 2400 --seed ${SEED:-0} --set env.guidance.decay_base=0.99
   --set env.guidance.decay_floor=0.3 $arm --set policy_history_every=400 --set checkpoint_every=200"
 exec "$(dirname "$0")/gpu_queue.sh" "$budget" "$runs"

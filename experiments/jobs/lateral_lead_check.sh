@@ -20,11 +20,12 @@
 # exports that come back (the GPU machines have no OpenGL for the filmstrips).
 #
 #   experiments/jobs/lateral_lead_check.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
-set -u
+# Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran), so
+# the record repeats what ran whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
 limit=${1:?usage: lateral_lead_check.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_lead_check.sh LIMIT_S RUNS_DIR}
 shift 2
-exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 600 \
+exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" paper_literal --num-envs 4096 --iterations 600 \
   --vary 'learner.ppo.group_weights=(0.5,0.5),(0.5,0.5),(0.5,0.5),(0,1)' \
   --vary 'env.guidance.enabled=true,true,true,false' \
   --vary 'env.physics_reward.enabled=true,true,true,false' \

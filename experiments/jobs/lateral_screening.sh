@@ -28,12 +28,13 @@
 #   [CURRICULUM=I_c] experiments/jobs/lateral_screening.sh LIMIT_S RUNS_DIR [more experiments.sweep
 #   options: a later --num-envs or --iterations overrides the default budget, for all variants alike;
 #   CURRICULUM, default 2000, is DOCE's I_c of every variant but the task-only one]
-set -u
+# Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran), so
+# the record repeats what ran whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
 limit=${1:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
 shift 2
 c=${CURRICULUM:-2000}
-exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 2048 --iterations 600 \
+exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" paper_literal --num-envs 2048 --iterations 600 \
   --vary 'learner.ppo.group_weights=(0.5,0.5),(0,1),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5),(0.5,0.5)' \
   --vary 'env.guidance.enabled=true,false,true,true,true,true,true,true' \
   --vary 'env.physics_reward.enabled=true,false,true,true,true,true,true,true' \
