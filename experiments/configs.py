@@ -30,10 +30,39 @@ from omnimimic_jax.experiment.config import (  # noqa: F401 - the config type an
     valid_keys,
 )
 
-# Where the full method departs from the paper's literal settings: dotted key -> our value, each with
-# its measured effect here and in the README's "Departures from the paper" (issue #43). None so far:
-# the departures wait for a full-budget run that beats the paper's setting on the same commit.
-PAPER_DEPARTURES: dict = {}
+# Where the full method departs from the paper's literal settings (issue #43): dotted key -> our value.
+# With the paper's settings our policy does not step sideways (assets/policies at dd99fbe: Grid-9^3 0.628,
+# vy agreement 58 %); with these it does, on two seeds (full budget, one H100, 0a9c16e / 7a49ac9):
+# Grid-9^3 0.177 / 0.177 (paper 0.288), grid agreement vx / vy / wz 90.4 / 91.2 / 87.8 and 91.2 / 91.5 /
+# 86.9 %, q / h / x_ee 0.166 / 0.023 / 0.035 and 0.178 / 0.024 / 0.038 (paper 0.263 / 0.036 / 0.057),
+# qualitative 8/8. Each was added by a controlled full-budget pair, one change against the run before it
+# (artifacts/diagnostics/lateral/README.md); paper_literal keeps the paper's value of each.
+PAPER_DEPARTURES: dict = {
+    # APEX's own prior decay, d_t = 0.99^(n_t / 100) (0.09 at 2,400, where the paper's 0.998 leaves 0.32):
+    # alone it follows the whole box in trot, pace and canter (Grid-9^3 0.628 -> 0.258, qualitative 8/8).
+    "env.guidance.decay_base": 0.99,
+    # d_t decays toward 0.5, not 0: the prior keeps each clip's cadence (pronk hops at its clip's 0.50 s,
+    # correlation +0.57 / +0.73 against -0.13 / -0.31 without a floor; Grid-9^3 0.183 with both gates).
+    "env.guidance.decay_floor": 0.5,
+    # DOCE expands each gait and clip direction only in iterations where its planar gain reaches 0.6, as
+    # legged_gym's curriculum grows a range only while it is tracked: the forward clips keep their
+    # lateral range instead of being carried past what they follow.
+    "env.command.expansion_gate": 0.6,
+    # The guidance torque is weighted by Eq. 2's command compatibility g_cmd, so the clip's prior does
+    # not hold a forward gait on the commands it cannot serve. With the expansion gate it turns the floor
+    # run's forward trot from 0.04 of a 1 m/s lateral command (qualitative 0/8) to 1.09 (8/8); at 0.5
+    # forward trot and pronk fall back to 0.11.
+    "env.guidance.command_gate": 1.0,
+    # The actor sees its clip's cycle progress (sin / cos; the export carries each gait's stride period):
+    # every gait strides on its clip's clock (trot |lag| <= 0.024 s), q / x_ee 0.263 / 0.061 -> 0.143 /
+    # 0.030, but alone it loses the sideways steps (Grid-9^3 0.183 -> 0.451, qualitative 4/8).
+    "env.actor_clip_clock": True,
+    # The joint and feet imitation terms are scaled by 1 - 0.5 (1 - g_cmd): they no longer penalize a
+    # forward clip's sideways step at full weight, which gives back what the clock lost (Grid-9^3 0.451 ->
+    # 0.177, qualitative 8/8) at q / x_ee 0.166 / 0.035; at 1 (not 0.5) tracking is better still (0.120,
+    # >= 90 % on every axis) and fidelity worse (0.217 / 0.047; reversed trot off its clock).
+    "env.imitation_command_gate": 0.5,
+}
 
 
 def paper_literal() -> ExperimentConfig:
@@ -72,10 +101,6 @@ VARIANT_CHANGES = {
         "learner.style_reward": "amp",
         "iterations": 10_000,
     },
-    # Not in the paper: the full method with APEX's own prior decay d_t = 0.99^(n_t/100) (the paper's
-    # 0.998 leaves d_t = 0.32 at iteration 2400). A 600-iteration diagnostic with it stepped sideways where
-    # the full-budget paper-setting run does not (artifacts/diagnostics/prior_decay_099).
-    "trot_pace_canter_pronk_fast_prior": {"env.guidance.decay_base": 0.99},
     # Not in the paper: the upper bound of command following in our env and PPO (#43). The style group's
     # advantage is weighted 0 (its critic still trains), no torque guidance, no physics reward, commands
     # uniform over the full box from the first iteration: nothing competes with the task group.
@@ -89,11 +114,6 @@ VARIANT_CHANGES = {
     # 52 = 49 + 3, noise 0.1 m/s), as legged_gym's and MuJoCo Playground's joystick policies do; the
     # paper's actor cannot sense a lateral velocity, so it can follow c_y only open loop (#43).
     "trot_pace_canter_pronk_lin_vel_obs": {"env.actor_base_lin_vel": True},
-    # Not in the paper: the full method whose actor also sees a clock, the reference's cycle progress
-    # (observation 51 = 49 + 2; at deployment the clock runs at each gait's mean stride), so that a gait's
-    # cadence can lock to its clip's instead of running free (#43: pronk's hop drifted to 0.48 s against
-    # the clip's 0.50 under the command gate; the paper's actor observes no phase).
-    "trot_pace_canter_pronk_clock": {"env.actor_clip_clock": True},
     # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
     "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
     "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},

@@ -4,7 +4,9 @@ full method, the APEX baseline and a tracking config, reduced to numbers a refac
 ``python tests/golden.py BANK_DIR OUT.json`` writes them with the code it imports (first run at commit
 6215463, before the library took over assembly and the env step became stages; again when the PPO KL
 became cancellation-free, ``test_golden.py`` says why); ``test_golden.py`` compares the current code's
-numbers with ``tests/data/golden_runs.json``.
+numbers with ``tests/data/golden_runs.json``. The full method's run with its departures
+(``trot_pace_canter_pronk`` since #43 settled its default) was added then; the first three are the
+paper's settings, as first recorded (``PAPER_BASED``).
 """
 
 from __future__ import annotations
@@ -16,7 +18,12 @@ import sys
 import jax
 import numpy as np
 
-GOLDEN_EXPERIMENTS = ("trot_pace_canter_pronk", "apex_baseline", "tracking_trot")
+GOLDEN_EXPERIMENTS = ("paper_literal", "apex_baseline", "tracking_trot", "trot_pace_canter_pronk")
+# Recorded with the paper's settings, before the full method had departures (PAPER_DEPARTURES, #43): these
+# are built on paper_literal, as they were (the full method's run is now paper_literal's; apex_baseline
+# is paper_literal with its VARIANT_CHANGES), so a new departure does not move them. The full method with
+# its departures (the clock, the gates) was recorded when they came, at its own name.
+PAPER_BASED = ("paper_literal", "apex_baseline", "tracking_trot")
 ITERATIONS = 3
 METRICS = (
     "style_reward",
@@ -41,7 +48,12 @@ def golden_run(name: str, bank_dir: str) -> dict:
     """Metrics of every iteration and per-leaf sums of the final parameters of ``name`` (4 envs)."""
     from experiments import configs
 
-    cfg = dataclasses.replace(configs.get(name), num_envs=4, bank_dir=bank_dir, seed=0)
+    if name in PAPER_BASED:
+        changes = {**configs.VARIANT_CHANGES, **getattr(configs, "TRACKING_CHANGES", {})}.get(name, {})
+        cfg = configs.replace_fields(configs.paper_literal(), **changes)
+    else:
+        cfg = configs.get(name)
+    cfg = dataclasses.replace(cfg, num_envs=4, bank_dir=bank_dir, seed=0)
     trainer = _build_trainer(cfg)
     state = trainer.init(jax.random.PRNGKey(0))
     metrics = []

@@ -160,13 +160,13 @@ def test_native_mujoco_keeps_the_clock_from_zero(tmp_path):
     assert sim.cycle_progress == 0.0
 
 
-def test_the_named_experiment_trains_and_exports_with_it(bank_dir, tmp_path):
+def test_the_full_method_trains_and_exports_with_it(bank_dir, tmp_path):
     """4 envs, one iteration, the mirror loss on: the actor has 51 inputs, the iteration runs finite, and
     the export carries each gait's stride period from the run's own tables."""
     from omnimimic_jax.experiment.run import build_trainer, export_policy
 
     cfg = configs.requested(
-        "trot_pace_canter_pronk_clock", ["learner.ppo.mirror_coef=0.1"], num_envs=4, bank_dir=str(bank_dir)
+        "trot_pace_canter_pronk", ["learner.ppo.mirror_coef=0.1"], num_envs=4, bank_dir=str(bank_dir)
     )
     trainer = build_trainer(cfg)
     state = trainer.init(jax.random.PRNGKey(0))

@@ -84,7 +84,7 @@ def test_the_env_builds_it_from_the_state_and_leaves_the_critic_as_it_was(lin_ve
 
 def test_the_deployment_actor_needs_it_and_builds_the_envs_observation(lin_vel_env, tmp_path):
     _, state = lin_vel_env
-    cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), ["env.actor_base_lin_vel=true"])
+    cfg = configs.apply_overrides(configs.get("paper_literal"), ["env.actor_base_lin_vel=true"])
     desc = export_format.policy_description(configs.to_dict(cfg), iteration=1, commit="test")
     assert desc["observation"]["size"] == 52
     assert [t["name"] for t in desc["observation"]["terms"]][-2:] == ["base_lin_vel", "gait_one_hot"]
@@ -107,7 +107,8 @@ def test_the_deployment_actor_needs_it_and_builds_the_envs_observation(lin_vel_e
 
 def test_the_named_experiment_trains_with_it_and_its_mirror_loss(bank_dir):
     """``trot_pace_canter_pronk_lin_vel_obs`` (4 envs, one iteration, with the mirror loss, which reflects
-    the 52-entry observation): the actor is built for 52 inputs, and the iteration runs finite."""
+    the observation): the full method's 51 entries (the clip clock is one of its departures) and the 3 of
+    the velocity, so the actor is built for 54 inputs, and the iteration runs finite."""
     from omnimimic_jax.experiment.run import build_trainer
 
     cfg = configs.requested(
@@ -118,7 +119,8 @@ def test_the_named_experiment_trains_with_it_and_its_mirror_loss(bank_dir):
     )
     trainer = build_trainer(cfg)
     state = trainer.init(jax.random.PRNGKey(0))
-    assert state.env_state.obs.shape == (4, 52) and state.actor_stats.mean.shape == (52,)
+    assert cfg.env.actor_clip_clock
+    assert state.env_state.obs.shape == (4, 54) and state.actor_stats.mean.shape == (54,)
     state, metrics = trainer.train_iteration(state)
     assert int(state.iteration) == 1 and np.isfinite(float(metrics.mirror_loss))
     assert float(metrics.mirror_loss) > 0.0  # the reflected observations reach the actor
@@ -128,7 +130,7 @@ def test_native_mujoco_gives_a_velocity_observing_policy_its_velocity(tmp_path):
     """sim2sim / play: the native loop observes the base velocity in the base frame for such a policy."""
     from omnimimic_jax.policy.native import NativeSim
 
-    cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), ["env.actor_base_lin_vel=true"])
+    cfg = configs.apply_overrides(configs.get("paper_literal"), ["env.actor_base_lin_vel=true"])
     desc = export_format.policy_description(configs.to_dict(cfg), iteration=1, commit="test")
     params = networks.make_actor("smp").init(jax.random.PRNGKey(1), jnp.zeros((1, 52)))
     export_format.write_export(tmp_path, params, np.zeros(52), np.ones(52), np.zeros(12), desc)

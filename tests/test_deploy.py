@@ -28,7 +28,7 @@ def test_numpy_actor_matches_the_jax_actor(tmp_path, kind):
         var=jnp.exp(jax.random.normal(k4, (ACTOR_OBS_SIZE,))),
         count=jnp.asarray(10.0),
     )
-    cfg = configs.apply_overrides(configs.get("trot_pace_canter_pronk"), [f"learner.actor={kind}"])
+    cfg = configs.apply_overrides(configs.get("paper_literal"), [f"learner.actor={kind}"])
     desc = export_format.policy_description(configs.to_dict(cfg), iteration=1, commit="test")
     export_format.write_export(tmp_path, params, stats.mean, stats.var, jnp.zeros(12), desc)
     policy = NumpyPolicy.load(tmp_path)
@@ -42,7 +42,7 @@ def test_numpy_actor_matches_the_jax_actor(tmp_path, kind):
 def test_observation_targets_and_torque(tmp_path):
     actor = networks.make_actor("smp")
     params = actor.init(jax.random.PRNGKey(0), jnp.zeros((1, ACTOR_OBS_SIZE)))
-    desc = export_format.policy_description(configs.to_dict(configs.get("trot_pace_canter_pronk")), 1, "test")
+    desc = export_format.policy_description(configs.to_dict(configs.get("paper_literal")), 1, "test")
     export_format.write_export(tmp_path, params, np.zeros(49), np.ones(49), np.zeros(12), desc)
     policy = NumpyPolicy.load(tmp_path)
     q = robot.DEFAULT_JOINT_POS + 0.1

@@ -12,7 +12,7 @@ from omnimimic_jax.policy import export_format
 
 
 def _write(tmp_path, actor="smp"):
-    base = configs.get("trot_pace_canter_pronk")
+    base = configs.get("paper_literal")  # the paper's 49-entry observation
     cfg = configs.to_dict(configs.apply_overrides(base, [f"learner.actor={actor}"]))
     params = {"params": {"gate": {"kernel": np.eye(4), "bias": np.zeros(4)}, "Dense_0": {"bias": np.ones(3)}}}
     desc = export_format.policy_description(cfg, iteration=7, commit="abc1234")

@@ -602,9 +602,9 @@ def test_the_imitation_gate_seeds_repeat_the_pairs_v0_on_seeds_1_and_2(tmp_path)
 
 
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):
-    vary = ["--vary", "env.guidance.decay_base=0.998,0.99", "--runs-dir", str(tmp_path), "--dry-run"]
+    vary = ["--vary", "env.guidance.decay_base=0.99,0.995", "--runs-dir", str(tmp_path), "--dry-run"]
     listed = sweep.main(["trot_pace_canter_pronk", *vary])["variants"]
-    assert [v["label"] for v in listed] == ["v0_base", "v1_decay_base-0.99"]
+    assert [v["label"] for v in listed] == ["v0_base", "v1_decay_base-0.995"]  # the full method's is 0.99
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(SystemExit, match="unknown key"):
         sweep.main(["trot_pace_canter_pronk", "--vary", "env.no_such_key=1,2", "--dry-run"])

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from experiments import ship
+from experiments import configs, ship
 from omnimimic_jax.core import robot
 
 SHIPPED = robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk"
@@ -18,13 +18,15 @@ ARTIFACTS = robot.ASSET_DIR.parents[1] / "artifacts" / "trot_pace_canter_pronk"
 
 
 def _run(tmp_path: Path, **config_changes) -> Path:
-    """A finished run directory of the shipped policy's run (its export, config and evaluation), as a
-    sweep variant's would be: metrics.jsonl plain, a grid chunk beside the results."""
+    """A finished run directory of the shipped policy's run (its export and evaluation), as a sweep
+    variant's would be: metrics.jsonl plain, a grid chunk beside the results. Its config is the full
+    method's as configs.py defines it now (the shipped export may predate a departure; ship reads the
+    config, not the export's layout)."""
     run = tmp_path / "runs" / "v0_base"
     (run / "policy").mkdir(parents=True)
     for name in ("policy.json", "policy.npz"):
         shutil.copy(SHIPPED / name, run / "policy" / name)
-    config = json.loads((SHIPPED / "config.json").read_text())
+    config = configs.to_dict(configs.get("trot_pace_canter_pronk"))
     for dotted, value in config_changes.items():
         *path, leaf = dotted.split("__")
         node = config
@@ -72,9 +74,10 @@ def test_a_run_that_is_not_the_experiments_is_refused_by_field(tmp_path):
     """Trained settings must be the experiment's as configs.py defines it; what a run keeps need not."""
     kept_more = _run(tmp_path / "a", policy_history_every=400, checkpoint_every=200)
     assert _ship(kept_more, tmp_path / "a", "--dry-run")["name"] == "trot_pace_canter_pronk"
-    other = _run(tmp_path / "b", env__guidance__decay_base=0.99)
+    other = _run(tmp_path / "b", env__guidance__decay_base=0.95)
+    decay = configs.get("trot_pace_canter_pronk").env.guidance.decay_base
     with pytest.raises(
-        SystemExit, match=r"env.guidance.decay_base \(run: 0.99, trot_pace_canter_pronk: 0.998\)"
+        SystemExit, match=rf"env.guidance.decay_base \(run: 0.95, trot_pace_canter_pronk: {decay}\)"
     ):
         _ship(other, tmp_path / "b", "--dry-run")
     with pytest.raises(SystemExit, match=r"not apex_baseline's config"):

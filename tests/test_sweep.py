@@ -27,7 +27,8 @@ from omnimimic_jax.experiment.run import RunError
 from omnimimic_jax.learn.checkpoint import latest_run
 from omnimimic_jax.policy import export_format
 
-NAME = "trot_pace_canter_pronk"
+# The paper's settings: the variants below vary the prior decay around its 0.998 (the full method's is 0.99).
+NAME = "paper_literal"
 
 
 def _common(bank_dir, runs_dir, iterations=2):

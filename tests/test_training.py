@@ -32,7 +32,7 @@ def _final_state(run_dir):
     trainer = run_lib.build_trainer(cfg)
     like = trainer.init(np.zeros(2, dtype=np.uint32))
     state, saved_cfg = RunCheckpoints(run_dir / "checkpoints").restore(like)
-    assert saved_cfg["name"] == "trot_pace_canter_pronk"
+    assert saved_cfg["name"] == cfg.name  # the config saved beside the checkpoint is the run's
     return state
 
 
@@ -187,8 +187,9 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
     import jax
 
     common = ["--num-envs", "8", "--bank", str(bank_dir), "--runs-dir", str(tmp_path)]
-    train.main(["trot_pace_canter_pronk", *common, "--iterations", "2", "--set", "checkpoint_every=2"])
-    (run,) = (tmp_path / "trot_pace_canter_pronk").iterdir()
+    # The paper's settings: DOCE ungated (the full method gates its expansion; see below).
+    train.main(["paper_literal", *common, "--iterations", "2", "--set", "checkpoint_every=2"])
+    (run,) = (tmp_path / "paper_literal").iterdir()
     saved = _final_state(run)
     carried = tmp_path / "carried"
     carried.mkdir()
@@ -222,7 +223,7 @@ def test_portable_state_continues_a_run_on_another_machine(tmp_path, bank_dir, c
         np.savez(older, **{k: npz[k] for k in npz.files if k != ".expansion"})
     np.testing.assert_array_equal(np.asarray(read_portable(older, fresh).expansion), np.full((4, 2), 2.0))
     capsys.readouterr()
-    last = train.main(["trot_pace_canter_pronk", "--resume", str(carried), "--iterations", "3"])
+    last = train.main(["paper_literal", "--resume", str(carried), "--iterations", "3"])
     assert "from portable.npz" in capsys.readouterr().out and last["iteration"] == 3
     with pytest.raises(ValueError, match="portable state lacks"):
         amp_like = run_lib.build_trainer(
