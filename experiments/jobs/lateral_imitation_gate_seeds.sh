@@ -11,6 +11,10 @@
 # rule: the default follows seed 1, and a miss of seed 2 is stated with it.
 #   0 seed 1
 #   1 seed 2
+# Finished on one H100 at 7a49ac9 (2026-12-25): seed 1 meets every #43 bar (Grid-9^3 0.177, fine-grid
+# estimate vy 92.1 %, q / h / x_ee 0.178 / 0.024 / 0.038, qualitative 8/8, no fall in native MuJoCo), so
+# the setting is the full method's default (PAPER_DEPARTURES); seed 2 gives Grid-9^3 0.170. Results in
+# artifacts/diagnostics/lateral/imitation_gate_seeds/.
 #
 #   experiments/jobs/lateral_imitation_gate_seeds.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 #   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)
