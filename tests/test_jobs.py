@@ -446,6 +446,16 @@ def sweep_of(script: str, tmp_path: Path, *args: str, **env: str) -> list:
     return sweep.main([name, *options, "--dry-run"])["variants"]
 
 
+def test_every_job_script_stops_on_an_unset_variable():
+    """Each runnable script (a shebang; compile_cache.sh is sourced) sets -u before its first command, so a
+    misspelt variable costs an error, not a GPU call run with an empty value."""
+    scripts = [p for p in sorted(JOBS.glob("*.sh")) if p.read_text().startswith("#!")]
+    assert len(scripts) >= 16
+    for script in scripts:
+        code = [line for line in script.read_text().splitlines() if line and not line.startswith("#")]
+        assert code[0] in ("set -u", "set -eu"), f"{script.name}: first command {code[0]!r}"
+
+
 def test_the_lateral_screening_builds_its_eight_variants(tmp_path):
     variants = sweep_of("lateral_screening.sh", tmp_path, "--num-envs", "1536", CURRICULUM="600")
     cfgs = [v["config"] for v in variants]

@@ -48,6 +48,7 @@
 #   experiments/jobs/lateral_full_budget.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 # Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran), so
 # the record repeats what ran whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
+set -u
 limit=${1:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_full_budget.sh LIMIT_S RUNS_DIR}
 shift 2

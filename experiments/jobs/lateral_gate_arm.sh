@@ -19,6 +19,7 @@
 #   SEED, default 0; what gpu_queue.sh takes: OUT, STATE_DIR, PYTHON; the call's timeout >= BUDGET_S + 30)
 # Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran), so
 # the record repeats what ran whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
+set -u
 budget=${1:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
 runs=${2:?usage: lateral_gate_arm.sh BUDGET_S RUNS_DIR}
 case "${ARM:-expansion_gate}" in

@@ -19,8 +19,9 @@
 #   experiments/jobs/lateral_imitation_gate_seeds.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 #   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)
 # Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran, with
-# the clock: trot_pace_canter_pronk_clock), so the record repeats what ran
-# whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
+# the clock: trot_pace_canter_pronk_clock), so the record repeats what ran whatever PAPER_DEPARTURES
+# (experiments/configs.py) makes the default.
+set -u
 limit=${1:?usage: lateral_imitation_gate_seeds.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_imitation_gate_seeds.sh LIMIT_S RUNS_DIR}
 shift 2

@@ -30,6 +30,7 @@
 #   CURRICULUM, default 2000, is DOCE's I_c of every variant but the task-only one]
 # Its base is paper_literal (the paper's settings, which trot_pace_canter_pronk was when this ran), so
 # the record repeats what ran whatever PAPER_DEPARTURES (experiments/configs.py) makes the default.
+set -u
 limit=${1:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: lateral_screening.sh LIMIT_S RUNS_DIR}
 shift 2
