@@ -11,7 +11,10 @@ the run (experiment, policy iteration, seed, policy commit), the device and comm
 of every row, the policy's path and the results file read, and a mark where the reference protocol's
 Force / Load / TD targets were not the common R3 labels. A run trained on fewer iterations or envs
 than its named experiment's config is marked "reduced budget" in its row and under the table, and a
-table whose rows of ours depart from their experiments' budgets unequally says so.
+table whose rows of ours depart from their experiments' budgets unequally says so. A run whose saved
+``config.json`` (beside its EVAL_DIR, or in it) trains other settings than its named experiment's
+config now (e.g. one made before ``PAPER_DEPARTURES`` changed the default) is marked "other settings",
+and the fields are listed under the table. Two results of one experiment are refused.
 """
 
 from __future__ import annotations
@@ -22,12 +25,14 @@ import json
 from pathlib import Path
 
 from experiments import cli, configs
+from experiments.ship import NOT_TRAINED
 from omnimimic_jax.evaluation import paper as published
 from omnimimic_jax.evaluation.reference_protocol import FORCE_SAMPLE, RMSE_POOLING
 from omnimimic_jax.experiment.config import COMMON_LABEL_VARIANT
 
 FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
 RESULTS_FILE = "results_file"  # the key main() adds to each results.json it reads: the file's path
+RUN_CONFIG = "run_config"  # the key main() adds where it found the run's config.json: that dict
 TABLE2_ROWS = {"AMP": ("amp_baseline",), "APEX": ("apex_baseline", "ablation_a"), "OmniMimic": FULL}
 TABLE3_PAPER = {
     "A": (0.2841, 0.0394, 0.0657, 0.2442, 0.7814),
@@ -161,10 +166,40 @@ def budget_note(results: dict) -> str | None:
     return None if departure is None else ": ".join(departure)
 
 
+# Fields compared by budget_departure (budget), or that name the run, not what it trains.
+NOT_SETTINGS = (*NOT_TRAINED, "name", "iterations", "num_envs")
+
+
+def settings_departure(results: dict) -> list[tuple[str, object, object]]:
+    """(dotted key, the run's value, the named experiment's value now) for every trained setting where the
+    run's saved config (``RUN_CONFIG``) departs from its named experiment's config; [] for a custom
+    experiment or a run whose config was not found."""
+    named = named_config(results["experiment"])
+    saved = results.get(RUN_CONFIG)
+    if named is None or saved is None:
+        return []
+    differ = configs.config_differences(configs.from_dict(saved), named)
+    return [d for d in differ if d[0] not in NOT_SETTINGS]
+
+
+def settings_note(results: dict) -> str | None:
+    """The departure of :func:`settings_departure` as one phrase, or None."""
+    differ = settings_departure(results)
+    if not differ:
+        return None
+    shown = ", ".join(f"{key} {ours!r} (now {now!r})" for key, ours, now in differ)
+    return f"other settings than `{results['experiment']}` has now: {shown}"
+
+
 def ours_label(label: str, results: dict | None) -> str:
-    """The row label of ours: ``X (ours)``, or ``X (ours, reduced budget)`` for a run marked so."""
-    departure = None if results is None else budget_departure(results)
-    return f"{label} (ours)" if departure is None else f"{label} (ours, {departure[0]})"
+    """The row label of ours: ``X (ours)``, or ``X (ours, reduced budget, other settings)`` for a run
+    marked so."""
+    marks = []
+    if results is not None:
+        departure = budget_departure(results)
+        marks += [] if departure is None else [departure[0]]
+        marks += ["other settings"] if settings_departure(results) else []
+    return f"{label} ({', '.join(['ours', *marks])})"
 
 
 def budget_lines(used: list[tuple[str, dict | None]]) -> list[str]:
@@ -198,6 +233,8 @@ def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
         if "reference" in r:
             evaluated += "".join(f"; {mark}" for mark in reference_marks(r))
         note = budget_note(r)
+        settings = settings_note(r)
+        evaluated += "" if settings is None else f"; **{settings}**"
         lines.append(
             f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "
             f"{r.get('budget_iterations', '?')}-iteration budget"
@@ -248,6 +285,12 @@ def compare(results: list[dict]) -> str:
         if "experiment" not in r:
             where = r.get("policy", "?")
             raise SystemExit(f"{where}: results.json has no 'experiment' (re-run experiments.evaluate)")
+        if r["experiment"] in by_experiment:
+            first = by_experiment[r["experiment"]].get(RESULTS_FILE, "?")
+            raise SystemExit(
+                f"{r.get(RESULTS_FILE, '?')}: a second result of experiment {r['experiment']!r} (the "
+                f"first: {first}); pass one evaluation per experiment"
+            )
         by_experiment[r["experiment"]] = r
     parts = [
         "# Comparison with the paper",
@@ -273,6 +316,15 @@ def compare(results: list[dict]) -> str:
     return "\n".join(parts)
 
 
+def run_config(eval_dir: Path) -> dict:
+    """``{RUN_CONFIG: the run's saved config}`` from ``config.json`` in ``eval_dir`` or beside it (a run
+    or artifact directory holds ``config.json`` and ``evaluation/``); {} where there is none."""
+    for path in (eval_dir / "config.json", eval_dir.parent / "config.json"):
+        if path.is_file():
+            return {RUN_CONFIG: json.loads(path.read_text())}
+    return {}
+
+
 def main(argv: list[str] | None = None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -288,7 +340,7 @@ def main(argv: list[str] | None = None) -> str:
         path = d / "results.json" if d.is_dir() else d
         if not path.is_file():
             raise SystemExit(f"{path}: missing; pass directories written by experiments.evaluate")
-        results.append({**json.loads(path.read_text()), RESULTS_FILE: str(path)})
+        results.append({**json.loads(path.read_text()), RESULTS_FILE: str(path), **run_config(path.parent)})
     text = compare(results)
     if args.out:
         args.out.write_text(text)

@@ -16,7 +16,8 @@ What ``assets/policies/NAME/`` and ``artifacts/NAME/`` hold must be NAME's polic
 
 Then it writes ``POLICIES/NAME/`` (``policy.npz``, ``policy.json``, ``config.json``) and ``ARTIFACTS/NAME/``
 (``config.json``, ``sessions.jsonl``, ``metrics.jsonl.gz``, ``train.log.gz`` where the run has one, and
-``evaluation/`` without the grids' chunks), each folder staged beside its place and renamed into it, so
+``evaluation/`` without the grids' chunks; the config's ``name`` and the results' ``experiment`` are NAME,
+the run's own experiment kept as the results' ``trained_as``), each folder staged beside its place and renamed into it, so
 a folder is whole or absent; an existing NAME is replaced only with ``--replace`` (git keeps the old
 one). Last, unless ``--no-reports``, it runs on the CPU what the shipped folders also hold: the sim-to-sim
 report (``sim2sim.json``, about 4 min), the learning report (curves, contact patterns, about 1 min) and the
@@ -164,6 +165,11 @@ def main(argv: list[str] | None = None) -> dict:
     config = json.dumps(saved | {"name": name}, indent=1).encode()
     policy_files["config.json"] = config
     artifact_files = _artifact_files(run) | {"config.json": config}
+    # Its results name the experiment too (experiments.compare places a row by it), and keep the run's own.
+    results = json.loads((run / "evaluation" / "results.json").read_text())
+    if results.get("experiment") != name:
+        results |= {"experiment": name, "trained_as": results.get("experiment")}
+        artifact_files["evaluation/results.json"] = json.dumps(results, indent=1).encode()
     plan = {"name": name, "policy_dir": policy_dir, "artifacts_dir": artifacts_dir}
     print(f"ship {run} as {name}: {policy_dir}/ ({', '.join(policy_files)}), ", end="")
     print(f"{artifacts_dir}/ ({len(artifact_files)} files)")

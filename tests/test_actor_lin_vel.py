@@ -99,10 +99,13 @@ def test_the_deployment_actor_needs_it_and_builds_the_envs_observation(lin_vel_e
     obs = policy.observation(*sensed, command, "trot", frames.base_linear_velocity(qpos[3:7], qvel))
     np.testing.assert_allclose(obs, np.asarray(state.obs[0]), atol=1e-5)
     assert policy.act(obs).shape == (12,)
-    # The paper's layout (the shipped policy): no velocity asked for, 49 entries, as before.
+    # The shipped policy (the full method): no velocity asked for; the paper's 49 entries and the clip
+    # clock's sin / cos (one of PAPER_DEPARTURES), 51.
     shipped = NumpyPolicy.load(robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk")
     assert not shipped.sees_lin_vel
-    assert shipped.observation(*sensed, command, "trot").shape == (49,)
+    with pytest.raises(ValueError, match=r"'clip_clock'.*pass cycle_progress"):
+        shipped.observation(*sensed, command, "trot")
+    assert shipped.observation(*sensed, command, "trot", cycle_progress=0.25).shape == (51,)
 
 
 def test_the_named_experiment_trains_with_it_and_its_mirror_loss(bank_dir):

@@ -144,3 +144,40 @@ def test_reference_against_other_labels_than_r3_is_marked(tmp_path):
     r["reference"] |= {"label_variant": "R3", "label_bank": "motion_bank/labels"}
     (d / "results.json").write_text(json.dumps(r))
     assert "not the common R3 labels" not in compare.main([str(d)])
+
+
+def _artifact(root, name, config=None):
+    """An artifact directory NAME/ with evaluation/results.json and, given ``config``, NAME/config.json."""
+    (root / name / "evaluation").mkdir(parents=True)
+    (root / name / "evaluation" / "results.json").write_text(json.dumps(_results(name)))
+    if config is not None:
+        (root / name / "config.json").write_text(json.dumps(compare.configs.to_dict(config)))
+    return str(root / name / "evaluation")
+
+
+def test_runs_with_other_settings_than_their_experiment_has_now_are_marked(tmp_path):
+    from experiments import configs
+
+    # apex_baseline as configs.py defines it now, up to what a run keeps and its budget (which the
+    # results' budget_iterations and num_envs mark): no mark.
+    now = configs.replace_fields(configs.get("apex_baseline"), checkpoint_every=7, iterations=300)
+    text = compare.main([_artifact(tmp_path / "now", "apex_baseline", now)])
+    assert "| mean | APEX (ours) |" in text and "other settings" not in text
+    # One trained before the default's departures: the paper's prior decay and no clip clock.
+    before = configs.replace_fields(
+        configs.get("apex_baseline"), **{"env.guidance.decay_base": 0.998, "env.actor_clip_clock": False}
+    )
+    text = compare.main([_artifact(tmp_path / "before", "apex_baseline", before)])
+    assert "| mean | APEX (ours, other settings) |" in text and "| A (ours, other settings) |" in text
+    shown = "other settings than `apex_baseline` has now: env.guidance.decay_base 0.998 (now 0.99), "
+    assert shown + "env.actor_clip_clock False (now True)**" in text
+    # Without a config.json nothing is claimed either way.
+    assert "other settings" not in compare.main([_artifact(tmp_path / "none", "apex_baseline")])
+
+
+def test_two_results_of_one_experiment_are_refused(tmp_path):
+    first, second = _artifact(tmp_path / "a", "data_r1"), _artifact(tmp_path / "b", "data_r1")
+    with pytest.raises(
+        SystemExit, match=r"b/data_r1/evaluation/results.json: a second result of .*'data_r1'"
+    ):
+        compare.main([first, second])

@@ -178,4 +178,7 @@ def test_the_shipped_model_card_is_generated_from_the_results_files():
         policy.relative_to(REPO_ROOT), REPO_ROOT / "artifacts" / "trot_pace_canter_pronk"
     )
     assert card == (policy / "README.md").read_text()
-    assert "## Known limits" in card and "vy agreement 58.0 % on the fine grid, the paper's 86.2 %" in card
+    # The full method (#43's default) meets the paper's Table II mean row and fine-grid agreement.
+    assert "## Known limits\n\n- None found against the paper's numbers." in card
+    assert "51 observations (proprioception, command, gait code, the clip clock (" in card
+    assert "trained as `trot_pace_canter_pronk_clock`" in card

@@ -28,7 +28,8 @@ TRACKING = ("tracking_trot", "tracking_pace", "tracking_canter", "tracking_pronk
 
 # Stands in for python3: -m experiments.runs is the real module; -m experiments.train moves each NAME's
 # latest run (or a new run0) FAKE_STEP iterations on towards FAKE_ITERATIONS, rewriting its config.json,
-# portable.npz and policy export's iteration as a real invocation does, and -m experiments.evaluate
+# portable.npz and policy export's iteration and appending a metrics.jsonl line as a real invocation
+# does, and -m experiments.evaluate
 # writes OUT/results.json.
 FAKE_PYTHON = f"""#!{sys.executable}
 import json, os, sys
@@ -68,6 +69,8 @@ if module == "experiments.train":
         (run / "config.json").write_text(json.dumps({{"name": name, "iterations": target}}))
         np.savez(run / "portable.npz", **{{".iteration": np.int64(done)}})
         export.write_text(json.dumps({{"iteration": done}}))
+        with open(run / "metrics.jsonl", "a") as metrics:
+            metrics.write(json.dumps({{"iteration": done}}) + "\\n")
         print(f"{{name}} it {{done:5d}}/{{target}} | fake")
 elif module == "experiments.evaluate":
     out = Path(rest[rest.index("--out") + 1])
@@ -95,12 +98,10 @@ def queue(tmp_path):
             PYTHONPATH=str(REPO),
             OUT=str(packs),
             FAKE_CALLS=str(calls),
-            FAKE_ITERATIONS="3",
-            FAKE_STEP="2",
             JAX_PLATFORMS="cpu",
             JAX_COMPILATION_CACHE_DIR=f"{runs_dir}_jax_cache",  # each machine its own (none unless made)
-            **extra_env,
         )
+        env |= {"FAKE_ITERATIONS": "3", "FAKE_STEP": "2", **extra_env}
         env.pop("STATE_DIR", None)
         if state_dir is not None:
             env["STATE_DIR"] = str(state_dir)
@@ -136,6 +137,38 @@ def test_queue_brings_the_compile_cache_back_and_a_fresh_machine_starts_from_it(
     assert "restored the compile cache (1 entries)" in out and "restored jax_cache" not in out
     assert (tmp_path / "machine2_jax_cache" / "entry").read_bytes() == b"compiled"
     assert "restored tracking_trot" in out and not (tmp_path / "machine2" / "entry").exists()
+
+
+def test_a_pack_over_the_split_size_comes_in_two_and_a_fresh_machine_joins_them(queue, tmp_path):
+    """A pack over PACK_SPLIT_BYTES (amp_baseline's 14.8 MB state plus its growing metrics would pass the
+    16 MiB a call brings back) is split: NAME.tgz without metrics.jsonl and the log, NAME.metrics.tgz with
+    them. A fresh machine given both restores the run whole and resumes it, its metrics continued; a
+    machine that has the run already keeps its own."""
+    env = {"PROTOCOLS": "", "TRACKING": "", "EXPERIMENTS": "amp_baseline", "FAKE_ITERATIONS": "6"}
+    out, packs = queue(1000, tmp_path / "machine1", PACK_SPLIT_BYTES="1", **env)
+    assert "packed amp_baseline in two" in out
+    assert sorted(p.name for p in packs.glob("*.tgz")) == ["amp_baseline.metrics.tgz", "amp_baseline.tgz"]
+    main = packed_names(packs / "amp_baseline.tgz")
+    assert "amp_baseline/run0/portable.npz" in main and "amp_baseline/run0/config.json" in main
+    assert not any(n.endswith("metrics.jsonl") or n.startswith("logs/") for n in main)
+    assert packed_names(packs / "amp_baseline.metrics.tgz") == {
+        "amp_baseline/run0/metrics.jsonl",
+        "logs/amp_baseline.log",
+    }
+    # A fresh machine joins the two and resumes at 2; under the split size the next pack is one file.
+    out, packs = queue(1000, tmp_path / "machine2", state_dir=packs, **env)
+    assert "restored amp_baseline from" in out and "restored amp_baseline's metrics from" in out
+    metrics = (tmp_path / "machine2/amp_baseline/run0/metrics.jsonl").read_text().splitlines()
+    assert [json.loads(line)["iteration"] for line in metrics] == [2, 4]
+    assert sorted(p.name for p in packs.glob("*.tgz")) == ["amp_baseline.tgz"]
+    assert "amp_baseline/run0/metrics.jsonl" in packed_names(packs / "amp_baseline.tgz")
+    # machine1 still has its run (at 2): a metrics pack alone is not unpacked over it.
+    (tmp_path / "stale").mkdir()
+    shutil.copy(tmp_path / "packs0" / "amp_baseline.metrics.tgz", tmp_path / "stale")
+    out, _ = queue(1000, tmp_path / "machine2", state_dir=tmp_path / "stale", **env)
+    assert "restored" not in out
+    metrics = (tmp_path / "machine2/amp_baseline/run0/metrics.jsonl").read_text().splitlines()
+    assert [json.loads(line)["iteration"] for line in metrics] == [2, 4, 6]
 
 
 def test_queue_without_evaluation_trains_in_a_short_call(queue, tmp_path):

@@ -49,6 +49,9 @@ def _ship(run: Path, tmp_path: Path, *args: str) -> dict:
 
 def test_a_finished_evaluated_run_ships_whole_and_is_replaced_only_when_asked(tmp_path):
     run = _run(tmp_path)
+    # Evaluated under its sweep's name: shipped, its results name the experiment (compare places rows so).
+    results = json.loads((run / "evaluation" / "results.json").read_text())
+    (run / "evaluation" / "results.json").write_text(json.dumps(results | {"experiment": "sweep_base"}))
     assert _ship(run, tmp_path, "--dry-run")["written"] is False
     assert not (tmp_path / "assets").exists() and not (tmp_path / "artifacts").exists()
     plan = _ship(run, tmp_path)
@@ -61,6 +64,8 @@ def test_a_finished_evaluated_run_ships_whole_and_is_replaced_only_when_asked(tm
     assert got == sorted(["config.json", "metrics.jsonl.gz", "sessions.jsonl", *evaluation])  # no chunks
     assert gzip.decompress((artifacts / "metrics.jsonl.gz").read_bytes()) == b'{"iteration": 1}\n'
     assert json.loads((policy / "config.json").read_text())["name"] == "trot_pace_canter_pronk"
+    shipped = json.loads((artifacts / "evaluation" / "results.json").read_text())
+    assert shipped == results | {"experiment": "trot_pace_canter_pronk", "trained_as": "sweep_base"}
     with pytest.raises(SystemExit, match="exists: --replace replaces it"):
         _ship(run, tmp_path)
     (run / "sessions.jsonl").write_text('{"commit": "def"}\n')

@@ -35,23 +35,44 @@ source "$jobs/compile_cache.sh"
 mkdir -p "$runs/logs" "$out"
 restore_compile_cache "${STATE_DIR:-/nonexistent}"
 trap 'pack_compile_cache "$out"' EXIT  # whichever step the call stops at
+# A run's pack, then its metrics pack where pack() split one off (NAME.metrics.tgz), for the runs this
+# call restored (a warm machine's own runs are newer than any pack).
+restored=" "
 for pack in "${STATE_DIR:-/nonexistent}"/*.tgz; do
   [ -f "$pack" ] || continue
   name=$(basename "$pack" .tgz)
-  [ "$name" != jax_cache ] || continue  # the compile cache, restored above
-  [ -d "$runs/$name" ] || { tar xzf "$pack" -C "$runs"; log "restored $name from $pack"; }
+  case "$name" in jax_cache | *.metrics) continue ;; esac  # the compile cache, restored above; below
+  [ -d "$runs/$name" ] || { tar xzf "$pack" -C "$runs"; restored="$restored$name "; log "restored $name from $pack"; }
+done
+for pack in "${STATE_DIR:-/nonexistent}"/*.metrics.tgz; do
+  [ -f "$pack" ] || continue
+  name=$(basename "$pack" .metrics.tgz)
+  case "$restored" in *" $name "*) tar xzf "$pack" -C "$runs" && log "restored $name's metrics from $pack" ;; esac
 done
 # finished NAME...: exit status 0 when the latest run of every NAME has reached its config's iterations.
 finished() { "$python" -m experiments.runs finished "$runs" "$@"; }
 # pack LOG NAME...: each run NAME as OUT/NAME.tgz, with RUNS/logs/LOG.log, without the portable state of
-# its finished runs (exact names after --no-wildcards; if the question fails, the states are packed).
+# its finished runs (exact names after --no-wildcards; if the question fails, the states are packed). A
+# pack over PACK_SPLIT_BYTES (15 MiB: a call brings back files of at most 16 MiB) is split in two, the
+# metrics and the log as OUT/NAME.metrics.tgz: a long run's metrics grow past what its portable state
+# leaves (amp_baseline's state is 14.8 MB, its 10,000 iterations' metrics about 6 MB compressed).
+split_bytes=${PACK_SPLIT_BYTES:-15728640}
 pack() {
   local log=$1 name
   shift
   for name in "$@"; do
+    rm -f "$out/$name.metrics.tgz"
     tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards \
       -X <("$python" -m experiments.runs finished-states "$runs/$name" --relative-to "$runs") \
       "$name" "logs/$log.log" 2>/dev/null
+    [ "$(stat -c %s "$out/$name.tgz")" -gt "$split_bytes" ] || continue
+    tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' \
+      --exclude='metrics.jsonl' --no-wildcards \
+      -X <("$python" -m experiments.runs finished-states "$runs/$name" --relative-to "$runs") \
+      "$name" 2>/dev/null
+    (cd "$runs" && find "$name" -name metrics.jsonl -not -path '*/checkpoints/*' -print0 |
+      tar czf "$out/$name.metrics.tgz" --null -T - "logs/$log.log")
+    log "packed $name in two: $name.tgz $(stat -c %s "$out/$name.tgz") bytes, $name.metrics.tgz $(stat -c %s "$out/$name.metrics.tgz")"
   done
 }
 log "budget $budget s, runs in $runs, packs in $out, commit ${OMNIMIMIC_COMMIT:-(from git)}"

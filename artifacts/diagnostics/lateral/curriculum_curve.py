@@ -12,11 +12,11 @@ draws per p, with the c_max of the run's config):
 A run whose error lies on ``never_sideways`` ignores the lateral command (its v_x error adds to it, so
 lying below the line means the lateral command is partly followed). Runs: RUN_DIR ... (run directories
 with ``config.json`` and ``metrics.jsonl`` or ``metrics.jsonl.gz``, read by
-``experiment.run.read_metrics``: a screening variant's, say), default the shipped full method
-(``artifacts/trot_pace_canter_pronk``, prior decay 0.998, 2,400 iterations) and the 600-iteration run
-with APEX's decay 0.99 (``artifacts/diagnostics/prior_decay_099``), both 4,096 envs and DOCE's I_c =
-2,000, so equal iterations are equal p; the two differ in the decay only (their configs, compared field
-by field), at two commits (dd99fbe, 04b2e35) with the same env and PPO code."""
+``experiment.run.read_metrics``: a screening variant's, say), default the full method shipped until
+2026-12-25 (``artifacts/paper_literal/trot_pace_canter_pronk``, prior decay 0.998, 2,400 iterations) and
+the 600-iteration run with APEX's decay 0.99 (``artifacts/diagnostics/prior_decay_099``), both 4,096
+envs and DOCE's I_c = 2,000, so equal iterations are equal p; the two differ in the decay only (their
+configs, compared field by field), at two commits (dd99fbe, 04b2e35) with the same env and PPO code."""
 
 import json
 import sys
@@ -33,7 +33,7 @@ from omnimimic_jax.experiment.run import read_metrics
 ROOT = Path(__file__).resolve().parents[3]
 BANK = ROOT / "motion_bank" / "labels"
 DEFAULT_RUNS = (
-    ROOT / "artifacts" / "trot_pace_canter_pronk",
+    ROOT / "artifacts" / "paper_literal" / "trot_pace_canter_pronk",
     ROOT / "artifacts" / "diagnostics" / "prior_decay_099",
 )
 ITERATIONS = (100, 200, 300, 400, 500, 600, 800, 1200, 1600, 2000, 2400)
