@@ -25,10 +25,10 @@ import json
 from pathlib import Path
 
 from experiments import cli, configs
-from experiments.ship import NOT_TRAINED
 from omnimimic_jax.evaluation import paper as published
 from omnimimic_jax.evaluation.reference_protocol import FORCE_SAMPLE, RMSE_POOLING
 from omnimimic_jax.experiment.config import COMMON_LABEL_VARIANT
+from omnimimic_jax.experiment.run import NOT_TRAINED
 
 FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
 RESULTS_FILE = "results_file"  # the key main() adds to each results.json it reads: the file's path

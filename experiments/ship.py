@@ -17,11 +17,12 @@ What ``assets/policies/NAME/`` and ``artifacts/NAME/`` hold must be NAME's polic
 Then it writes ``POLICIES/NAME/`` (``policy.npz``, ``policy.json``, ``config.json``) and ``ARTIFACTS/NAME/``
 (``config.json``, ``sessions.jsonl``, ``metrics.jsonl.gz``, ``train.log.gz`` where the run has one, and
 ``evaluation/`` without the grids' chunks; the config's ``name`` and the results' ``experiment`` are NAME,
-the run's own experiment kept as the results' ``trained_as``), each folder staged beside its place and renamed into it, so
-a folder is whole or absent; an existing NAME is replaced only with ``--replace`` (git keeps the old
-one). Last, unless ``--no-reports``, it runs on the CPU what the shipped folders also hold: the sim-to-sim
-report (``sim2sim.json``, about 4 min), the learning report (curves, contact patterns, about 1 min) and the
-model card (``POLICIES/NAME/README.md``). ``--dry-run`` checks and lists, writing nothing.
+the run's own experiment kept as the results' ``trained_as``), each folder staged beside its place and
+renamed into it, so a folder is whole or absent; an existing NAME is replaced only with ``--replace``
+(git keeps the old one). Last, unless ``--no-reports``, it runs on the CPU what the shipped folders also
+hold: the sim-to-sim report (``sim2sim.json``, about 4 min), the learning report (curves, contact
+patterns, about 1 min) and the model card (``POLICIES/NAME/README.md``). ``--dry-run`` checks and lists,
+writing nothing.
 """
 
 from __future__ import annotations
@@ -36,11 +37,9 @@ import tempfile
 from pathlib import Path
 
 from experiments import cli, configs
-from omnimimic_jax.experiment.run import KEEPING_ONLY
+from omnimimic_jax.experiment.run import NOT_TRAINED
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
-# Settings that change what a run keeps or where its bank is read from, not what it trains.
-NOT_TRAINED = (*KEEPING_ONLY, "bank_dir")
 POLICY_FILES = ("policy.npz", "policy.json")
 
 

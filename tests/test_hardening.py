@@ -340,10 +340,9 @@ def test_a_policy_of_fewer_gaits_keeps_the_gait_code_of_all_four(export_copy):
     path.write_text(json.dumps(_edit(json.loads(path.read_text()), "gaits", ["trot", "pace", "canter"])))
     policy = NumpyPolicy.load(export_copy)
     np.testing.assert_array_equal(policy.gait_one_hot("pace"), [0.0, 1.0, 0.0, 0.0])
-    obs = policy.observation(
-        np.zeros(3), [1, 0, 0, 0], policy.default_joint_pos, np.zeros(12), np.zeros(12), [1, 0, 0], "canter"
-    )
-    assert obs.shape == (49,) and policy.act(obs).shape == (12,)
+    sensed = (np.zeros(3), [1, 0, 0, 0], policy.default_joint_pos, np.zeros(12), np.zeros(12), [1, 0, 0])
+    obs = policy.observation(*sensed, "canter", cycle_progress=0.0)  # the shipped export has the clip clock
+    assert obs.shape == (51,) and policy.act(obs).shape == (12,)
     with pytest.raises(ValueError, match="gait 'pronk': this policy knows"):
         policy.gait_one_hot("pronk")
 

@@ -484,6 +484,9 @@ def new_run_dir(experiment_dir: Path) -> Path:
 # saves), so a time-limited call may ask fewer of them.
 KEEPING_ONLY = ("policy_history_every", "checkpoint_every", "keep_checkpoints")
 RESUME_MAY_CHANGE = ("iterations", "bank_dir", *KEEPING_ONLY)
+# Settings that change what a run keeps or where its bank is read from, not what it trains: two runs that
+# differ only in these trained the same experiment (experiments.ship and experiments.compare ask so).
+NOT_TRAINED = (*KEEPING_ONLY, "bank_dir")
 
 
 def check_continued_config(run_dir: Path, saved: dict, requested: ExperimentConfig) -> None:
