@@ -32,11 +32,15 @@ labels masked) and R2 (naively reversed) "with common reference labels". ``--ban
 bank.
 
 Writes ``OUT/results.json`` and ``OUT/table.md`` (Table II's layout, the paper's numbers beside ours).
+Protocols evaluated in several calls into one OUT merge there, and grid chunks are reused, only for the
+same export: each records the export's fingerprint (``policy_sha256``, of its ``policy.npz``), and an
+OUT holding another export's results or chunks is refused, naming the file, before anything is mixed.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import time
@@ -71,9 +75,51 @@ def grid_axis_mse(env, actor, gait_index: np.ndarray, commands: np.ndarray, step
     return grid.per_command_axis_mse(grid.squared_errors(velocity, commands, end))
 
 
-def run_grid(env, actor, commands, steps: int, chunk: int, chunk_dir: Path | None, name: str) -> np.ndarray:
+def export_fingerprint(policy_dir: Path) -> str:
+    """The first 16 hex digits of the sha256 of an export's ``policy.npz`` (its weights and normalizers):
+    what a results file and each grid chunk were computed for."""
+    return hashlib.sha256((Path(policy_dir) / export_format.POLICY_NPZ).read_bytes()).hexdigest()[:16]
+
+
+def check_same_export(path: Path, earlier: dict, current: dict) -> None:
+    """Refuse to merge into ``path`` (an OUT/results.json) the ``earlier`` results of another export than
+    ``current``'s: by fingerprint, or for results made before fingerprints, by policy iteration and
+    commit."""
+    keys = ("policy_sha256",) if "policy_sha256" in earlier else ("policy_iteration", "policy_commit")
+    differ = [(k, earlier[k], current[k]) for k in keys if k in earlier and earlier[k] != current[k]]
+    if differ:
+        shown = ", ".join(f"{k} {a!r} there, {b!r} here" for k, a, b in differ)
+        raise InputError(
+            f"{path}: holds an evaluation of another export ({shown}; this one is {current['policy']}): "
+            f"merging would mix two policies' protocols; evaluate into another --out, or move "
+            f"{path.parent} aside"
+        )
+
+
+def check_chunk(path: Path, fingerprint: str | None) -> None:
+    """Refuse a saved grid chunk whose record (``path``'s .json) names another export's fingerprint; a
+    chunk recorded before fingerprints is taken as it is."""
+    record = path.with_suffix(".json")
+    saved = json.loads(record.read_text()).get("policy_sha256") if record.is_file() else None
+    if fingerprint is not None and saved is not None and saved != fingerprint:
+        raise InputError(
+            f"{record}: a chunk of another export (policy_sha256 {saved!r}, this one {fingerprint!r}): "
+            f"remove {path.parent} or evaluate into another --out"
+        )
+
+
+def run_grid(
+    env,
+    actor,
+    commands,
+    steps: int,
+    chunk: int,
+    chunk_dir: Path | None,
+    name: str,
+    fingerprint: str | None = None,
+) -> np.ndarray:
     """Per-axis MSE [G, C, 3] over every gait x command of ``commands`` [C, 3] (a grid, or a sample of one),
-    in chunks (saved and reused if ``chunk_dir``)."""
+    in chunks (saved and reused if ``chunk_dir``; only those of the export ``fingerprint`` names)."""
     gaits = len(env.config.gaits)
     all_gait = np.repeat(np.arange(gaits), len(commands))
     all_cmd = np.tile(commands, (gaits, 1))
@@ -82,6 +128,7 @@ def run_grid(env, actor, commands, steps: int, chunk: int, chunk_dir: Path | Non
         hi = min(lo + chunk, len(all_cmd))
         path = chunk_dir / f"{name}_{k:04d}_{lo}_{hi}.npy" if chunk_dir else None
         if path is not None and path.is_file():
+            check_chunk(path, fingerprint)
             out[lo:hi] = np.load(path)
             continue
         t0 = time.perf_counter()
@@ -99,6 +146,7 @@ def run_grid(env, actor, commands, steps: int, chunk: int, chunk_dir: Path | Non
                 "seconds": seconds,
                 "device": jax.devices()[0].device_kind,
                 "commit": provenance.commit(),
+                "policy_sha256": fingerprint,
             }
             text = json.dumps(timing).encode()
             write_atomic(path.with_suffix(".json"), lambda fh, text=text: fh.write(text))
@@ -314,6 +362,7 @@ def main(argv: list[str] | None = None) -> dict:
         "policy": str(policy_dir),
         "policy_iteration": description["iteration"],
         "policy_commit": description["commit"],
+        "policy_sha256": export_fingerprint(policy_dir),
         "commit": provenance.commit(),
         "device": jax.devices()[0].device_kind,
         "gaits": list(cfg.env.gaits),
@@ -323,7 +372,9 @@ def main(argv: list[str] | None = None) -> dict:
         "num_envs": cfg.num_envs,
     }
     results_path = out / "results.json"
-    results = earlier_results(results_path) | results  # keep what an earlier (partial) evaluation measured
+    earlier = earlier_results(results_path)
+    check_same_export(results_path, earlier, results)
+    results = earlier | results  # keep what an earlier (partial) evaluation of this export measured
     timings = results.setdefault("seconds", {})
     # Each protocol's own commit and device: a results.json may merge evaluations of several calls.
     evaluated_at = results.setdefault("evaluated_at", {})
@@ -352,7 +403,9 @@ def main(argv: list[str] | None = None) -> dict:
         values, commands, chunk_name = grid_of(name, args)
         chunk_dir = out / "chunks" / chunk_name
         chunk_dir.mkdir(parents=True, exist_ok=True)
-        mse = run_grid(stand_env, actor, commands, args.steps, args.chunk, chunk_dir, name)
+        mse = run_grid(
+            stand_env, actor, commands, args.steps, args.chunk, chunk_dir, name, results["policy_sha256"]
+        )
         entry = grid_scores(mse, cfg.env.gaits) | {"values": values, "steps": args.steps}
         entry["chunk_seconds"] = chunk_seconds(chunk_dir)
         entry |= agreement_entry(name, mse, commands, values, cfg.env.gaits, args.sample_seed)

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -68,6 +69,44 @@ def test_a_results_file_that_is_not_one_is_refused_by_name(tmp_path, bank_dir):
             evaluate.main(args)
         assert (tmp_path / "results.json").read_text() == text
     assert not (tmp_path / "chunks").exists()
+
+
+def test_another_exports_results_or_chunks_are_never_merged_or_reused(tmp_path, bank_dir):
+    """An OUT holds one export's evaluation: its results.json and every chunk record the export's
+    fingerprint, and evaluating another export there is refused, naming the file, before anything is
+    mixed; so is an older results file (no fingerprint) of another policy iteration."""
+    out = tmp_path / "out"
+    args = ["--protocols", "grid9", "--grid9-values", "1", "1", "1", "--steps", "60", "--chunk", "4"]
+    args += ["--out", str(out), "--bank", str(bank_dir)]
+    first = evaluate.main([str(SHIPPED), *args])
+    assert (
+        first["policy_sha256"] == evaluate.export_fingerprint(SHIPPED) and len(first["policy_sha256"]) == 16
+    )
+    records = [json.loads(p.read_text()) for p in (out / "chunks").rglob("*.json")]
+    assert records and all(r["policy_sha256"] == first["policy_sha256"] for r in records)
+    # Another export: the shipped one with one weight changed (same iteration and commit).
+    other = tmp_path / "other"
+    shutil.copytree(SHIPPED, other)
+    with np.load(SHIPPED / "policy.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    first_key = sorted(arrays)[0]
+    arrays[first_key] = arrays[first_key] + 1e-3
+    np.savez(other / "policy.npz", **arrays)
+    saved = (out / "results.json").read_text()
+    with pytest.raises(
+        InputError, match=r"out/results.json: holds an evaluation of another export \(policy_sha256"
+    ):
+        evaluate.main([str(other), *args])
+    assert (out / "results.json").read_text() == saved
+    # Its results moved aside, the chunks still name the first export.
+    (out / "results.json").rename(tmp_path / "aside.json")
+    with pytest.raises(InputError, match=r"grid9_0000_0_4.json: a chunk of another export"):
+        evaluate.main([str(other), *args])
+    # A results file from before fingerprints is compared by the policy's iteration and commit.
+    legacy = {k: v for k, v in first.items() if k != "policy_sha256"} | {"policy_iteration": 2000}
+    (out / "results.json").write_text(json.dumps(legacy))
+    with pytest.raises(InputError, match=r"policy_iteration 2000 there, 2400 here"):
+        evaluate.main([str(SHIPPED), *args])
 
 
 def test_fine_grid_writes_agreement_and_figures(tmp_path, bank_dir):
