@@ -96,12 +96,12 @@ def check_same_export(path: Path, earlier: dict, current: dict) -> None:
         )
 
 
-def check_chunk(path: Path, fingerprint: str | None) -> None:
+def check_chunk(path: Path, fingerprint: str) -> None:
     """Refuse a saved grid chunk whose record (``path``'s .json) names another export's fingerprint; a
     chunk recorded before fingerprints is taken as it is."""
     record = path.with_suffix(".json")
     saved = json.loads(record.read_text()).get("policy_sha256") if record.is_file() else None
-    if fingerprint is not None and saved is not None and saved != fingerprint:
+    if saved is not None and saved != fingerprint:
         raise InputError(
             f"{record}: a chunk of another export (policy_sha256 {saved!r}, this one {fingerprint!r}): "
             f"remove {path.parent} or evaluate into another --out"
@@ -116,7 +116,7 @@ def run_grid(
     chunk: int,
     chunk_dir: Path | None,
     name: str,
-    fingerprint: str | None = None,
+    fingerprint: str,
 ) -> np.ndarray:
     """Per-axis MSE [G, C, 3] over every gait x command of ``commands`` [C, 3] (a grid, or a sample of one),
     in chunks (saved and reused if ``chunk_dir``; only those of the export ``fingerprint`` names)."""

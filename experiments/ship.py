@@ -43,9 +43,10 @@ PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
 POLICY_FILES = ("policy.npz", "policy.json")
 
 
-def check_shippable(run: Path, name: str) -> dict:
-    """The run's saved config (as a dict) once ``run`` is found to be ``name``'s finished, fully evaluated
-    run; else SystemExit naming the file and what it lacks or where it differs."""
+def check_shippable(run: Path, name: str) -> tuple[dict, dict]:
+    """The run's saved config and its evaluation's results (as dicts) once ``run`` is found to be
+    ``name``'s finished, fully evaluated run; else SystemExit naming the file and what it lacks or where
+    it differs."""
     saved_path = run / "config.json"
     if not saved_path.is_file():
         raise SystemExit(f"ship: {saved_path}: no such file (a run directory of experiments.train?)")
@@ -80,7 +81,7 @@ def check_shippable(run: Path, name: str) -> dict:
             f"ship: {results_path}: evaluates iteration {results.get('policy_iteration')}, the export is at "
             f"{iteration}: evaluate the final export again"
         )
-    return saved
+    return saved, results
 
 
 def _artifact_files(run: Path) -> dict[str, Path | bytes]:
@@ -157,7 +158,7 @@ def main(argv: list[str] | None = None) -> dict:
         json.loads((run / "config.json").read_text()).get("name") if (run / "config.json").is_file() else None
     )
     name = args.name or saved_name
-    saved = check_shippable(run, name)
+    saved, results = check_shippable(run, name)
     policy_dir, artifacts_dir = args.policies_dir / name, args.artifacts_dir / name
     policy_files: dict[str, Path | bytes] = {f: run / "policy" / f for f in POLICY_FILES}
     # The shipped config names the experiment it is (a sweep variant's holds the sweep's base name).
@@ -165,7 +166,6 @@ def main(argv: list[str] | None = None) -> dict:
     policy_files["config.json"] = config
     artifact_files = _artifact_files(run) | {"config.json": config}
     # Its results name the experiment too (experiments.compare places a row by it), and keep the run's own.
-    results = json.loads((run / "evaluation" / "results.json").read_text())
     if results.get("experiment") != name:
         results |= {"experiment": name, "trained_as": results.get("experiment")}
         artifact_files["evaluation/results.json"] = json.dumps(results, indent=1).encode()

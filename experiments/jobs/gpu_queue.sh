@@ -57,19 +57,26 @@ finished() { "$python" -m experiments.runs finished "$runs" "$@"; }
 # metrics and the log as OUT/NAME.metrics.tgz: a long run's metrics grow past what its portable state
 # leaves (amp_baseline's state is 14.8 MB, its 10,000 iterations' metrics about 6 MB compressed).
 split_bytes=${PACK_SPLIT_BYTES:-15728640}
+# pack_tar FILE STATES EXCLUDE... -- PATH...: PATHs of RUNS as FILE, without checkpoints, TensorBoard files,
+# the EXCLUDE patterns and the exact paths listed in STATES.
+pack_tar() {
+  local file=$1 states=$2
+  shift 2
+  local excludes=()
+  while [ "$1" != -- ]; do excludes+=("--exclude=$1"); shift; done
+  shift
+  tar czf "$file" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' "${excludes[@]}" --no-wildcards \
+    -X <([ -z "$states" ] || printf '%s\n' "$states") "$@" 2>/dev/null
+}
 pack() {
-  local log=$1 name
+  local log=$1 name states
   shift
   for name in "$@"; do
     rm -f "$out/$name.metrics.tgz"
-    tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' --no-wildcards \
-      -X <("$python" -m experiments.runs finished-states "$runs/$name" --relative-to "$runs") \
-      "$name" "logs/$log.log" 2>/dev/null
+    states=$("$python" -m experiments.runs finished-states "$runs/$name" --relative-to "$runs") || states=
+    pack_tar "$out/$name.tgz" "$states" -- "$name" "logs/$log.log"
     [ "$(stat -c %s "$out/$name.tgz")" -gt "$split_bytes" ] || continue
-    tar czf "$out/$name.tgz" -C "$runs" --exclude='*/checkpoints' --exclude='*/tb' \
-      --exclude='metrics.jsonl' --no-wildcards \
-      -X <("$python" -m experiments.runs finished-states "$runs/$name" --relative-to "$runs") \
-      "$name" 2>/dev/null
+    pack_tar "$out/$name.tgz" "$states" metrics.jsonl -- "$name"
     (cd "$runs" && find "$name" -name metrics.jsonl -not -path '*/checkpoints/*' -print0 |
       tar czf "$out/$name.metrics.tgz" --null -T - "logs/$log.log")
     log "packed $name in two: $name.tgz $(stat -c %s "$out/$name.tgz") bytes, $name.metrics.tgz $(stat -c %s "$out/$name.metrics.tgz")"
