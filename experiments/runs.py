@@ -14,6 +14,8 @@
                                                                    flat and ready to commit
     python -m experiments.runs best SWEEP_DIR                      print the run directory of the sweep's
                                                                    variant with the lowest Grid-9^3
+    python -m experiments.runs collect RUN DEST [--log LOG]        copy a finished run into DEST, ready
+                                                                   to commit and evaluate
 
 The first two answer as :func:`omnimimic_jax.experiment.progress.finished` and ``latest_run`` do (the latest
 run has the newest ``config.json``). The third lists what a pack of a sweep may leave behind: a finished
@@ -24,8 +26,12 @@ into a folder of the repository: the sweep's ``sweep.json`` / ``sweep.md`` and o
 portable state), without the evaluation's per-chunk rollouts; ``experiments.sweep --summarize DEST`` then
 points the summary at its new place. The fifth picks, among the variants of a sweep directory that hold
 a Grid-9^3 score (``evaluation/results.json``), the lowest: what a warm GPU machine evaluates next on the
-fine grid (``experiments/jobs/sweep_fine.sh``) without a person choosing in between. The module imports no
-MJX, so a question costs about a second.
+fine grid (``experiments/jobs/sweep_fine.sh``) without a person choosing in between. The sixth does for one
+finished run of ``gpu_queue.sh`` what the fourth does for a sweep: ``config.json``, ``sessions.jsonl``, the
+policy export and ``metrics.jsonl`` gzipped, and with ``--log`` the job's log (``RUNS/logs/GROUP.log``)
+gzipped as ``train.log.gz`` without the progress lines of the other runs trained in the same program (a
+stacked ``A+B`` group logs every run's line each iteration). The module imports no MJX, so a question
+costs about a second.
 """
 
 from __future__ import annotations
@@ -124,6 +130,58 @@ def unpack_sweep(dest: Path, parts: list[Path]) -> Path:
     return dest
 
 
+COLLECTED = ("config.json", "sessions.jsonl", "policy/policy.npz", "policy/policy.json")
+
+
+def own_log_lines(log_text: str, name: str) -> str:
+    """``log_text`` without the progress lines (``OTHER it  N/M | ...``) of runs other than ``name``."""
+    kept = []
+    for line in log_text.splitlines(keepends=True):
+        head, sep, _ = line.partition(" it ")
+        if sep and head and " " not in head and head != name:
+            continue
+        kept.append(line)
+    return "".join(kept)
+
+
+def collect_run(run: Path, dest: Path, log: Path | None = None) -> Path:
+    """Copy the finished run directory ``run`` into the new folder ``dest``: :data:`COLLECTED`, the
+    metrics as ``metrics.jsonl.gz`` and, with ``log``, :func:`own_log_lines` of it as ``train.log.gz``
+    (the run's name is its ``config.json``'s ``name``). Refuses an unfinished run (its export short of the
+    config's iterations), a missing file and an existing ``dest``; written in a temporary folder beside
+    ``dest``, then renamed, so a failure leaves nothing behind."""
+    if dest.exists():
+        raise SystemExit(f"collect: {dest} exists; give a new folder (nothing was written)")
+    missing = [name for name in (*COLLECTED, "metrics.jsonl") if not (run / name).is_file()]
+    if log is not None and not log.is_file():
+        missing.append(str(log))
+    if missing:
+        raise SystemExit(f"collect: {run}: missing {', '.join(missing)} (is it a run directory?)")
+    config = json.loads((run / "config.json").read_text())
+    done, target = exported_iteration(run) or 0, target_iterations(run)
+    if done < target:
+        raise SystemExit(
+            f"collect: {run}: its export is at iteration {done} of the {target} in config.json's "
+            "'iterations'; continue the run first (nothing was written)"
+        )
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
+    try:
+        for name in COLLECTED:
+            (staging / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(run / name, staging / name)
+        metrics = (run / "metrics.jsonl").read_bytes()
+        (staging / "metrics.jsonl.gz").write_bytes(gzip.compress(metrics, mtime=0))
+        if log is not None:
+            text = own_log_lines(log.read_text(errors="replace"), config["name"])
+            (staging / "train.log.gz").write_bytes(gzip.compress(text.encode(), mtime=0))
+        staging.rename(dest)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return dest
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     questions = parser.add_subparsers(dest="question", required=True)
@@ -141,7 +199,18 @@ def main(argv: list[str] | None = None) -> int:
     ask_unpack.add_argument("parts", type=Path, nargs="+", help="OUT/sweep_NAME.tgz.part00 ..., in order")
     ask_best = questions.add_parser("best", help="print the variant with the lowest Grid-9^3")
     ask_best.add_argument("sweep_dir", type=Path, help="a sweep's directory (RUNS/sweeps/NAME/STAMP)")
+    ask_collect = questions.add_parser("collect", help="copy a finished run into a new folder")
+    ask_collect.add_argument("run", type=Path, help="the run directory (RUNS/NAME/STAMP)")
+    ask_collect.add_argument("dest", type=Path, help="the new folder to write, e.g. artifacts/NAME")
+    ask_collect.add_argument("--log", type=Path, help="RUNS/logs/GROUP.log, kept as train.log.gz")
     args = parser.parse_args(argv)
+    if args.question == "collect":
+        dest = collect_run(args.run, args.dest, args.log)
+        written = sorted(str(p.relative_to(dest)) for p in dest.rglob("*") if p.is_file())
+        print(f"{dest}: {', '.join(written)}")
+        evaluate = f"python -m experiments.evaluate {dest}/policy --out {dest}/evaluation"
+        print(f"then: {evaluate} --protocols reference, and {evaluate} --protocols grid9 --chunk 729")
+        return 0
     if args.question == "best":
         print(best_variant(args.sweep_dir))
         return 0

@@ -741,6 +741,55 @@ def test_a_sweep_pack_unpacks_flat_into_a_new_folder(tmp_path):
     assert not (tmp_path / "other").exists() and [p.name for p in dest.parent.iterdir()] == ["screening"]
 
 
+def test_a_finished_run_is_collected_with_its_own_log_lines(tmp_path):
+    """``experiments.runs collect RUN DEST --log LOG``: config, sessions, the export, the metrics gzipped
+    and the group's log gzipped without the other stacked runs' progress lines; an unfinished run, a
+    missing file and an existing DEST are refused by name, and nothing is written then."""
+    from experiments import runs as runs_cli
+
+    run = tmp_path / "runs" / "data_r1" / "2026-12-25_09-29-08"
+    files = {
+        "config.json": json.dumps({"name": "data_r1", "iterations": 4}),
+        "sessions.jsonl": '{"start": 0}\n',
+        "metrics.jsonl": '{"iteration": 1.0}\n' * 4,
+        "policy/policy.json": json.dumps({"iteration": 4}),
+        "policy/policy.npz": "weights",
+        "portable.npz": "state",  # the trainer's state: not needed once the run has finished
+    }
+    for name, data in files.items():
+        (run / name).parent.mkdir(parents=True, exist_ok=True)
+        (run / name).write_text(data)
+    log = tmp_path / "runs" / "logs" / "data_r1+data_r2.log"
+    log.parent.mkdir(parents=True)
+    log.write_text(
+        "data_r1, data_r2: 4096 envs each\n"
+        "data_r1 it     4/4 | style 0.1\n"
+        "data_r2 it     4/4 | style 0.2\n"
+        "time limit 475 s: checkpoint at 4, stopping\n"
+    )
+    dest = tmp_path / "artifacts" / "data_r1"
+    assert runs_cli.main(["collect", str(run), str(dest), "--log", str(log)]) == 0
+    got = {str(p.relative_to(dest)) for p in dest.rglob("*") if p.is_file()}
+    expected = {"config.json", "sessions.jsonl", "policy/policy.json", "policy/policy.npz"}
+    assert got == expected | {"metrics.jsonl.gz", "train.log.gz"}
+    assert gzip.decompress((dest / "metrics.jsonl.gz").read_bytes()).decode() == files["metrics.jsonl"]
+    assert gzip.decompress((dest / "train.log.gz").read_bytes()).decode() == (
+        "data_r1, data_r2: 4096 envs each\n"
+        "data_r1 it     4/4 | style 0.1\n"
+        "time limit 475 s: checkpoint at 4, stopping\n"
+    )
+    assert (dest / "policy" / "policy.npz").read_text() == "weights"
+    with pytest.raises(SystemExit, match="exists"):
+        runs_cli.main(["collect", str(run), str(dest)])
+    (run / "policy" / "policy.json").write_text(json.dumps({"iteration": 3}))
+    with pytest.raises(SystemExit, match="iteration 3 of the 4"):
+        runs_cli.main(["collect", str(run), str(tmp_path / "other")])
+    (run / "sessions.jsonl").unlink()
+    with pytest.raises(SystemExit, match=r"missing sessions\.jsonl"):
+        runs_cli.main(["collect", str(run), str(tmp_path / "other")])
+    assert [p.name for p in dest.parent.iterdir()] == ["data_r1"]
+
+
 def _aside_checkout(tmp_path):
     """A checkout with aside.sh and one artifact; the function that runs ``aside.sh VERB`` in it."""
     (tmp_path / "experiments" / "jobs").mkdir(parents=True)
