@@ -790,6 +790,95 @@ def test_a_finished_run_is_collected_with_its_own_log_lines(tmp_path):
     assert [p.name for p in dest.parent.iterdir()] == ["data_r1"]
 
 
+# A stand-in interpreter for cpu_results.sh: experiments.runs is the real one; experiments.evaluate adds
+# its protocol to OUT/results.json (and a grid chunk), experiments.learning_report writes its report.
+FAKE_RESULTS_PYTHON = f"""#!{sys.executable}
+import json, os, sys
+from pathlib import Path
+
+args = sys.argv[1:]
+if args[0] == "-c":  # has(): run the snippet as python -c would, with its own arguments
+    sys.argv = ["-c", *args[2:]]
+    exec(args[1])
+module, rest = args[1], args[2:]
+if module == "experiments.runs":
+    from experiments.runs import main
+    sys.exit(main(rest))
+with open(os.environ["FAKE_CALLS"], "a") as calls:
+    calls.write(" ".join(args[1:]) + "\\n")
+if module == "experiments.evaluate":
+    out = Path(rest[rest.index("--out") + 1])
+    (out / "chunks").mkdir(parents=True, exist_ok=True)
+    if os.environ.get("FAKE_FAIL") == rest[rest.index("--protocols") + 1]:
+        sys.exit("stopped")  # before its results, as a stopped evaluation
+    results = json.loads((out / "results.json").read_text()) if (out / "results.json").is_file() else {{}}
+    results[rest[rest.index("--protocols") + 1]] = {{"mean": 0.2}}
+    (out / "results.json").write_text(json.dumps(results))
+elif module == "experiments.learning_report":
+    (Path(rest[0]) / "learning_report.json").write_text("{{}}")
+"""
+
+
+def test_cpu_results_collects_evaluates_and_reports_each_finished_run_and_continues_a_stopped_one(tmp_path):
+    """``cpu_results.sh RUNS NAME...`` on an unpacked stacked group: each run is collected into DEST/NAME
+    with its group's log, evaluated (reference, then grid9 in one chunk), reported, and its grid chunks
+    dropped; a call stopped in grid9 continues there (no second collect or reference); an unfinished run
+    is refused by name."""
+    fake = tmp_path / "python"
+    fake.write_text(FAKE_RESULTS_PYTHON)
+    fake.chmod(0o755)
+    runs, dest, calls = tmp_path / "runs", tmp_path / "artifacts", tmp_path / "calls.log"
+    for name, done in (("data_r1", 4), ("ablation_c", 4), ("amp_baseline", 2)):
+        run = runs / name / "2026-12-25_09-29-08"
+        (run / "policy").mkdir(parents=True)
+        (run / "config.json").write_text(json.dumps({"name": name, "iterations": 4}))
+        (run / "policy" / "policy.json").write_text(json.dumps({"iteration": done}))
+        for file in ("sessions.jsonl", "metrics.jsonl", "policy/policy.npz"):
+            (run / file).write_text("x\n")
+    (runs / "logs").mkdir()
+    (runs / "logs" / "data_r1+ablation_c.log").write_text("data_r1 it 4/4\nablation_c it 4/4\n")
+    (runs / "logs" / "ablation_c_extra.log").write_text("not this group's\n")
+    env = dict(os.environ, PYTHON=str(fake), PYTHONPATH=str(REPO), DEST=str(dest), FAKE_CALLS=str(calls))
+
+    def results(*names, **extra):
+        return subprocess.run(
+            ["bash", str(JOBS / "cpu_results.sh"), str(runs), *names],
+            env=env | extra,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+
+    stopped = results("data_r1", "ablation_c", FAKE_FAIL="grid9")
+    assert stopped.returncode != 0 and not (dest / "ablation_c").exists()
+    done = results("data_r1", "ablation_c")
+    assert done.returncode == 0, done.stdout + done.stderr
+    for name in ("data_r1", "ablation_c"):
+        assert json.loads((dest / name / "evaluation" / "results.json").read_text()).keys() == {
+            "reference",
+            "grid9",
+        }
+        assert (dest / name / "learning_report.json").is_file()
+        assert not (dest / name / "evaluation" / "chunks").exists()
+        log = gzip.decompress((dest / name / "train.log.gz").read_bytes()).decode()
+        assert log == f"{name} it 4/4\n"
+    lines = calls.read_text().splitlines()
+    evaluations = [line.split()[1:] for line in lines if line.startswith("experiments.evaluate")]
+    policy_r1, policy_c = str(dest / "data_r1" / "policy"), str(dest / "ablation_c" / "policy")
+    assert [(e[0], e[2]) for e in evaluations] == [
+        (policy_r1, "reference"),
+        (policy_r1, "grid9"),  # stopped here
+        (policy_r1, "grid9"),
+        (policy_c, "reference"),
+        (policy_c, "grid9"),
+    ]
+    assert all("--chunk" in e for e in evaluations if e[2] == "grid9")
+    assert sum(line.startswith("experiments.learning_report") for line in lines) == 2
+    unfinished = results("amp_baseline")
+    assert unfinished.returncode != 0 and "iteration 2 of the 4" in unfinished.stderr
+    assert not (dest / "amp_baseline").exists()
+
+
 def _aside_checkout(tmp_path):
     """A checkout with aside.sh and one artifact; the function that runs ``aside.sh VERB`` in it."""
     (tmp_path / "experiments" / "jobs").mkdir(parents=True)
