@@ -40,13 +40,12 @@ import argparse
 import gzip
 import io
 import json
-import shutil
 import sys
 import tarfile
-import tempfile
 from pathlib import Path, PurePosixPath
 
 from experiments import cli
+from omnimimic_jax.core.atomic import write_folder
 from omnimimic_jax.experiment.progress import finished, target_iterations
 from omnimimic_jax.learn.checkpoint import PORTABLE_FILE, latest_run
 from omnimimic_jax.policy.export_format import exported_iteration
@@ -107,27 +106,19 @@ def unpack_sweep(dest: Path, parts: list[Path]) -> Path:
             f"found {len(roots)}: {roots}"
         )
     root = PurePosixPath(roots[0])
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
-    try:
-        for member in members:
-            path = PurePosixPath(member.name)
-            if not member.isfile() or root not in path.parents:
-                continue
-            inner = path.relative_to(root)
-            if any(part in str(inner) for part in SKIPPED_IN_UNPACK):
-                continue
-            content = archive.extractfile(member).read()
-            target = staging / inner
-            if inner.name == "metrics.jsonl":
-                target, content = target.with_name("metrics.jsonl.gz"), gzip.compress(content, mtime=0)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            target.write_bytes(content)
-        staging.rename(dest)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    return dest
+    files = {}
+    for member in members:
+        path = PurePosixPath(member.name)
+        if not member.isfile() or root not in path.parents:
+            continue
+        inner = path.relative_to(root)
+        if any(part in str(inner) for part in SKIPPED_IN_UNPACK):
+            continue
+        content = archive.extractfile(member).read()
+        if inner.name == "metrics.jsonl":
+            inner, content = inner.with_name("metrics.jsonl.gz"), gzip.compress(content, mtime=0)
+        files[str(inner)] = content
+    return write_folder(dest, files)
 
 
 COLLECTED = ("config.json", "sessions.jsonl", "policy/policy.npz", "policy/policy.json")
@@ -164,22 +155,12 @@ def collect_run(run: Path, dest: Path, log: Path | None = None) -> Path:
             f"collect: {run}: its export is at iteration {done} of the {target} in config.json's "
             "'iterations'; continue the run first (nothing was written)"
         )
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
-    try:
-        for name in COLLECTED:
-            (staging / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(run / name, staging / name)
-        metrics = (run / "metrics.jsonl").read_bytes()
-        (staging / "metrics.jsonl.gz").write_bytes(gzip.compress(metrics, mtime=0))
-        if log is not None:
-            text = own_log_lines(log.read_text(errors="replace"), config["name"])
-            (staging / "train.log.gz").write_bytes(gzip.compress(text.encode(), mtime=0))
-        staging.rename(dest)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    return dest
+    files: dict[str, Path | bytes] = {name: run / name for name in COLLECTED}
+    files["metrics.jsonl.gz"] = gzip.compress((run / "metrics.jsonl").read_bytes(), mtime=0)
+    if log is not None:
+        text = own_log_lines(log.read_text(errors="replace"), config["name"])
+        files["train.log.gz"] = gzip.compress(text.encode(), mtime=0)
+    return write_folder(dest, files)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,13 +30,12 @@ from __future__ import annotations
 import argparse
 import gzip
 import json
-import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 from experiments import cli, configs
+from omnimimic_jax.core.atomic import write_folder
 from omnimimic_jax.experiment.run import NOT_TRAINED
 
 PROTOCOLS = ("reference", "grid9", "fine", "qualitative")
@@ -106,29 +105,6 @@ def _refuse_existing(dests: tuple[Path, ...], replace: bool) -> None:
             raise SystemExit(f"ship: {dest} exists: --replace replaces it (git keeps the old one)")
 
 
-def _write_folder(dest: Path, files: dict[str, Path | bytes]) -> None:
-    """``dest`` holding exactly ``files`` (replacing what it held), staged in a temporary folder beside it
-    and renamed into place."""
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
-    try:
-        for inner, source in files.items():
-            target = staging / inner
-            target.parent.mkdir(parents=True, exist_ok=True)
-            if isinstance(source, bytes):
-                target.write_bytes(source)
-            else:
-                shutil.copyfile(source, target)
-        old = dest.with_name(f".{dest.name}.replaced")
-        if dest.exists():
-            dest.rename(old)
-        staging.rename(dest)
-        shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-
-
 def reports(policy_dir: Path, artifacts_dir: Path) -> None:
     """The shipped folders' CPU reports, each in its own process: sim2sim, learning report, model card."""
     python = [sys.executable, "-m"]
@@ -175,8 +151,8 @@ def main(argv: list[str] | None = None) -> dict:
     if args.dry_run:
         return plan | {"written": False}
     _refuse_existing((policy_dir, artifacts_dir), args.replace)
-    _write_folder(policy_dir, policy_files)
-    _write_folder(artifacts_dir, artifact_files)
+    write_folder(policy_dir, policy_files)
+    write_folder(artifacts_dir, artifact_files)
     if not args.no_reports:
         reports(policy_dir, artifacts_dir)
     print(f"shipped: commit {policy_dir} and {artifacts_dir}; regenerate artifacts/comparison.md")
