@@ -69,3 +69,16 @@ def test_only_whole_windows_count_and_bad_windows_are_refused():
     with pytest.raises(ValueError, match="window = 0"):
         phase_lag.window_lags(e, [(0, 10)], window=0)
     assert np.isnan(phase_lag.drift_rate(np.array([1]), 20, 20))
+
+
+def test_window_means_are_each_offsets_mean_over_whole_windows_per_span():
+    """[O, W] per span: the hand-computed means of 3-step windows, the partial window dropped; the lags are
+    their argmin."""
+    e = np.arange(20, dtype=float).reshape(2, 10)  # offset 0: 0..9, offset 1: 10..19
+    e[1, 3:6] = -1.0
+    means = phase_lag.window_means(e, [(0, 7), (7, 10)], window=3)
+    np.testing.assert_allclose(means[0], [[1.0, 4.0], [11.0, -1.0]])
+    np.testing.assert_allclose(means[1], [[8.0], [18.0]])
+    lags = phase_lag.window_lags(e, [(0, 7), (7, 10)], window=3)
+    assert [w.tolist() for w in lags] == [[0, 1], [0]]
+    assert phase_lag.window_means(e, [(0, 2)], window=3)[0].shape == (2, 0)

@@ -42,18 +42,23 @@ def offset_errors(x: np.ndarray, ref: np.ndarray, frames: np.ndarray, offsets: n
     return sq.reshape(*sq.shape[:2], -1).sum(-1)
 
 
+def window_means(errors: np.ndarray, spans: list[tuple[int, int]], window: int) -> list[np.ndarray]:
+    """For each span of ``spans``, the mean of ``errors`` [O, T] over each whole window of ``window`` steps
+    from the span's start (a partial last window dropped), per offset: a list of arrays [O, W_span]."""
+    if window < 1:
+        raise ValueError(f"window = {window} steps: expected >= 1")
+    means = []
+    for a, b in spans:
+        count = (b - a) // window
+        means.append(errors[:, a : a + count * window].reshape(errors.shape[0], count, window).mean(-1))
+    return means
+
+
 def window_lags(errors: np.ndarray, spans: list[tuple[int, int]], window: int) -> list[np.ndarray]:
     """For each span of ``spans``, the index into the offsets (axis 0 of ``errors`` [O, T]) of least mean
     error in each whole window of ``window`` steps from the span's start (a partial last window dropped):
     a list of int arrays [W_span]."""
-    if window < 1:
-        raise ValueError(f"window = {window} steps: expected >= 1")
-    lags = []
-    for a, b in spans:
-        count = (b - a) // window
-        per_window = errors[:, a : a + count * window].reshape(errors.shape[0], count, window).mean(-1)
-        lags.append(np.argmin(per_window, axis=0) if count else np.zeros(0, np.int64))
-    return lags
+    return [np.argmin(m, axis=0) for m in window_means(errors, spans, window)]
 
 
 def drift_rate(lags: np.ndarray, period: float, window: int) -> float:

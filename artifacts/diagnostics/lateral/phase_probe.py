@@ -136,9 +136,12 @@ def group_row(env, data, columns, gait: int, condition: int) -> dict:
     }
 
 
-def probe(source: str) -> dict:
-    probed = shipped.load(guidance=False, source=source, env_config=reference_tracking_config)
-    env, actor = probed.env, probed.actor
+def protocol_rollouts(probed) -> tuple[list, list[int], list[np.ndarray]]:
+    """The reference protocol's rollouts of ``probed`` (``shipped.load`` with the protocol's env): the
+    groups (gait index, condition) of every gait's forward and reversed clip, each clip's length (the
+    steps its group is scored over) and :func:`pose_record`'s (q, h, feet, frame, done) [T, B, ...],
+    group k's trajectories in columns k * TRAJECTORIES onward."""
+    env = probed.env
     groups = [(g, c) for g in range(len(probed.env_config.gaits)) for c in DIRECTIONS.values()]
     lengths = [int(env.tables.num_frames[g]) for g, _ in groups]
     start = np.concatenate([start_frames(n, TRAJECTORIES) for n in lengths])
@@ -148,9 +151,15 @@ def probe(source: str) -> dict:
         frame=jnp.asarray(start, jnp.int32),
     )
     data = jax.device_get(
-        rollout(env, actor, refs, jnp.zeros((len(start), 3)), max(lengths), record=pose_record)
+        rollout(env, probed.actor, refs, jnp.zeros((len(start), 3)), max(lengths), record=pose_record)
     )
-    data = [np.asarray(a) for a in data]
+    return groups, lengths, [np.asarray(a) for a in data]
+
+
+def probe(source: str) -> dict:
+    probed = shipped.load(guidance=False, source=source, env_config=reference_tracking_config)
+    env = probed.env
+    groups, lengths, data = protocol_rollouts(probed)
     rows = []
     for k, ((g, c), n) in enumerate(zip(groups, lengths, strict=True)):
         columns = list(range(k * TRAJECTORIES, (k + 1) * TRAJECTORIES))

@@ -21,16 +21,12 @@ shift of the cycle is forgiven). Per gait and clip it writes:
 import argparse
 import json
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 import shipped
-from phase_probe import TRAJECTORIES, pose_record
+from phase_probe import TRAJECTORIES, protocol_rollouts
 
-from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation import metrics, phase_lag
-from omnimimic_jax.evaluation.reference_protocol import DIRECTIONS, reference_tracking_config, start_frames
-from omnimimic_jax.evaluation.rollout import rollout
+from omnimimic_jax.evaluation.reference_protocol import reference_tracking_config
 
 REFLECTION = {0: 2, 1: 3}  # the bank's conditions: forward, reversed, reflected, reversed reflected
 
@@ -38,13 +34,8 @@ REFLECTION = {0: 2, 1: 3}  # the bank's conditions: forward, reversed, reflected
 def window_errors(q, ref_q, frames, spans, stride, offsets) -> np.ndarray:
     """The least mean squared q error over ``offsets`` of each whole stride window of ``spans`` [W]."""
     errors = phase_lag.offset_errors(q, ref_q, frames, offsets)
-    out = []
-    for a, b in spans:
-        count = (b - a) // stride
-        if count:
-            per_window = errors[:, a : a + count * stride].reshape(len(offsets), count, stride).mean(-1)
-            out.append(per_window.min(axis=0))
-    return np.concatenate(out) if out else np.zeros(0)
+    means = phase_lag.window_means(errors, spans, stride)
+    return np.concatenate([m.min(axis=0) for m in means]) if means else np.zeros(0)
 
 
 def clips_apart(tables, gait: int, condition: int, stride: int, offsets) -> float:
@@ -58,19 +49,8 @@ def clips_apart(tables, gait: int, condition: int, stride: int, offsets) -> floa
 
 def probe(source: str) -> dict:
     probed = shipped.load(guidance=False, source=source, env_config=reference_tracking_config)
-    env, actor, tables = probed.env, probed.actor, probed.env.tables
-    groups = [(g, c) for g in range(len(probed.env_config.gaits)) for c in DIRECTIONS.values()]
-    lengths = [int(tables.num_frames[g]) for g, _ in groups]
-    start = np.concatenate([start_frames(n, TRAJECTORIES) for n in lengths])
-    refs = Reference(
-        gait=jnp.asarray(np.repeat([g for g, _ in groups], TRAJECTORIES), jnp.int32),
-        condition=jnp.asarray(np.repeat([c for _, c in groups], TRAJECTORIES), jnp.int32),
-        frame=jnp.asarray(start, jnp.int32),
-    )
-    data = jax.device_get(
-        rollout(env, actor, refs, jnp.zeros((len(start), 3)), max(lengths), record=pose_record)
-    )
-    q, _, _, frame, done = (np.asarray(a) for a in data)
+    tables = probed.env.tables
+    groups, lengths, (q, _, _, frame, done) = protocol_rollouts(probed)
     rows = []
     for k, ((g, c), n) in enumerate(zip(groups, lengths, strict=True)):
         stride = max(round(float(tables.stride_frames[g])), 2)
