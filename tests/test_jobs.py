@@ -26,6 +26,12 @@ REPO = Path(__file__).resolve().parents[1]
 JOBS = REPO / "experiments" / "jobs"
 TRACKING = ("tracking_trot", "tracking_pace", "tracking_canter", "tracking_pronk")
 
+# The stand-ins' common head: -m experiments.runs (the job scripts' questions) is the real module.
+FAKE_RUNS_MODULE = """args = sys.argv[1:]
+if args[1] == "experiments.runs":
+    from experiments.runs import main
+    sys.exit(main(args[2:]))"""
+
 # Stands in for python3: -m experiments.runs is the real module; -m experiments.train moves each NAME's
 # latest run (or a new run0) FAKE_STEP iterations on towards FAKE_ITERATIONS, rewriting its config.json,
 # portable.npz and policy export's iteration and appending a metrics.jsonl line as a real invocation
@@ -36,11 +42,8 @@ import json, os, sys
 from pathlib import Path
 import numpy as np
 
-args = sys.argv[1:]
+{FAKE_RUNS_MODULE}
 module, rest = args[1], args[2:]
-if module == "experiments.runs":
-    from experiments.runs import main
-    sys.exit(main(rest))
 with open(os.environ["FAKE_CALLS"], "a") as calls:
     calls.write(" ".join(args[1:]) + "\\n")
 if module == "experiments.train":
@@ -288,10 +291,7 @@ FAKE_SWEEP_PYTHON = f"""#!{sys.executable}
 import json, os, sys
 from pathlib import Path
 
-args = sys.argv[1:]
-if args[1] == "experiments.runs":
-    from experiments.runs import main
-    sys.exit(main(args[2:]))
+{FAKE_RUNS_MODULE}
 name, rest = args[2], args[3:]
 root = Path(rest[rest.index("--runs-dir") + 1]) / "sweeps" / name
 found = sorted(root.glob("*/sweep.json"))
@@ -796,14 +796,11 @@ FAKE_RESULTS_PYTHON = f"""#!{sys.executable}
 import json, os, sys
 from pathlib import Path
 
-args = sys.argv[1:]
+{FAKE_RUNS_MODULE}
 if args[0] == "-c":  # has(): run the snippet as python -c would, with its own arguments
     sys.argv = ["-c", *args[2:]]
     exec(args[1])
 module, rest = args[1], args[2:]
-if module == "experiments.runs":
-    from experiments.runs import main
-    sys.exit(main(rest))
 with open(os.environ["FAKE_CALLS"], "a") as calls:
     calls.write(" ".join(args[1:]) + "\\n")
 if module == "experiments.evaluate":
@@ -942,10 +939,7 @@ FAKE_FINE_PYTHON = f"""#!{sys.executable}
 import json, os, sys, time
 from pathlib import Path
 
-args = sys.argv[1:]
-if args[1] == "experiments.runs":
-    from experiments.runs import main
-    sys.exit(main(args[2:]))
+{FAKE_RUNS_MODULE}
 assert args[1] == "experiments.evaluate" and args[3:6] == ["--protocols", "fine", "--out"], args
 out = Path(args[6])
 (out / "chunks" / "fine").mkdir(parents=True, exist_ok=True)
