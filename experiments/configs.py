@@ -114,6 +114,10 @@ VARIANT_CHANGES = {
     # 52 = 49 + 3, noise 0.1 m/s), as legged_gym's and MuJoCo Playground's joystick policies do; the
     # paper's actor cannot sense a lateral velocity, so it can follow c_y only open loop (#43).
     "trot_pace_canter_pronk_lin_vel_obs": {"env.actor_base_lin_vel": True},
+    # Not in the paper: the full method whose actor also sees the reference's reflection sign s_r
+    # (observation 52 = 51 + 1): the reflection-trained policies blend a canter's two leads, which the
+    # actor cannot tell apart at one observation (#48, artifacts/diagnostics/table3_interim_1988).
+    "trot_pace_canter_pronk_reference_lead": {"env.actor_reference_lead": True},
     # Table IV: R1 masks backward physical supervision, R2 naively reversed labels; R3 = D.
     "data_r1": {"label_variant": "R1", "bank_dir": "motion_bank/labels_R1"},
     "data_r2": {"label_variant": "R2", "bank_dir": "motion_bank/labels_R2"},

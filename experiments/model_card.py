@@ -116,6 +116,8 @@ def observation_contents(description: dict) -> str:
             f"the clip clock (sin / cos of a cycle progress advanced at each gait's stride period: {shown}; "
             "`NumpyPolicy.advance_clock`)"
         )
+    if "reference_lead" in names:
+        parts.append("the reference lead s_r (+1, the default: the clip's own; -1 its mirror image)")
     return ", ".join(parts) + ("; no reference" if "clip_clock" in names else "; no reference, no phase")
 
 

@@ -51,6 +51,18 @@ CLIP_CLOCK_TERM = ObsTerm(
     "clip_clock", 2, 1.0, "(sin 2 pi p, cos 2 pi p) of the reference's cycle progress p in [0, 1)"
 )
 
+# Not in the paper (#48): the actor may also see the reference's lead, its sagittal-reflection sign s_r of
+# Eq. 5 (env.actor_reference_lead): +1 the clip as recorded, -1 its mirror image. The paper's actor sees
+# neither the condition nor a clock; with the clip clock anchored at FL's touchdown in every condition, a
+# canter and its reflection (the other lead, 0.37 rad RMSE apart) ask for different poses at the same
+# observation, and the reflection-trained policies learned their blend
+# (artifacts/diagnostics/table3_interim_1988). With s_r the lead is a command; a deployed policy gets +1
+# (the clip's own lead) unless asked otherwise. It goes after the clock (where that is on), before the
+# gait code.
+REFERENCE_LEAD_TERM = ObsTerm(
+    "reference_lead", 1, 1.0, "s_r of the reference condition (Eq. 5): +1 the clip's lead, -1 its reflection"
+)
+
 
 def term_slice(name: str, terms=ACTOR_OBS_TERMS) -> slice:
     """Where term ``name`` lies in an observation laid out as ``terms`` (e.g. the gait code,
@@ -73,10 +85,13 @@ def actor_terms(
     gait_one_hot,
     lin_vel_body=None,
     cycle_progress=None,
+    reference_lead=None,
 ):
     """The scaled terms of :data:`ACTOR_OBS_TERMS`, in order (concatenate them for the [49] observation);
     with ``lin_vel_body``, the layout of ``actor_obs_terms(base_lin_vel=True)`` [52]; with
-    ``cycle_progress`` (a scalar p in [0, 1)), that of ``actor_obs_terms(clip_clock=True)`` (both: [54]).
+    ``cycle_progress`` (a scalar p in [0, 1)), that of ``actor_obs_terms(clip_clock=True)`` (both: [54]);
+    with ``reference_lead`` (s_r, +1 or -1), that of ``actor_obs_terms(..., reference_lead=True)`` (one
+    entry more).
 
     ang_vel_body [3] rad/s (MuJoCo free-joint ``qvel[3:6]``), quat_wxyz [4] base orientation,
     joint_pos_rel [12] q - q_default (rad), joint_vel [12] rad/s, last_action [12], command [3]
@@ -95,7 +110,9 @@ def actor_terms(
     ]
     if lin_vel_body is not None:
         terms = with_base_lin_vel(terms, lin_vel_body)
-    return terms if cycle_progress is None else with_clip_clock(terms, cycle_progress)
+    if cycle_progress is not None:
+        terms = with_clip_clock(terms, cycle_progress)
+    return terms if reference_lead is None else with_reference_lead(terms, reference_lead)
 
 
 def _before_gait_code(items, item) -> list:
@@ -122,6 +139,14 @@ def with_clip_clock(terms: list, cycle_progress) -> list:
     """The actor terms ``terms`` (with or without :data:`BASE_LIN_VEL_TERM`) with :data:`CLIP_CLOCK_TERM`
     of ``cycle_progress`` p inserted before the closing gait code."""
     return _before_gait_code(terms, clip_clock(cycle_progress))
+
+
+def with_reference_lead(terms: list, reference_lead) -> list:
+    """The actor terms ``terms`` (with or without the base velocity and the clock) with
+    :data:`REFERENCE_LEAD_TERM`, s_r [1] (+1 the clip's lead, -1 its sagittal reflection), inserted before
+    the closing gait code. ``reference_lead`` is a scalar or a [1] array; NumPy or JAX."""
+    xp = frames._xp(terms[-1])
+    return _before_gait_code(terms, xp.reshape(xp.asarray(reference_lead, dtype=terms[-1].dtype), (1,)))
 
 
 # The AMP discriminator's motion features of one state (Escontrela et al. 2022's choice for legged
@@ -169,16 +194,21 @@ REFERENCE_OBS_TERMS = (
 
 
 def actor_obs_terms(
-    reference_observation: bool = False, base_lin_vel: bool = False, clip_clock: bool = False
+    reference_observation: bool = False,
+    base_lin_vel: bool = False,
+    clip_clock: bool = False,
+    reference_lead: bool = False,
 ) -> tuple[ObsTerm, ...]:
-    """The actor observation's terms: :data:`ACTOR_OBS_TERMS` (with :data:`BASE_LIN_VEL_TERM` and then
-    :data:`CLIP_CLOCK_TERM` before the gait code, each where asked), plus :data:`REFERENCE_OBS_TERMS` for
-    a reference-conditioned tracking policy."""
+    """The actor observation's terms: :data:`ACTOR_OBS_TERMS` (with :data:`BASE_LIN_VEL_TERM`, then
+    :data:`CLIP_CLOCK_TERM`, then :data:`REFERENCE_LEAD_TERM` before the gait code, each where asked), plus
+    :data:`REFERENCE_OBS_TERMS` for a reference-conditioned tracking policy."""
     terms = ACTOR_OBS_TERMS
     if base_lin_vel:
         terms = tuple(_before_gait_code(terms, BASE_LIN_VEL_TERM))
     if clip_clock:
         terms = tuple(_before_gait_code(terms, CLIP_CLOCK_TERM))
+    if reference_lead:
+        terms = tuple(_before_gait_code(terms, REFERENCE_LEAD_TERM))
     return terms + (REFERENCE_OBS_TERMS if reference_observation else ())
 
 
@@ -197,6 +227,10 @@ def _same(x):
     return x
 
 
+def _negated(x):
+    return -x
+
+
 # How each observation term transforms under the sagittal reflection (omnimimic_jax.core.reflection).
 # Every scale is per component, so a term reflects the same scaled or raw; joint_pos is q - q_default and
 # reflects like q because the default pose is its own mirror image (tests/test_reflection.py).
@@ -212,6 +246,8 @@ _TERM_REFLECTIONS = {
     # The mirror image of a frame keeps its cycle progress (motion.augment's convention: p labels the
     # motion stage; the reflected state says which lead), so the clock reflects to itself.
     "clip_clock": _same,
+    # The mirror image of a reference is its reflection: s_r flips (a canter's other lead).
+    "reference_lead": _negated,
     "base_height": _same,
     "feet": _reflect_feet,
     "reference_features": _reflect_motion_features,

@@ -203,6 +203,7 @@ class DomainRandomizationConfig:
     "actor_base_lin_vel",
     "actor_clip_clock",
     "clip_clock_free_running",
+    "actor_reference_lead",
     "step_mean_foot_force",
 )
 @dataclasses.dataclass(frozen=True)
@@ -244,6 +245,11 @@ class EnvConfig:
     # policy's does (the export's clock.law): the command-following evaluations from standing, so that
     # MJX and native MuJoCo observe the same clock. evaluation_config sets it for start="standing".
     clip_clock_free_running: bool = False
+    # Not in the paper (#48): the actor also sees the reference condition's reflection sign s_r
+    # (observation.REFERENCE_LEAD_TERM), so that a clip and its sagittal reflection (a canter's two leads)
+    # are two commands instead of one observation asking for two poses. Evaluations and deployment run
+    # the clips as recorded (s_r = +1). Structural: the actor's size.
+    actor_reference_lead: bool = False
     # Measure contact forces over the whole control step: keep each foot's force averaged over the
     # step's substeps (its contact impulse / dt, consistent with the step-mean qacc and torque) in
     # EnvState.foot_force_step_mean, and let the physics terms read it instead of the last substep's

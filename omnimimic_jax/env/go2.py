@@ -34,6 +34,7 @@ from omnimimic_jax.core.observation import (
     motion_features,
     with_base_lin_vel,
     with_clip_clock,
+    with_reference_lead,
 )
 from omnimimic_jax.env import doce, guidance, rewards, schedules
 from omnimimic_jax.env.config import EnvConfig
@@ -134,7 +135,10 @@ class Go2Env:
         self.config = config
         self.tables = tables
         self.actor_obs_terms = actor_obs_terms(
-            config.reference_observation, config.actor_base_lin_vel, config.actor_clip_clock
+            config.reference_observation,
+            config.actor_base_lin_vel,
+            config.actor_clip_clock,
+            config.actor_reference_lead,
         )
         self.actor_obs_size = sum(t.size for t in self.actor_obs_terms)
         m = mj_model if mj_model is not None else mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
@@ -323,6 +327,8 @@ class Go2Env:
             else:
                 progress = frame_of(t, "phase", ref)
             sensed_tail = with_clip_clock(sensed_tail, progress)
+        if cfg.actor_reference_lead:  # exact: the condition's s_r, a command
+            sensed_tail = with_reference_lead(sensed_tail, condition_signs(ref.condition)[1])
         phase_index = ref.frame / jnp.maximum(t.num_frames[ref.gait] - 1, 1)
         reference = []
         if cfg.reference_observation:

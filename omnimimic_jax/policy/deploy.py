@@ -57,6 +57,7 @@ class NumpyPolicy:
         self.control_dt = float(description["control_dt"])
         terms = [t["name"] for t in description["observation"]["terms"]]
         self.sees_lin_vel = observation.BASE_LIN_VEL_TERM.name in terms
+        self.sees_lead = observation.REFERENCE_LEAD_TERM.name in terms
         self.stride_periods = None  # gait -> s: the clock's rate, for a policy that sees the clip clock
         if observation.CLIP_CLOCK_TERM.name in terms:
             periods = description.get("clock", {}).get("stride_period_s")
@@ -101,12 +102,14 @@ class NumpyPolicy:
         gait,
         lin_vel_body=None,
         cycle_progress=None,
+        reference_lead=1.0,
     ):
         """The raw [49] observation (before normalization) from sensor quantities; see the module doc. A
         policy whose export lists ``base_lin_vel`` (``env.actor_base_lin_vel``) also needs the base
         linear velocity ``lin_vel_body`` [3] (m/s, base frame: an estimator's on a robot) [52]; one that
         lists ``clip_clock`` (``env.actor_clip_clock``) its clock's ``cycle_progress`` p in [0, 1)
-        (:meth:`advance_clock`)."""
+        (:meth:`advance_clock`); one that lists ``reference_lead`` (``env.actor_reference_lead``) reads
+        ``reference_lead``, s_r: +1 (the default) the clip's own lead, -1 its mirror image's."""
         if self.sees_lin_vel and lin_vel_body is None:
             raise ValueError(
                 f"{self.source}: its observation has the term 'base_lin_vel' (policy.json "
@@ -116,6 +119,11 @@ class NumpyPolicy:
             raise ValueError(
                 f"{self.source}: its observation has the term 'clip_clock' (policy.json "
                 "'observation.terms'): pass cycle_progress, its clock's p in [0, 1) (advance_clock)"
+            )
+        if self.sees_lead and reference_lead not in (1.0, -1.0):
+            raise ValueError(
+                f"{self.source}: reference_lead is {reference_lead!r}, expected +1 (the clip's lead) or -1 "
+                "(its sagittal reflection)"
             )
         terms = observation.actor_terms(
             np.asarray(ang_vel_body, np.float64),
@@ -127,6 +135,7 @@ class NumpyPolicy:
             self.gait_one_hot(gait),
             np.asarray(lin_vel_body, np.float64) if self.sees_lin_vel else None,
             float(cycle_progress) if self.stride_periods is not None else None,
+            float(reference_lead) if self.sees_lead else None,
         )
         return np.concatenate(terms)
 

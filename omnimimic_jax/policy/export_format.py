@@ -8,9 +8,9 @@ effort limits, the network structure and the training commit. The actor's input 
     o_norm = clip((o - obs_mean) / sqrt(obs_var + 1e-8), -5, 5)
 
 with ``o`` the observation built as the layout says (49 entries; 52 where it lists ``base_lin_vel``, 2 more
-where it lists ``clip_clock``, whose clock ``clock`` describes), and
-its output a [12] is turned into joint targets q* = q_default + action_scale * a and torques
-Kp (q* - q) - Kd qdot, clipped to the effort limits.
+where it lists ``clip_clock``, whose clock ``clock`` describes, 1 more where it lists ``reference_lead``,
+s_r: +1 for the clips as recorded), and its output a [12] is turned into joint targets
+q* = q_default + action_scale * a and torques Kp (q* - q) - Kd qdot, clipped to the effort limits.
 
 Both files are written atomically (temporary file, then rename), the JSON last, so a directory with a
 ``policy.json`` always holds a complete export. :func:`read_export` refuses a missing or corrupt one with
@@ -99,7 +99,10 @@ def policy_description(
     env, learner = experiment["env"], experiment["learner"]
     clock = env.get("actor_clip_clock", False)
     terms = observation.actor_obs_terms(
-        env.get("reference_observation", False), env.get("actor_base_lin_vel", False), clock
+        env.get("reference_observation", False),
+        env.get("actor_base_lin_vel", False),
+        clock,
+        env.get("actor_reference_lead", False),
     )
     size = sum(t.size for t in terms)
     extra = {}
