@@ -644,6 +644,37 @@ def test_the_imitation_gate_seeds_repeat_the_pairs_v0_on_seeds_1_and_2(tmp_path)
         assert differ - {"name"} == {"seed"}
 
 
+def test_the_reflection_pair_takes_one_of_c_and_ds_two_differences_each(tmp_path):
+    """ablation_reflection_pair.sh: v0 is D (trot_pace_canter_pronk) without the reflected conditions, v1
+    is C (ablation_c) with them; each differs from its base in the condition mask alone."""
+    cfgs = [v["config"] for v in sweep_of("ablation_reflection_pair.sh", tmp_path)]
+    assert [c.env.episode.condition_mask for c in cfgs] == [(1.0, 1.0, 0.0, 0.0), (1.0, 1.0, 1.0, 1.0)]
+    assert {(c.num_envs, c.iterations, c.checkpoint_every, c.seed) for c in cfgs} == {(4096, 2400, 1000, 0)}
+    for cfg, base in zip(cfgs, ("trot_pace_canter_pronk", "ablation_c"), strict=True):
+        differ = {d[0] for d in configs.config_differences(cfg, configs.requested(base, num_envs=4096))}
+        assert differ - {"name", "checkpoint_every"} == {"env.episode.condition_mask"}, base
+
+
+def test_the_reference_lead_run_hands_the_queue_its_experiment_and_one_save_a_call(tmp_path):
+    """reference_lead_run.sh: gpu_queue.sh trains trot_pace_canter_pronk_reference_lead alone, no tracking
+    policies and no evaluation on the device, checkpoint_every 1000 before the caller's TRAIN_ARGS."""
+    shutil.copy(JOBS / "reference_lead_run.sh", tmp_path / "reference_lead_run.sh")
+    record = tmp_path / "record"
+    (tmp_path / "gpu_queue.sh").write_text(
+        '#!/usr/bin/env bash\nprintf "%s|%s|%s|%s|%s\\n" "$*" "$EXPERIMENTS" "[$TRACKING]" "[$PROTOCOLS]" '
+        f'"$TRAIN_ARGS" > {record}\n'
+    )
+    (tmp_path / "gpu_queue.sh").chmod(0o755)
+    env = {**os.environ, "TRAIN_ARGS": "--iterations 2"}
+    subprocess.run(["bash", str(tmp_path / "reference_lead_run.sh"), "540", "runs"], check=True, env=env)
+    assert record.read_text().strip() == (
+        "540 runs|trot_pace_canter_pronk_reference_lead|[]|[]|--set checkpoint_every=1000 --iterations 2"
+    )
+    cfg = configs.requested("trot_pace_canter_pronk_reference_lead", ["checkpoint_every=1000"])
+    differ = {d[0] for d in configs.config_differences(cfg, configs.get("trot_pace_canter_pronk"))}
+    assert differ - {"name", "checkpoint_every"} == {"env.actor_reference_lead"}
+
+
 def test_a_dry_run_writes_nothing_and_refuses_what_the_sweep_would(tmp_path):
     vary = ["--vary", "env.guidance.decay_base=0.99,0.995", "--runs-dir", str(tmp_path), "--dry-run"]
     listed = sweep.main(["trot_pace_canter_pronk", *vary])["variants"]

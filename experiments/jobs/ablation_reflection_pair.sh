@@ -12,7 +12,8 @@
 # Rule, fixed before the result: if v0's q is within D's seed spread of C's (|q - C| <= 0.012) and v1's
 # within it of D's, the reflection explains C < D and DMA is neutral for fidelity; if v0 is near D and v1
 # near C, DMA's supervision costs fidelity; anything between is reported as it stands. K = 2 on one H100,
-# about 0.30 s an iteration: 2,400 iterations in about 12 min, two calls.
+# about 0.30 s an iteration: 2,400 iterations in about 12 min, two calls. One save every 1,000 iterations:
+# the call's pack is what continues it (a save of stacked runs cost about 12 s on one H200, RESULTS.md).
 #
 #   experiments/jobs/ablation_reflection_pair.sh LIMIT_S RUNS_DIR [more experiments.sweep options]
 #   (what sweep.sh takes: OUT, STATE_DIR, PYTHON, GRACE_S, DRY_RUN)
@@ -21,5 +22,5 @@ limit=${1:?usage: ablation_reflection_pair.sh LIMIT_S RUNS_DIR}
 runs=${2:?usage: ablation_reflection_pair.sh LIMIT_S RUNS_DIR}
 shift 2
 exec "$(dirname "$0")/sweep.sh" "$limit" "$runs" trot_pace_canter_pronk --num-envs 4096 --iterations 2400 \
-  --set checkpoint_every=200 --vary 'env.episode.condition_mask=(1,1,0,0),(1,1,1,1)' \
+  --set checkpoint_every=1000 --vary 'env.episode.condition_mask=(1,1,0,0),(1,1,1,1)' \
   --vary 'env.physics_reward.enabled=true,false' --vary 'env.guidance.physical_residual=true,false' "$@"
