@@ -9,7 +9,8 @@ SEED_DIR ?= motion_bank/tracked_seeds
 LABELS_OUT ?= $(if $(filter tracked,$(SEEDS)),motion_bank/labels_tracked,motion_bank/labels)
 EXPERIMENT ?= trot_pace_canter_pronk
 # Test processes (pytest-xdist; 0 runs in this process). Whole files go to one worker (loadfile), so a
-# file's tests keep sharing the trainers they compiled in-process (the two-device test reuses the smoke test's).
+# file's tests keep sharing the trainers they compiled in-process (the two-device test reuses the smoke test's);
+# in collection order, which tests/conftest.py makes heaviest file first.
 TEST_WORKERS ?= 2
 
 .PHONY: install test lint format labels train demo bench inspect clean device-wheels
@@ -24,7 +25,7 @@ device-wheels:  ## the GPU machine's missing wheels in .whl/ (carry it), without
 	$(BIN)/python experiments/jobs/slim_wheels.py .whl
 
 test:  ## the test suite (CPU, small batches)
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 lint:  ## ruff lint and format check
 	$(BIN)/ruff check .

@@ -54,6 +54,34 @@ from omnimimic_jax.core.dynamics import Go2Dynamics
 from omnimimic_jax.motion import load_set
 from omnimimic_jax.motion.sources import MotionDataNotFound
 
+# `make test` sends whole files to its two workers (--dist loadfile) in collection order
+# (--no-loadscope-reorder; xdist's own order is by number of tests, which put test_kernel_time's six tests
+# and two minutes 29th of 46 files and test_tracking's six and 2.5 minutes 23rd). The heaviest files go
+# first, so that the last ones to start are short and the two workers finish close together. Seconds of
+# their slowest tests in a fresh clone's --durations (2 cores, 2026-12-25); an unlisted file keeps its
+# place after these.
+HEAVY_FILES = {
+    "test_training.py": 300,
+    "test_jobs.py": 296,
+    "test_sweep.py": 212,
+    "test_train_throughput.py": 185,
+    "test_tracking.py": 141,
+    "test_kernel_time.py": 125,
+    "test_evaluate_cli.py": 124,
+    "test_actor_clock.py": 119,
+    "test_actor_lin_vel.py": 84,
+    "test_compiled_cost.py": 69,
+    "test_golden.py": 67,
+    "test_evaluation_rollout.py": 59,
+    "test_hardening.py": 58,
+    "test_amp.py": 46,
+}
+
+
+def pytest_collection_modifyitems(items):
+    """Heaviest files first (:data:`HEAVY_FILES`); a stable sort, so each file's tests keep their order."""
+    items.sort(key=lambda item: -HEAVY_FILES.get(item.path.name, 0))
+
 
 @pytest.fixture(scope="session")
 def dynamics() -> Go2Dynamics:
