@@ -7,9 +7,10 @@ Table II (``trot_pace_canter_pronk`` / ``ablation_d`` / ``data_r3`` as OmniMimic
 APEX, ``amp_baseline`` as AMP), Table III (``ablation_a`` .. ``ablation_d``; A is also ``apex_baseline``)
 and Table IV (``data_r1``, ``data_r2``, ``data_r3``; R3 is the full method). Every cell of ours carries
 its difference from the paper in percent, computed here; a cell with no run says so. Under each table:
-the run (experiment, policy iteration, seed, policy commit), the device and commit of the evaluation
-of every row, the policy's path and the results file read, and a mark where the reference protocol's
-Force / Load / TD targets were not the common R3 labels. A run trained on fewer iterations or envs
+the run (experiment, policy iteration, seed, policy commit, and the devices and commits it trained on
+from its ``sessions.jsonl``), the device and commit of the evaluation of every row, the policy's path
+and the results file read, and a mark where the reference protocol's Force / Load / TD targets were
+not the common R3 labels. A run trained on fewer iterations or envs
 than its named experiment's config is marked "reduced budget" in its row and under the table, and a
 table whose rows of ours depart from their experiments' budgets unequally says so. A run whose saved
 ``config.json`` (beside its EVAL_DIR, or in it) trains other settings than its named experiment's
@@ -33,6 +34,7 @@ from omnimimic_jax.experiment.run import NOT_TRAINED
 FULL = ("trot_pace_canter_pronk", "ablation_d", "data_r3")
 RESULTS_FILE = "results_file"  # the key main() adds to each results.json it reads: the file's path
 RUN_CONFIG = "run_config"  # the key main() adds where it found the run's config.json: that dict
+RUN_SESSIONS = "run_sessions"  # and where it found the run's sessions.jsonl: its lines, in order
 TABLE2_ROWS = {"AMP": ("amp_baseline",), "APEX": ("apex_baseline", "ablation_a"), "OmniMimic": FULL}
 TABLE3_PAPER = {
     "A": (0.2841, 0.0394, 0.0657, 0.2442, 0.7814),
@@ -220,6 +222,26 @@ def results_file(results: dict) -> str:
     return f"; results {results[RESULTS_FILE]}" if RESULTS_FILE in results else ""
 
 
+def training_note(results: dict) -> str:
+    """Where the run trained, from its ``sessions.jsonl`` (a line per invocation: device, commit, start
+    iteration): "trained on DEVICE at COMMIT (iterations a-b)" for each stretch of invocations on one
+    device at one commit, in order, up to the policy's iteration."""
+    sessions = results.get(RUN_SESSIONS)
+    if not sessions:
+        return "training device not recorded (no sessions.jsonl beside the evaluation)"
+    stretches: list[tuple[tuple[str, str], int]] = []
+    for session in sessions:
+        where = (str(session.get("device", "?")), str(session.get("commit", "?"))[:7])
+        if not stretches or stretches[-1][0] != where:
+            stretches.append((where, int(session.get("start_iteration", 0))))
+    ends = [start for _, start in stretches[1:]] + [results.get("policy_iteration", "?")]
+    parts = [
+        f"{device} at {commit} (iterations {start}-{end})"
+        for ((device, commit), start), end in zip(stretches, ends, strict=True)
+    ]
+    return "trained on " + ", then ".join(parts)
+
+
 def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
     lines = []
     for label, r in used:
@@ -239,7 +261,7 @@ def provenance_lines(used: list[tuple[str, dict | None]]) -> list[str]:
             f"- {label}: `{r['experiment']}`, policy iteration {r['policy_iteration']} of a "
             f"{r.get('budget_iterations', '?')}-iteration budget"
             f"{'' if note is None else f' (**{note}**)'}, seed {r.get('seed', '?')}, policy commit "
-            f"{r['policy_commit']}; {evaluated} ({r['policy']}{results_file(r)})."
+            f"{r['policy_commit']}, {training_note(r)}; {evaluated} ({r['policy']}{results_file(r)})."
         )
     return [*lines, *budget_lines(used)]
 
@@ -318,11 +340,19 @@ def compare(results: list[dict]) -> str:
 
 def run_config(eval_dir: Path) -> dict:
     """``{RUN_CONFIG: the run's saved config}`` from ``config.json`` in ``eval_dir`` or beside it (a run
-    or artifact directory holds ``config.json`` and ``evaluation/``); {} where there is none."""
+    or artifact directory holds ``config.json`` and ``evaluation/``), and ``{RUN_SESSIONS: its lines}``
+    from ``sessions.jsonl`` found so; {} where there is neither."""
+    found = {}
     for path in (eval_dir / "config.json", eval_dir.parent / "config.json"):
         if path.is_file():
-            return {RUN_CONFIG: json.loads(path.read_text())}
-    return {}
+            found[RUN_CONFIG] = json.loads(path.read_text())
+            break
+    for path in (eval_dir / "sessions.jsonl", eval_dir.parent / "sessions.jsonl"):
+        if path.is_file():
+            lines = path.read_text().splitlines()
+            found[RUN_SESSIONS] = [json.loads(line) for line in lines if line.strip()]
+            break
+    return found
 
 
 def main(argv: list[str] | None = None) -> str:

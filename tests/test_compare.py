@@ -53,7 +53,10 @@ def test_runs_are_placed_in_their_tables(tmp_path):
     # Table IV: R1 from data_r1 (Force 45 vs 34.584 N), R3 from the full method.
     assert "| R1 (ours) | 0.3750 (+32.4 %) |" in text and "45.0000 (+30.1 %)" in text
     assert "| R3 (ours) | 0.2500 (-4.8 %) |" in text
-    assert "policy commit abc1234; evaluated on NVIDIA H100 80GB HBM3 at commit def5678" in text
+    no_sessions = "training device not recorded (no sessions.jsonl beside the evaluation)"
+    assert (
+        f"policy commit abc1234, {no_sessions}; evaluated on NVIDIA H100 80GB HBM3 at commit def5678" in text
+    )
     assert (tmp_path / "cmp.md").read_text() == text
     # Protocols evaluated in separate calls are each named with their own commit and device.
     r = _results("trot_pace_canter_pronk") | {
@@ -61,7 +64,10 @@ def test_runs_are_placed_in_their_tables(tmp_path):
     }
     (tmp_path / "trot_pace_canter_pronk" / "results.json").write_text(json.dumps(r))
     text = compare.main([dirs[0]])
-    assert "policy commit abc1234; reference at aaa on GPU-1; grid9 at bbb on GPU-2 (runs/" in text
+    assert (
+        "not recorded (no sessions.jsonl beside the evaluation); reference at aaa on GPU-1; grid9 at bbb"
+        in text
+    )
     assert f"(runs/trot_pace_canter_pronk; results {dirs[0]}/results.json)." in text
     assert "step-end" not in text and "per-foot Euclidean" not in text
     # An evaluation from before the step-mean forces is marked under every table it appears in, and
@@ -173,6 +179,25 @@ def test_runs_with_other_settings_than_their_experiment_has_now_are_marked(tmp_p
     assert shown + "env.actor_clip_clock False (now True)**" in text
     # Without a config.json nothing is claimed either way.
     assert "other settings" not in compare.main([_artifact(tmp_path / "none", "apex_baseline")])
+
+
+def test_each_run_names_the_devices_and_commits_it_trained_on(tmp_path):
+    """From the run's sessions.jsonl beside its evaluation: consecutive invocations on one device at one
+    commit make one stretch, which ends where the next starts (the last at the policy's iteration)."""
+    d = _artifact(tmp_path, "ablation_c")
+    sessions = [
+        {"commit": "3824383", "device": "1 x NVIDIA H200", "start_iteration": 0},
+        {"commit": "3824383", "device": "1 x NVIDIA H200", "start_iteration": 491},
+        {"commit": "60dcd8f0123", "device": "1 x NVIDIA H200", "start_iteration": 1988},
+        {"commit": "60dcd8f0123", "device": "1 x NVIDIA H100 80GB HBM3", "start_iteration": 2200},
+    ]
+    (tmp_path / "ablation_c" / "sessions.jsonl").write_text("".join(json.dumps(s) + "\n" for s in sessions))
+    text = compare.main([d])
+    assert (
+        "policy commit abc1234, trained on 1 x NVIDIA H200 at 3824383 (iterations 0-1988), then 1 x NVIDIA "
+        "H200 at 60dcd8f (iterations 1988-2200), then 1 x NVIDIA H100 80GB HBM3 at 60dcd8f (iterations "
+        "2200-2400); evaluated on"
+    ) in text
 
 
 def test_two_results_of_one_experiment_are_refused(tmp_path):
