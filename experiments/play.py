@@ -46,6 +46,13 @@ def _parse(argv):
         metavar=("VX", "VY", "WZ"),
         help="command (vx m/s, vy m/s, wz rad/s), within the export's command.max_abs",
     )
+    parser.add_argument(
+        "--reference-lead",
+        type=float,
+        default=1.0,
+        choices=(1.0, -1.0),
+        help="s_r for a policy that sees the reference lead: 1 the clip's own lead, -1 its mirror image's",
+    )
     parser.add_argument("--seconds", type=float, default=10.0, help="duration of a headless run or a video")
     parser.add_argument(
         "--video", type=Path, help="record a .gif (Pillow) or .mp4 (ffmpeg) here instead of a viewer"
@@ -63,8 +70,9 @@ VIDEO_SUFFIXES = (".gif", ".mp4")
 
 def check_arguments(args, policy) -> None:
     """Refuse, before anything runs, what would fail (or silently mislead) later: a gait the policy does
-    not know, a non-finite or out-of-range command (the export's own bounds), a duration that is not a
-    positive number of control steps, and a video path that cannot be written."""
+    not know, a non-finite or out-of-range command (the export's own bounds), a mirrored reference lead
+    for a policy that does not see one, a duration that is not a positive number of control steps, and a
+    video path that cannot be written."""
     policy.gait_one_hot(args.gait)
     bounds = policy.description["command"]["max_abs"]
     for axis, value, bound in zip(("vx", "vy", "wz"), args.command, bounds, strict=True):
@@ -73,6 +81,11 @@ def check_arguments(args, policy) -> None:
                 f"--command: {axis} = {value} is outside this policy's command range [-{bound}, {bound}] "
                 f"({args.policy_dir}/policy.json, command.max_abs)"
             )
+    if args.reference_lead != 1.0 and not policy.sees_lead:
+        raise InputError(
+            f"--reference-lead {args.reference_lead}: {args.policy_dir}/policy.json has no 'reference_lead' "
+            "term (observation.terms); its clips play as recorded"
+        )
     if not math.isfinite(args.seconds) or args.seconds < policy.control_dt:
         raise InputError(
             f"--seconds {args.seconds}: expected a duration of at least one control step "
@@ -189,7 +202,7 @@ def main(argv: list[str] | None = None) -> dict | None:
 
     policy = NumpyPolicy.load(export_dir(args.policy_dir))  # a run directory's policy/, or the export
     check_arguments(args, policy)
-    sim = NativeSim(policy)
+    sim = NativeSim(policy, reference_lead=args.reference_lead)
     steps = round(args.seconds / policy.control_dt)
     iteration = policy.description["iteration"]
     print(f"{args.policy_dir} (iteration {iteration}): {args.gait}, command {args.command}")

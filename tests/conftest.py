@@ -57,9 +57,10 @@ from omnimimic_jax.motion.sources import MotionDataNotFound
 # `make test` sends whole files to its two workers (--dist loadfile) in collection order
 # (--no-loadscope-reorder; xdist's own order is by number of tests, which put test_kernel_time's six tests
 # and two minutes 29th of 46 files and test_tracking's six and 2.5 minutes 23rd). The heaviest files go
-# first, so that the last ones to start are short and the two workers finish close together. Seconds of
-# their slowest tests in a fresh clone's --durations (2 cores, 2026-12-25); an unlisted file keeps its
-# place after these.
+# first, so that the last ones to start are short and the two workers finish close together (one fresh
+# clone each way at d6ca407, 2 cores: 843 s with workers busy 814 / 826 s, against 873 s and 798 / 856
+# s). Seconds of their slowest tests in a fresh clone's --durations (2 cores, 2026-12-25); an unlisted
+# file keeps its place after these.
 HEAVY_FILES = {
     "test_training.py": 300,
     "test_jobs.py": 296,

@@ -66,16 +66,24 @@ def test_the_env_observes_the_sign_of_each_envs_reference_condition(trot_env):
     assert seen == {1.0, -1.0}
 
 
+def _lead_export(directory) -> dict:
+    """An export of trot_pace_canter_pronk_reference_lead (untrained SMP actor) in ``directory``; its
+    description."""
+    cfg = configs.get("trot_pace_canter_pronk_reference_lead")
+    periods = {"trot": 0.5, "pace": 0.47, "canter": 0.32, "pronk": 0.49}
+    desc = export_format.policy_description(configs.to_dict(cfg), 1, "test", periods)
+    params = networks.make_actor("smp").init(jax.random.PRNGKey(0), jnp.zeros((1, 52)))
+    export_format.write_export(directory, params, np.zeros(52), np.ones(52), np.zeros(12), desc)
+    return desc
+
+
 def test_the_deployment_actor_takes_the_clips_lead_unless_told_the_mirror(tmp_path):
     cfg = configs.get("trot_pace_canter_pronk_reference_lead")
     assert cfg.env.actor_reference_lead and cfg.env.actor_clip_clock  # on the full method's clock
-    periods = {"trot": 0.5, "pace": 0.47, "canter": 0.32, "pronk": 0.49}
-    desc = export_format.policy_description(configs.to_dict(cfg), 1, "test", periods)
+    desc = _lead_export(tmp_path)
     assert desc["observation"]["size"] == 52
     assert desc["observation"]["terms"][-2]["name"] == "reference_lead"
     assert "reference lead s_r" in model_card.observation_contents(desc)
-    params = networks.make_actor("smp").init(jax.random.PRNGKey(0), jnp.zeros((1, 52)))
-    export_format.write_export(tmp_path, params, np.zeros(52), np.ones(52), np.zeros(12), desc)
     policy = NumpyPolicy.load(tmp_path)
     sensed = (np.zeros(3), [1.0, 0.0, 0.0, 0.0], policy.default_joint_pos, np.zeros(12), np.zeros(12))
     own = policy.observation(*sensed, [0.5, 0.0, 0.0], "canter", cycle_progress=0.0)
@@ -85,3 +93,15 @@ def test_the_deployment_actor_takes_the_clips_lead_unless_told_the_mirror(tmp_pa
     assert policy.act(own).shape == (12,)
     with pytest.raises(ValueError, match=r"reference_lead is 0\.5, expected \+1"):
         policy.observation(*sensed, [0.5, 0.0, 0.0], "canter", cycle_progress=0.0, reference_lead=0.5)
+
+
+def test_native_mujoco_observes_the_lead_it_is_given(tmp_path):
+    """sim2sim / play: NativeSim's reference_lead (+1 unless set) is the observation's s_r entry."""
+    from omnimimic_jax.policy.native import NativeSim
+
+    _lead_export(tmp_path)
+    sim = NativeSim(NumpyPolicy.load(tmp_path))
+    assert sim.observation([0.5, 0.0, 0.0], "canter")[47] == 1.0
+    sim.reference_lead = -1.0
+    assert sim.observation([0.5, 0.0, 0.0], "canter")[47] == -1.0
+    assert np.all(np.isfinite(sim.control_step([0.5, 0.0, 0.0], "canter")))

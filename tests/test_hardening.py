@@ -266,6 +266,7 @@ def test_a_damaged_policy_npz_is_refused(export_copy, how):
         (["--seconds", "nan"], "--seconds nan"),
         (["--video", "out.avi"], "--video out.avi: expected a .gif or .mp4 path"),
         (["--video", "/does/not/exist/out.gif"], "the directory /does/not/exist does not exist"),
+        (["--reference-lead", "-1"], "--reference-lead -1.0: .*policy.json has no 'reference_lead' term"),
     ],
 )
 def test_play_refuses_bad_options_before_anything_runs(options, message, monkeypatch):

@@ -29,6 +29,9 @@ class NativeSim:
     policy: NumpyPolicy
     iterations: int = CONVERGED_ITERATIONS
     ls_iterations: int = CONVERGED_LS_ITERATIONS
+    # s_r for a policy that sees the reference lead (env.actor_reference_lead): +1 the clip's own, -1 its
+    # mirror image; read by every observation, so it may change between control steps.
+    reference_lead: float = 1.0
 
     def __post_init__(self):
         self.model = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
@@ -66,6 +69,7 @@ class NativeSim:
             gait,
             lin_vel_body,
             self.cycle_progress,
+            self.reference_lead,
         )
 
     def control_step(self, command, gait: str) -> np.ndarray:
