@@ -179,11 +179,17 @@ def probe(source: str) -> dict:
     return {"policy": source, "iteration": probed.iteration, "mean": mean, "rows": rows}
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def write_probes(probe_one, description: str) -> None:
+    """The probes' command line, ``OUT.json POLICY [POLICY ...]``: ``probe_one(policy)`` of each policy,
+    written to OUT.json with the trajectories per group (this probe's and reflection_probe's)."""
+    parser = argparse.ArgumentParser(description=description.splitlines()[0])
     parser.add_argument("out")
     parser.add_argument("policies", nargs="+")
     args = parser.parse_args()
-    results = [probe(source) for source in args.policies]
+    results = [probe_one(source) for source in args.policies]
     with open(args.out, "w") as fh:
         json.dump({"trajectories": TRAJECTORIES, "policies": results}, fh, indent=1)
+
+
+if __name__ == "__main__":
+    write_probes(probe, __doc__)

@@ -18,12 +18,9 @@ shift of the cycle is forgiven). Per gait and clip it writes:
   conditions' poses are: near 0 for a gait whose reflection is its own half-cycle shift).
 """
 
-import argparse
-import json
-
 import numpy as np
 import shipped
-from phase_probe import TRAJECTORIES, protocol_rollouts
+from phase_probe import TRAJECTORIES, protocol_rollouts, write_probes
 
 from omnimimic_jax.evaluation import metrics, phase_lag
 from omnimimic_jax.evaluation.reference_protocol import reference_tracking_config
@@ -81,10 +78,4 @@ def probe(source: str) -> dict:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out")
-    parser.add_argument("policies", nargs="+")
-    args = parser.parse_args()
-    results = [probe(source) for source in args.policies]
-    with open(args.out, "w") as fh:
-        json.dump({"trajectories": TRAJECTORIES, "policies": results}, fh, indent=1)
+    write_probes(probe, __doc__)
