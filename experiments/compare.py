@@ -10,9 +10,9 @@ its difference from the paper in percent, computed here; a cell with no run says
 the run (experiment, policy iteration, seed, policy commit, and the devices and commits it trained on
 from its ``sessions.jsonl``), the device and commit of the evaluation of every row, the policy's path
 and the results file read, and a mark where the reference protocol's Force / Load / TD targets were
-not the common R3 labels. A run trained on fewer iterations or envs
-than its named experiment's config is marked "reduced budget" in its row and under the table, and a
-table whose rows of ours depart from their experiments' budgets unequally says so. A run whose saved
+not the common R3 labels. A run trained on fewer iterations or envs than its named experiment's config
+is marked "reduced budget" in its row and under the table, and a table whose rows of ours depart from
+their experiments' budgets unequally says so. A run whose saved
 ``config.json`` (beside its EVAL_DIR, or in it) trains other settings than its named experiment's
 config now (e.g. one made before ``PAPER_DEPARTURES`` changed the default) is marked "other settings",
 and the fields are listed under the table. Two results of one experiment are refused.
