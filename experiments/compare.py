@@ -342,16 +342,16 @@ def run_config(eval_dir: Path) -> dict:
     """``{RUN_CONFIG: the run's saved config}`` from ``config.json`` in ``eval_dir`` or beside it (a run
     or artifact directory holds ``config.json`` and ``evaluation/``), and ``{RUN_SESSIONS: its lines}``
     from ``sessions.jsonl`` found so; {} where there is neither."""
+
+    def beside(name: str) -> Path | None:
+        return next((p for p in (eval_dir / name, eval_dir.parent / name) if p.is_file()), None)
+
     found = {}
-    for path in (eval_dir / "config.json", eval_dir.parent / "config.json"):
-        if path.is_file():
-            found[RUN_CONFIG] = json.loads(path.read_text())
-            break
-    for path in (eval_dir / "sessions.jsonl", eval_dir.parent / "sessions.jsonl"):
-        if path.is_file():
-            lines = path.read_text().splitlines()
-            found[RUN_SESSIONS] = [json.loads(line) for line in lines if line.strip()]
-            break
+    if (config := beside("config.json")) is not None:
+        found[RUN_CONFIG] = json.loads(config.read_text())
+    if (sessions := beside("sessions.jsonl")) is not None:
+        lines = sessions.read_text().splitlines()
+        found[RUN_SESSIONS] = [json.loads(line) for line in lines if line.strip()]
     return found
 
 
