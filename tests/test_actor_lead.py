@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from experiments import configs, model_card
-from omnimimic_jax.core import observation
+from omnimimic_jax.core import observation, robot
 from omnimimic_jax.env.go2 import CONDITION_SIGNS
 from omnimimic_jax.learn import networks
 from omnimimic_jax.policy import export_format
@@ -93,6 +93,17 @@ def test_the_deployment_actor_takes_the_clips_lead_unless_told_the_mirror(tmp_pa
     assert policy.act(own).shape == (12,)
     with pytest.raises(ValueError, match=r"reference_lead is 0\.5, expected \+1"):
         policy.observation(*sensed, [0.5, 0.0, 0.0], "canter", cycle_progress=0.0, reference_lead=0.5)
+
+
+def test_a_policy_without_the_lead_refuses_the_mirror_it_cannot_see():
+    """The shipped policy (no ``reference_lead`` term, 51 entries) takes the default +1 and refuses -1
+    instead of dropping it, which would play the clip's own lead while the caller asked for its mirror."""
+    shipped = NumpyPolicy.load(robot.ASSET_DIR.parent / "policies" / "trot_pace_canter_pronk")
+    assert not shipped.sees_lead
+    sensed = (np.zeros(3), [1.0, 0.0, 0.0, 0.0], shipped.default_joint_pos, np.zeros(12), np.zeros(12))
+    assert shipped.observation(*sensed, [0.5, 0.0, 0.0], "canter", cycle_progress=0.0).shape == (51,)
+    with pytest.raises(ValueError, match=r"reference_lead is -1.*no term 'reference_lead'"):
+        shipped.observation(*sensed, [0.5, 0.0, 0.0], "canter", cycle_progress=0.0, reference_lead=-1)
 
 
 def test_native_mujoco_observes_the_lead_it_is_given(tmp_path):

@@ -109,7 +109,8 @@ class NumpyPolicy:
         linear velocity ``lin_vel_body`` [3] (m/s, base frame: an estimator's on a robot) [52]; one that
         lists ``clip_clock`` (``env.actor_clip_clock``) its clock's ``cycle_progress`` p in [0, 1)
         (:meth:`advance_clock`); one that lists ``reference_lead`` (``env.actor_reference_lead``) reads
-        ``reference_lead``, s_r: +1 (the default) the clip's own lead, -1 its mirror image's."""
+        ``reference_lead``, s_r: +1 (the default) the clip's own lead, -1 its mirror image's (any other policy
+        refuses anything but +1)."""
         if self.sees_lin_vel and lin_vel_body is None:
             raise ValueError(
                 f"{self.source}: its observation has the term 'base_lin_vel' (policy.json "
@@ -124,6 +125,12 @@ class NumpyPolicy:
             raise ValueError(
                 f"{self.source}: reference_lead is {reference_lead!r}, expected +1 (the clip's lead) or -1 "
                 "(its sagittal reflection)"
+            )
+        if not self.sees_lead and reference_lead != 1.0:
+            # Silently dropping -1 would play the clip's own lead while the caller asked for its mirror.
+            raise ValueError(
+                f"{self.source}: reference_lead is {reference_lead!r}, but its observation has no term "
+                "'reference_lead' (policy.json 'observation.terms'): it plays its clips as recorded (+1)"
             )
         terms = observation.actor_terms(
             np.asarray(ang_vel_body, np.float64),
