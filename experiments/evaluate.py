@@ -275,7 +275,30 @@ def table_markdown(results: dict) -> str:
             f"Fine-grid all-gait agreement estimated from {e['commands']:,} of its {e['population']:,} "
             f"commands (%, +- one standard error): {axes} (paper: vx {p[0]}, vy {p[1]}, wz {p[2]}).",
         ]
+    if "qualitative" in results:
+        lines += ["", *qualitative_markdown(results["qualitative"])]
     return "\n".join(lines) + "\n"
+
+
+def qualitative_markdown(tracking: list[dict]) -> list[str]:
+    """Fig. 7's commands as table lines: each command's mean base-frame velocity over 1-6 s, the step it
+    fell at and whether it was followed (:func:`filmstrip.qualitative_success`), under a count."""
+    followed = sum(bool(e.get("success")) for e in tracking)
+    lines = [
+        f"Fig. 7, trot from standing: {followed} of {len(tracking)} combined commands followed (every "
+        "component of the mean base-frame velocity over 1-6 s with the command's sign and at least half its "
+        "size; the paper's OmniMimic follows all eight).",
+        "",
+        "| command (vx, vy, wz) | mean velocity 1-6 s | fell at step | followed |",
+        "|---|---|---|---|",
+    ]
+    for e in tracking:
+        c, v = e["command"], e["mean_velocity"]
+        fell = "-" if e["fell_at_step"] is None else str(e["fell_at_step"])
+        ok = {True: "yes", False: "no"}.get(e.get("success"), "n/a")
+        command = f"({c[0]:+.0f}, {c[1]:+.0f}, {c[2]:+.0f})"
+        lines.append(f"| {command} | ({v[0]:+.2f}, {v[1]:+.2f}, {v[2]:+.2f}) | {fell} | {ok} |")
+    return lines
 
 
 def default_protocols(backend: str) -> list[str]:

@@ -156,6 +156,35 @@ def test_qualitative_protocol_renders_filmstrips(tmp_path, bank_dir):
     for e in entries:
         assert isinstance(e["success"], bool) and len(e["mean_velocity"]) == 3
     assert (tmp_path / "qualitative_trot.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    table = (tmp_path / "table.md").read_text()
+    followed = sum(e["success"] for e in entries)
+    assert f"Fig. 7, trot from standing: {followed} of 8 combined commands followed" in table
+    assert table.count("\n| (+1, +1, +1) | (") == 1 and table.count("\n| (-1, -1, -1) | (") == 1
+
+
+def test_the_fig7_table_lists_each_command_with_its_velocity_fall_and_success():
+    tracking = [
+        {
+            "command": [1.0, -1.0, 1.0],
+            "mean_velocity": [0.8, -0.6, 0.9],
+            "fell_at_step": None,
+            "success": True,
+        },
+        {
+            "command": [-1.0, 1.0, -1.0],
+            "mean_velocity": [0.73, 0.14, -0.06],
+            "fell_at_step": 120,
+            "success": False,
+        },
+        {"command": [1.0, 1.0, 1.0], "mean_velocity": [0.5, 0.5, 0.5], "fell_at_step": None},  # not scored
+    ]
+    lines = evaluate.qualitative_markdown(tracking)
+    assert lines[0].startswith("Fig. 7, trot from standing: 1 of 3 combined commands followed")
+    assert lines[-3:] == [
+        "| (+1, -1, +1) | (+0.80, -0.60, +0.90) | - | yes |",
+        "| (-1, +1, -1) | (+0.73, +0.14, -0.06) | 120 | no |",
+        "| (+1, +1, +1) | (+0.50, +0.50, +0.50) | - | n/a |",
+    ]
 
 
 def test_the_fine_grid_runs_by_default_only_on_a_gpu():
