@@ -849,9 +849,9 @@ elif module == "experiments.learning_report":
 
 def test_cpu_results_collects_evaluates_and_reports_each_finished_run_and_continues_a_stopped_one(tmp_path):
     """``cpu_results.sh RUNS NAME...`` on an unpacked stacked group: each run is collected into DEST/NAME
-    with its group's log, evaluated (reference, then grid9 in one chunk), reported, and its grid chunks
-    dropped; a call stopped in grid9 continues there (no second collect or reference); an unfinished run
-    is refused by name."""
+    with its group's log, evaluated (reference, then grid9 in one chunk, then qualitative), reported, and
+    its grid chunks dropped; a call stopped in grid9 continues there (no second collect or reference); an
+    unfinished run is refused by name."""
     fake = tmp_path / "python"
     fake.write_text(FAKE_RESULTS_PYTHON)
     fake.chmod(0o755)
@@ -885,6 +885,7 @@ def test_cpu_results_collects_evaluates_and_reports_each_finished_run_and_contin
         assert json.loads((dest / name / "evaluation" / "results.json").read_text()).keys() == {
             "reference",
             "grid9",
+            "qualitative",
         }
         assert (dest / name / "learning_report.json").is_file()
         assert not (dest / name / "evaluation" / "chunks").exists()
@@ -897,8 +898,10 @@ def test_cpu_results_collects_evaluates_and_reports_each_finished_run_and_contin
         (policy_r1, "reference"),
         (policy_r1, "grid9"),  # stopped here
         (policy_r1, "grid9"),
+        (policy_r1, "qualitative"),
         (policy_c, "reference"),
         (policy_c, "grid9"),
+        (policy_c, "qualitative"),
     ]
     assert all("--chunk" in e for e in evaluations if e[2] == "grid9")
     assert sum(line.startswith("experiments.learning_report") for line in lines) == 2

@@ -2,7 +2,8 @@
 # What the dev CPU does with a named experiment's finished run once its pack is unpacked into RUNS_DIR
 # (tar xzf NAME.tgz -C RUNS_DIR): copy it into DEST/NAME (experiments.runs collect, with the log of the
 # group it trained in), evaluate its export there (the reference protocol, about 2 min on two cores, then
-# Grid-9^3 in one chunk, 11-15 min), write its learning report and drop the grid's per-chunk rollouts
+# Grid-9^3 in one chunk, 11-15 min, then Fig. 7's qualitative protocol with its filmstrips, under a
+# minute), write its learning report and drop the grid's per-chunk rollouts
 # (results.json holds their scores). Each step is skipped where its result is already there, so a
 # stopped call continues where it stopped; an unfinished run is refused by collect, by name.
 #
@@ -28,7 +29,7 @@ for name in "$@"; do
     done
     "$python" -m experiments.runs collect "$run" "$dest" ${log:+--log "$log"}
   fi
-  for protocol in reference grid9; do
+  for protocol in reference grid9 qualitative; do
     chunk=
     [ "$protocol" = grid9 ] && chunk="--chunk 729"
     has "$dest/evaluation/results.json" "$protocol" && { echo "$dest: $protocol already evaluated"; continue; }
@@ -36,5 +37,5 @@ for name in "$@"; do
   done
   [ -f "$dest/learning_report.json" ] || "$python" -m experiments.learning_report "$dest"
   rm -rf "$dest/evaluation/chunks"
-  echo "$dest: collected, evaluated (reference, grid9) and reported"
+  echo "$dest: collected, evaluated (reference, grid9, qualitative) and reported"
 done
