@@ -5,8 +5,9 @@
 Each EVAL_DIR holds the ``results.json`` of ``experiments.evaluate``; its ``experiment`` name places it:
 Table II (``trot_pace_canter_pronk`` / ``ablation_d`` / ``data_r3`` as OmniMimic, ``apex_baseline`` as
 APEX, ``amp_baseline`` as AMP), Table III (``ablation_a`` .. ``ablation_d``; A is also ``apex_baseline``)
-and Table IV (``data_r1``, ``data_r2``, ``data_r3``; R3 is the full method). Every cell of ours carries
-its difference from the paper in percent, computed here; a cell with no run says so. Under each table:
+and Table IV (``data_r1``, ``data_r2``, ``data_r3``; R3 is the full method); Table II's methods also in
+Fig. 7 (the ``qualitative`` protocol, with the paper's words for each). Every cell of ours carries its
+difference from the paper in percent, computed here; a cell with no run says so. Under each table:
 the run (experiment, policy iteration, seed, policy commit, and the devices and commits it trained on
 from its ``sessions.jsonl``), the device and commit of the evaluation of every row, the policy's path
 and the results file read, and a mark where the reference protocol's Force / Load / TD targets were
@@ -27,6 +28,7 @@ from pathlib import Path
 
 from experiments import cli, configs
 from omnimimic_jax.evaluation import paper as published
+from omnimimic_jax.evaluation.qualitative import command_text, velocity_text
 from omnimimic_jax.evaluation.reference_protocol import FORCE_SAMPLE, RMSE_POOLING
 from omnimimic_jax.experiment.config import COMMON_LABEL_VARIANT
 from omnimimic_jax.experiment.run import NOT_TRAINED
@@ -288,6 +290,50 @@ def table2(by_experiment: dict) -> list[str]:
     return [*lines, "", *provenance_lines(used), ""]
 
 
+def fig7(by_experiment: dict) -> list[str]:
+    """Fig. 7 beside Table II: for each of its methods, each command's mean base-frame velocity over 1-6 s
+    and whether it was followed (the ``qualitative`` protocol), with the paper's words for each method."""
+    used = [(method, pick(by_experiment, names)) for method, names in TABLE2_ROWS.items()]
+    lines = [
+        "## Fig. 7: trot from standing, the eight combined commands (+-1 m/s, +-1 m/s, +-1 rad/s)",
+        "",
+        "Ours: mean base-frame velocity over 1-6 s, and whether the command was followed (every component "
+        "with its sign and at least half its size). The paper in words: "
+        + "; ".join(f"{method} {published.FIG7_WORDS[method]}" for method, _ in used)
+        + ".",
+        "",
+        "| command (vx, vy, wz) | " + " | ".join(f"{method} (ours)" for method, _ in used) + " |",
+        "|---|" + "---|" * len(used),
+    ]
+    # Each method's entries by command: the protocol's order is fixed, but a row should not depend on it.
+    tracked = [
+        None if not (r or {}).get("qualitative") else {tuple(e["command"]): e for e in r["qualitative"]}
+        for _, r in used
+    ]
+    absent = ["no run" if r is None else "not evaluated" for _, r in used]
+    commands = next((list(t) for t in tracked if t), [])
+    for c in commands:
+        row = []
+        for t, missing in zip(tracked, absent, strict=True):
+            entry = None if t is None else t.get(c)
+            if entry is None:
+                row.append(missing if t is None else "not evaluated")
+                continue
+            fell = entry["fell_at_step"]
+            mark = {True: "followed", False: "not followed"}.get(entry.get("success"), "not scored")
+            row.append(
+                f"{velocity_text(entry['mean_velocity'])} {mark}"
+                + ("" if fell is None else f", fell at {fell}")
+            )
+        lines.append(f"| {command_text(c)} | " + " | ".join(row) + " |")
+    counts = [
+        missing if t is None else f"{sum(bool(e.get('success')) for e in t.values())} of {len(t)}"
+        for t, missing in zip(tracked, absent, strict=True)
+    ]
+    lines.append("| followed | " + " | ".join(counts) + " |")
+    return [*lines, ""]
+
+
 def simple_table(title: str, paper_rows: dict, row_names: dict, by_experiment: dict, cols) -> list[str]:
     header = "| Var. | " + " | ".join(HEADERS[c] for c in cols) + " |"
     lines = [title, "", header, "|---|" + "---|" * len(cols)]
@@ -320,6 +366,7 @@ def compare(results: list[dict]) -> str:
         "Ours: value (difference from the paper's value, %); lower is better for every metric.",
         "",
         *table2(by_experiment),
+        *fig7(by_experiment),
         *simple_table(
             "## Table III: learning-module ablation",
             TABLE3_PAPER,

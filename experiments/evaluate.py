@@ -56,7 +56,7 @@ from omnimimic_jax.core.atomic import write_atomic
 from omnimimic_jax.core.errors import InputError
 from omnimimic_jax.env.config import evaluation_config
 from omnimimic_jax.evaluation import filmstrip, grid, metrics, paper, plots
-from omnimimic_jax.evaluation.qualitative import command_tracking
+from omnimimic_jax.evaluation.qualitative import command_text, command_tracking, velocity_text
 from omnimimic_jax.evaluation.reference_protocol import evaluate_reference_tracking, reference_tracking_config
 from omnimimic_jax.evaluation.rollout import export_actor, grid_velocities
 from omnimimic_jax.experiment.config import common_reference_labels, find_config
@@ -79,6 +79,10 @@ def export_fingerprint(policy_dir: Path) -> str:
     """The first 16 hex digits of the sha256 of an export's ``policy.npz`` (its weights and normalizers):
     what a results file and each grid chunk were computed for."""
     return hashlib.sha256((Path(policy_dir) / export_format.POLICY_NPZ).read_bytes()).hexdigest()[:16]
+
+
+# What a later evaluation into an OUT/results.json of the same export leaves as it was.
+KEPT_ON_MERGE = ("policy", "experiment")
 
 
 def check_same_export(path: Path, earlier: dict, current: dict) -> None:
@@ -215,10 +219,9 @@ def qualitative_filmstrips(tracking: list[dict], qpos: np.ndarray, control_dt: f
     for b, entry in enumerate(tracking):
         ok = entry["success"]
         panels.append(renderer.panel(qpos[:, b], control_dt))
-        c, v = entry["command"], entry["mean_velocity"]
         captions.append(
-            f"v* = ({c[0]:+.0f}, {c[1]:+.0f}, {c[2]:+.0f})  {'success' if ok else 'FAIL'}\n"
-            f"mean 1-6 s = ({v[0]:+.2f}, {v[1]:+.2f}, {v[2]:+.2f})"
+            f"v* = {command_text(entry['command'])}  {'success' if ok else 'FAIL'}\n"
+            f"mean 1-6 s = {velocity_text(entry['mean_velocity'])}"
         )
     renderer.close()
     filmstrip.filmstrip_sheet(panels, captions).quantize(colors=96).save(
@@ -293,11 +296,11 @@ def qualitative_markdown(tracking: list[dict]) -> list[str]:
         "|---|---|---|---|",
     ]
     for e in tracking:
-        c, v = e["command"], e["mean_velocity"]
         fell = "-" if e["fell_at_step"] is None else str(e["fell_at_step"])
         ok = {True: "yes", False: "no"}.get(e.get("success"), "n/a")
-        command = f"({c[0]:+.0f}, {c[1]:+.0f}, {c[2]:+.0f})"
-        lines.append(f"| {command} | ({v[0]:+.2f}, {v[1]:+.2f}, {v[2]:+.2f}) | {fell} | {ok} |")
+        lines.append(
+            f"| {command_text(e['command'])} | {velocity_text(e['mean_velocity'])} | {fell} | {ok} |"
+        )
     return lines
 
 
@@ -398,6 +401,9 @@ def main(argv: list[str] | None = None) -> dict:
     earlier = earlier_results(results_path)
     check_same_export(results_path, earlier, results)
     results = earlier | results  # keep what an earlier (partial) evaluation of this export measured
+    # ...and what it names the export: experiments.ship renames a shipped run's experiment (keeping the
+    # run's as trained_as), and experiments.compare places rows by it and names the path it was read at.
+    results |= {key: earlier[key] for key in KEPT_ON_MERGE if key in earlier}
     timings = results.setdefault("seconds", {})
     # Each protocol's own commit and device: a results.json may merge evaluations of several calls.
     evaluated_at = results.setdefault("evaluated_at", {})

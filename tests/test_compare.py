@@ -206,3 +206,46 @@ def test_two_results_of_one_experiment_are_refused(tmp_path):
         SystemExit, match=r"b/data_r1/evaluation/results.json: a second result of .*'data_r1'"
     ):
         compare.main([first, second])
+
+
+def _tracking(velocity_for):
+    """The qualitative protocol's eight entries, each command's mean velocity from ``velocity_for``."""
+    combos = [[x, y, w] for x in (1.0, -1.0) for y in (1.0, -1.0) for w in (1.0, -1.0)]
+    entries = []
+    for c in combos:
+        v = velocity_for(c)
+        ok = all(vi * ci > 0 and abs(vi) >= 0.5 * abs(ci) for vi, ci in zip(v, c, strict=True))
+        entries.append({"command": c, "mean_velocity": v, "fell_at_step": None, "success": ok})
+    return entries
+
+
+def test_fig7_lists_each_command_for_table_twos_methods(tmp_path):
+    """Fig. 7 beside Table II: each command's velocity and success per method, the count followed, the
+    paper's words; a method without a run says so, one evaluated without the protocol says "not
+    evaluated"; rows are matched by command, not by position."""
+    full = _results("trot_pace_canter_pronk") | {"qualitative": _tracking(lambda c: [0.9 * x for x in c])}
+    stuck = _tracking(lambda c: [0.73, 0.14, 0.04])  # one clip, whatever the command
+    stuck[0]["fell_at_step"] = 120
+    amp = _results("amp_baseline") | {"qualitative": stuck[::-1]}  # the same commands, reversed order
+    apex = _results("apex_baseline")
+    dirs = []
+    for r in (full, amp, apex):
+        d = tmp_path / r["experiment"]
+        d.mkdir()
+        (d / "results.json").write_text(json.dumps(r))
+        dirs.append(str(d))
+    text = compare.main(dirs)
+    section = text[text.index("## Fig. 7") : text.index("## Table III")]
+    assert "AMP remained nearly stationary for negative longitudinal commands" in section
+    assert "| command (vx, vy, wz) | AMP (ours) | APEX (ours) | OmniMimic (ours) |" in section
+    assert (
+        "| (+1, +1, +1) | (+0.73, +0.14, +0.04) not followed, fell at 120 | not evaluated | "
+        "(+0.90, +0.90, +0.90) followed |" in section
+    )
+    assert (
+        "| (-1, -1, -1) | (+0.73, +0.14, +0.04) not followed | not evaluated | "
+        "(-0.90, -0.90, -0.90) followed |" in section
+    )
+    assert "| followed | 0 of 8 | not evaluated | 8 of 8 |" in section
+    text = compare.main(dirs[:1])
+    assert "| followed | no run | no run | 8 of 8 |" in text

@@ -71,6 +71,29 @@ def test_a_results_file_that_is_not_one_is_refused_by_name(tmp_path, bank_dir):
     assert not (tmp_path / "chunks").exists()
 
 
+def test_a_later_protocol_keeps_what_the_results_name_the_export(tmp_path, bank_dir):
+    """A shipped run's results.json (experiments.ship renamed its experiment, kept the run's as
+    ``trained_as``) evaluated again with another protocol from another path of the same export keeps its
+    name and path, which experiments.compare places and cites it by, and what it held, and gains the
+    protocol."""
+    out = tmp_path / "out"
+    out.mkdir()
+    shipped = {
+        "policy": "assets/policies/trot_pace_canter_pronk",
+        "policy_sha256": evaluate.export_fingerprint(SHIPPED),
+        "experiment": "shipped_name",
+        "trained_as": "the_runs_name",
+        "grid9": {"mean": 0.2, "per_gait": {"trot": 0.1, "pace": 0.2, "canter": 0.3, "pronk": 0.2}},
+    }
+    (out / "results.json").write_text(json.dumps(shipped))
+    copy = tmp_path / "copy"
+    shutil.copytree(SHIPPED, copy)
+    args = [str(copy), "--protocols", "qualitative", "--out", str(out), "--bank", str(bank_dir)]
+    merged = json.loads((out / "results.json").read_text()) if evaluate.main(args) else None
+    assert {k: merged[k] for k in shipped} == shipped and len(merged["qualitative"]) == 8
+    assert merged["evaluated_at"]["qualitative"].endswith("on cpu")
+
+
 def test_another_exports_results_or_chunks_are_never_merged_or_reused(tmp_path, bank_dir):
     """An OUT holds one export's evaluation: its results.json and every chunk record the export's
     fingerprint, and evaluating another export there is refused, naming the file, before anything is

@@ -5,6 +5,15 @@ from __future__ import annotations
 # Fig. 6 / Sec. IV: OmniMimic's all-gait agreement (%) on the fine 41 x 41 x 31 grid, (vx, vy, wz).
 FINE_AGREEMENT = (90.0, 86.2, 79.4)
 
+# Fig. 7 / Sec. IV-B: what each method's trot did for the eight combined commands (the paper gives no
+# counts for the baselines, only these words).
+FIG7_WORDS = {
+    "AMP": "remained nearly stationary for negative longitudinal commands and moved mainly forward for "
+    "positive ones",
+    "APEX": "tracked yaw closely but showed weak lateral motion",
+    "OmniMimic": "followed all eight combined translational and yaw commands",
+}
+
 # Table II: per gait and the mean row, each method's (q, h, x_ee, Cmd, Grid-9^3).
 COLUMNS = ("q", "h", "x_ee", "cmd", "grid9")
 AMP, APEX, OURS = "AMP", "APEX", "OmniMimic"

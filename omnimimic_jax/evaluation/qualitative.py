@@ -15,6 +15,16 @@ TRACKING_STEPS = 300  # 6 s
 TRACKING_WINDOW = (50, 300)  # control steps: 1-6 s
 
 
+def command_text(command) -> str:
+    """A command of the protocol as written in its tables and captions: "(+1, -1, +1)"."""
+    return "(" + ", ".join(f"{c:+.0f}" for c in command) + ")"
+
+
+def velocity_text(velocity) -> str:
+    """A mean velocity [3] as written beside its command: "(+0.73, +0.14, -0.06)"."""
+    return "(" + ", ".join(f"{v:+.2f}" for v in velocity) + ")"
+
+
 def command_tracking(env, actor, gait: str = "trot", poses: bool = False):
     """The gait from standing for the 8 sign combinations of (+-1, +-1, +-1): one dict per command with
     the mean body-frame velocity over 1-6 s. With ``poses``, also the qpos trajectories [T, 8, 19]."""
