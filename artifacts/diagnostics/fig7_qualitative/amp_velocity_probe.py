@@ -25,14 +25,14 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "lateral"))
 import shipped
 
-from omnimimic_jax.core.observation import ANG_VEL_OBS_SCALE
+from omnimimic_jax.core.observation import ANG_VEL_OBS_SCALE, MOTION_FEATURE_TERMS, term_slice
 from omnimimic_jax.env.state import Reference
 from omnimimic_jax.evaluation.rollout import rollout
 from omnimimic_jax.learn import amp
 from omnimimic_jax.learn.checkpoint import PORTABLE_FILE
 
-LIN_VEL = slice(24, 27)  # motion_features: joints 0:12, joint velocities 12:24, base lin vel 24:27 (m/s)
-YAW_RATE = 29  # base angular velocity 27:30, times ANG_VEL_OBS_SCALE
+LIN_VEL = term_slice("base_lin_vel", MOTION_FEATURE_TERMS)  # m/s, base frame
+YAW_RATE = term_slice("base_ang_vel", MOTION_FEATURE_TERMS).start + 2  # rad/s x ANG_VEL_OBS_SCALE
 SHIFTS = {  # (dvx, dvy, dwz) of the reference transitions' base-velocity features
     "as recorded": (0.0, 0.0, 0.0),
     "vy +0.5 m/s": (0.0, 0.5, 0.0),
