@@ -52,8 +52,9 @@ COMMANDS = {
 STARTS, STEPS, SETTLE = (0, 20, 40, 60), 300, 50
 
 
-def discriminator(run_dir: Path):
-    """D's parameters and standardization from the run's portable state."""
+def discriminator(run_dir: Path, reference: amp.ReferenceTransitions):
+    """r^S(s, s', gait index) as training scores it (:meth:`amp.AMP.scores`), with D's parameters and
+    standardization from the run's portable state."""
     with np.load(run_dir / PORTABLE_FILE) as z:
         layers = sorted({k.split("['")[2].rstrip("']") for k in z.files if k.startswith(".amp.params")})
         params = {
@@ -66,12 +67,12 @@ def discriminator(run_dir: Path):
         }
         mean, std = jnp.asarray(z[".amp.feature_mean"]), jnp.asarray(z[".amp.feature_std"])
     hidden = tuple(int(params["params"][layer]["kernel"].shape[1]) for layer in layers[:-1])
-    network = amp.Discriminator(hidden)
+    scorer = amp.AMP(amp.AMPConfig(hidden=hidden), reference, rollout_size=1)
+    state = amp.AMPState(params=params, opt_state=None, feature_mean=mean, feature_std=std, buffer=None)
 
     def style(s, s_next, gait_code):
-        x = jnp.concatenate([(s - mean) / std, (s_next - mean) / std], axis=-1)
-        code = jnp.broadcast_to(jnp.eye(4)[gait_code], (*x.shape[:-1], 4))
-        return np.asarray(amp.style_reward(network.apply(params, jnp.concatenate([x, code], -1))))
+        code = jnp.broadcast_to(jnp.eye(4)[gait_code], (*s.shape[:-1], 4))
+        return np.asarray(amp.style_reward(scorer.scores(state, s, s_next, code)))
 
     return style
 
@@ -117,11 +118,11 @@ def policy_scores(source, style, gait="trot"):
 
 def main(out_path, amp_run, source=shipped.SOURCE):
     amp_run = Path(amp_run)
-    style = discriminator(amp_run)
     probed = shipped.load(guidance=False, source=amp_run / "policy")
     ev, env = probed.env_config, probed.env
     g = ev.gaits.index("trot")
     ref = amp.reference_transitions(env.tables, ev.episode.conditions)
+    style = discriminator(amp_run, ref)
     n = int(ref.num_frames[g])
     reference = {}
     for condition in (0, 1):
