@@ -89,7 +89,8 @@ def test_a_later_protocol_keeps_what_the_results_name_the_export(tmp_path, bank_
     copy = tmp_path / "copy"
     shutil.copytree(SHIPPED, copy)
     args = [str(copy), "--protocols", "qualitative", "--out", str(out), "--bank", str(bank_dir)]
-    merged = json.loads((out / "results.json").read_text()) if evaluate.main(args) else None
+    evaluate.main(args)
+    merged = json.loads((out / "results.json").read_text())
     assert {k: merged[k] for k in shipped} == shipped and len(merged["qualitative"]) == 8
     assert merged["evaluated_at"]["qualitative"].endswith("on cpu")
 
